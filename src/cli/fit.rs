@@ -1,0 +1,5 @@
+//! `tryon` subcommands of this group.
+
+pub fn fit(_argv: Vec<String>) -> anyhow::Result<()> {
+    super::not_yet("fit")
+}

@@ -1,0 +1,5 @@
+//! The stream skeleton (Kinect v2 topology) and retargeting onto an avatar (paper §4.2-4.3).
+
+pub mod joints;
+
+pub use joints::{BodyPart, Joint, JOINT_COUNT, JOINT_NAMES};
