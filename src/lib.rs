@@ -8,8 +8,14 @@
 //!
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
+pub mod capture;
+pub mod clean;
 pub mod cli;
 pub mod geometry;
+pub mod import;
 pub mod measurements;
+pub mod pose;
+pub mod recording;
 pub mod skeleton;
 pub mod stress_map;
+pub mod synth;

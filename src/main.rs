@@ -68,6 +68,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::simulate::bench_sim,
     ),
     (
+        "bench pose",
+        "pose-stream speed: MCAP read frames/s, clean + retarget µs per frame",
+        tryon::cli::pose::bench_pose,
+    ),
+    (
         "bench latency",
         "per-hop latency of the three processes",
         tryon::cli::demo::bench_latency,

@@ -1,17 +1,471 @@
-//! `tryon` subcommands of this group.
+//! `tryon record | import | inspect | capture | bench pose`: the pose-stream commands.
 
-pub fn capture(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("capture")
+use crate::capture::{run_capture, Pace, Replay, UdpListener};
+use crate::clean::{CleanConfig, CleanStats, Cleaner};
+use crate::import;
+use crate::pose::{PoseFrame, TrackingState};
+use crate::recording::{write_recording, PoseReader, RecordingMeta};
+use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
+use crate::skeleton::JOINT_COUNT;
+use crate::synth::{synthesize, Motion, SynthOptions};
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(about = "Record a synthetic motion to an MCAP pose recording")]
+struct RecordArgs {
+    #[command(subcommand)]
+    what: RecordWhat,
 }
 
-pub fn record(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("record")
+#[derive(Subcommand)]
+enum RecordWhat {
+    /// A built-in synthetic motion.
+    Synth {
+        #[arg(long, value_enum)]
+        motion: Motion,
+        /// Duration, seconds.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f32,
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame rate, Hz.
+        #[arg(long, default_value_t = 30.0)]
+        rate: f32,
+        /// Position noise, standard deviation in metres.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f32,
+        /// Per-joint probability of a dropout (not tracked) and of an inferred joint.
+        #[arg(long, default_value_t = 0.0)]
+        dropouts: f32,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
-pub fn import(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("import")
+fn check_range(name: &str, v: f32, lo: f32, hi: f32) -> anyhow::Result<()> {
+    if !(v.is_finite() && v >= lo && v <= hi) {
+        bail!("--{name} {v} is outside {lo}..={hi}");
+    }
+    Ok(())
 }
 
-pub fn inspect(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("inspect")
+pub fn record(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: RecordArgs = super::parse(argv)?;
+    let RecordWhat::Synth {
+        motion,
+        seconds,
+        out,
+        rate,
+        noise,
+        dropouts,
+        seed,
+    } = a.what;
+    check_range("seconds", seconds, 0.01, 3600.0)?;
+    check_range("rate", rate, 1.0, 1000.0)?;
+    check_range("noise", noise, 0.0, 0.5)?;
+    check_range("dropouts", dropouts, 0.0, 1.0)?;
+    let opt = SynthOptions {
+        noise,
+        dropouts,
+        seed,
+    };
+    let frames = synthesize(motion, seconds, rate, &opt);
+    let meta = RecordingMeta {
+        source: format!("synth {motion} seconds {seconds} rate {rate} noise {noise} dropouts {dropouts} seed {seed}"),
+        rate_hz: rate,
+    };
+    write_recording(&out, &frames, &meta)?;
+    eprintln!(
+        "wrote {} frames of {motion} to {}",
+        frames.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Format {
+    KinectCsv,
+    Keraal,
+    Bvh,
+}
+
+#[derive(Parser)]
+#[command(about = "Import a Kinect v2 CSV, KERAAL text or BVH capture into MCAP")]
+struct ImportArgs {
+    #[arg(value_enum)]
+    format: Format,
+    input: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Frame rate, Hz: the rate of KERAAL files (no timestamps), the resampling rate of BVH.
+    #[arg(long, default_value_t = 30.0)]
+    rate: f32,
+    /// BVH only: metres per file unit (default: guessed from the skeleton's height).
+    #[arg(long)]
+    unit: Option<f32>,
+}
+
+pub fn import(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: ImportArgs = super::parse(argv)?;
+    check_range("rate", a.rate, 1.0, 1000.0)?;
+    let imp = match a.format {
+        Format::KinectCsv => import::kinect_csv::import(&a.input)?,
+        Format::Keraal => import::keraal::import(&a.input, a.rate)?,
+        Format::Bvh => import::bvh::import(&a.input, a.rate, a.unit)?,
+    };
+    let meta = RecordingMeta {
+        source: format!("{:?} {}", a.format, a.input.display()),
+        rate_hz: imp.rate_hz,
+    };
+    write_recording(&a.out, &imp.frames, &meta)?;
+    eprintln!(
+        "imported {} frames ({:.1} Hz) from {} to {}",
+        imp.frames.len(),
+        imp.rate_hz,
+        a.input.display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[derive(Parser)]
+#[command(about = "Summarise an MCAP pose recording")]
+struct InspectArgs {
+    file: PathBuf,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What `tryon inspect` reports.
+#[derive(Debug, serde::Serialize)]
+pub struct Inspection {
+    pub file: String,
+    pub source: String,
+    pub frames: usize,
+    pub duration_s: f64,
+    pub rate_hz: f64,
+    pub joints: usize,
+    pub has_orientations: bool,
+    pub frames_with_orientations: usize,
+    pub tracked: u64,
+    pub inferred: u64,
+    pub not_tracked: u64,
+    pub non_finite_values: u64,
+    /// Intervals longer than 1.5 × the median frame interval.
+    pub gaps: usize,
+    pub longest_gap_s: f64,
+    /// Frames the cleaner would drop (duplicate/out-of-order timestamps, too few joints).
+    pub rejected_frames: u64,
+    pub clean: CleanStats,
+}
+
+pub fn inspect_frames(file: &Path, source: &str, frames: &[PoseFrame]) -> Inspection {
+    let mut dts: Vec<u64> = frames
+        .windows(2)
+        .map(|w| w[1].timestamp_ns.saturating_sub(w[0].timestamp_ns))
+        .collect();
+    let duration_ns = match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) => b.timestamp_ns.saturating_sub(a.timestamp_ns),
+        _ => 0,
+    };
+    let mut sorted = dts.clone();
+    sorted.sort_unstable();
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0);
+    let rate_hz = if median > 0 { 1e9 / median as f64 } else { 0.0 };
+    dts.retain(|&d| median > 0 && d as f64 > 1.5 * median as f64);
+    let (mut tracked, mut inferred, mut not_tracked, mut nonfinite) = (0, 0, 0, 0);
+    for f in frames {
+        for s in &f.joints {
+            match s.state {
+                TrackingState::Tracked => tracked += 1,
+                TrackingState::Inferred => inferred += 1,
+                TrackingState::NotTracked => not_tracked += 1,
+            }
+            if !s.position.is_finite() {
+                nonfinite += 1;
+            }
+        }
+    }
+    let mut c = Cleaner::new(CleanConfig::default());
+    for f in frames {
+        c.clean(*f);
+    }
+    let with_o = frames.iter().filter(|f| f.has_orientations()).count();
+    Inspection {
+        file: file.display().to_string(),
+        source: source.to_string(),
+        frames: frames.len(),
+        duration_s: duration_ns as f64 * 1e-9,
+        rate_hz,
+        joints: JOINT_COUNT,
+        has_orientations: with_o > 0,
+        frames_with_orientations: with_o,
+        tracked,
+        inferred,
+        not_tracked,
+        non_finite_values: nonfinite,
+        gaps: dts.len(),
+        longest_gap_s: dts.iter().max().copied().unwrap_or(0) as f64 * 1e-9,
+        rejected_frames: c.stats.dropped(),
+        clean: c.stats,
+    }
+}
+
+pub fn inspect(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: InspectArgs = super::parse(argv)?;
+    let r = PoseReader::open(&a.file)?;
+    let frames = r.read_all()?;
+    let i = inspect_frames(&a.file, &r.meta().source, &frames);
+    if a.json {
+        println!("{}", serde_json::to_string(&i)?);
+    } else {
+        println!("{}", i.file);
+        println!("  source            {}", i.source);
+        println!("  frames            {}", i.frames);
+        println!("  duration          {:.3} s", i.duration_s);
+        println!("  rate              {:.2} Hz", i.rate_hz);
+        println!("  joints            {}", i.joints);
+        println!(
+            "  orientations      {} ({} frames)",
+            if i.has_orientations { "yes" } else { "no" },
+            i.frames_with_orientations
+        );
+        println!(
+            "  joint states      tracked {}, inferred {}, not tracked {}",
+            i.tracked, i.inferred, i.not_tracked
+        );
+        println!("  non-finite values {}", i.non_finite_values);
+        println!(
+            "  gaps              {} (longest {:.3} s)",
+            i.gaps, i.longest_gap_s
+        );
+        println!("  rejected frames   {}", i.rejected_frames);
+    }
+    Ok(())
+}
+
+#[derive(Parser)]
+#[command(about = "Replay an MCAP pose recording or listen for UDP pose frames; clean; publish")]
+struct CaptureArgs {
+    /// Recording to replay.
+    #[arg(long, conflicts_with = "listen")]
+    replay: Option<PathBuf>,
+    /// Listen for JSON pose datagrams, e.g. udp://127.0.0.1:9870.
+    #[arg(long)]
+    listen: Option<String>,
+    /// Replay speed factor (1 = recorded pace).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    #[arg(long)]
+    as_fast_as_possible: bool,
+    /// Start over at the end of the recording.
+    #[arg(long = "loop")]
+    looping: bool,
+    /// Stop after this many seconds (0 = until the source ends or Ctrl-C).
+    #[arg(long, default_value_t = 0.0)]
+    seconds: f64,
+    /// Print the final summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn capture(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: CaptureArgs = super::parse(argv)?;
+    if !(a.seconds.is_finite() && a.seconds >= 0.0) {
+        bail!("--seconds {} is not a non-negative number", a.seconds);
+    }
+    let stop_flag = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop_flag.clone();
+        let _ = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst));
+    }
+    let t0 = Instant::now();
+    let limit = a.seconds;
+    let stop = move || {
+        stop_flag.load(Ordering::SeqCst) || (limit > 0.0 && t0.elapsed().as_secs_f64() >= limit)
+    };
+    let mut cleaner = Cleaner::new(CleanConfig::default());
+    // Until the shared-memory transport lands the sink only counts (latency of the last).
+    let mut published = 0u64;
+    let mut sink = |_f: PoseFrame| published += 1;
+    let mut progress = |s: &crate::capture::CaptureSummary| {
+        eprintln!(
+            "capture: {:.0} s, {} frames in, {} published, {} dropped by cleaning",
+            s.seconds,
+            s.frames_in,
+            s.frames_published,
+            s.clean.dropped()
+        )
+    };
+    let (summary, udp) = match (&a.replay, &a.listen) {
+        (Some(path), None) => {
+            let frames = PoseReader::open(path)?.read_all()?;
+            if frames.is_empty() {
+                bail!("{}: no pose frames to replay", path.display());
+            }
+            let pace = if a.as_fast_as_possible {
+                Pace::AsFastAsPossible
+            } else {
+                Pace::Speed(a.speed)
+            };
+            let mut replay = Replay::new(frames, pace, a.looping)
+                .map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
+            let mut source = || replay.next();
+            (
+                run_capture(&mut source, &mut cleaner, &mut sink, &stop, &mut progress),
+                None,
+            )
+        }
+        (None, Some(addr)) => {
+            let mut l =
+                UdpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
+            eprintln!("capture: listening on udp://{}", l.local_addr()?);
+            let mut io_err = None;
+            let mut source = || loop {
+                if stop() {
+                    return None;
+                }
+                match l.recv(Duration::from_millis(200)) {
+                    Ok(Some(f)) => return Some(f),
+                    Ok(None) => continue,
+                    Err(e) => {
+                        io_err = Some(e);
+                        return None;
+                    }
+                }
+            };
+            let s = run_capture(&mut source, &mut cleaner, &mut sink, &stop, &mut progress);
+            if let Some(e) = io_err {
+                bail!("udp receive failed: {e}");
+            }
+            if let Some(e) = &l.last_error {
+                eprintln!("capture: last rejected datagram: {e}");
+            }
+            (s, Some(l.stats))
+        }
+        _ => bail!("give exactly one of --replay FILE or --listen udp://HOST:PORT"),
+    };
+    let c = &summary.clean;
+    eprintln!(
+        "capture done: {} frames in, {} published in {:.2} s; cleaning: {} dropped (duplicate {}, out of order {}, too few joints {}), {} held joints, {} blended inferred, {} non-finite joints, {} bad and {} renormalised quaternions, {} body jumps{}",
+        summary.frames_in,
+        summary.frames_published,
+        summary.seconds,
+        c.dropped(),
+        c.dropped_duplicate_timestamp,
+        c.dropped_out_of_order,
+        c.dropped_too_few_joints,
+        c.held_joints,
+        c.blended_inferred,
+        c.non_finite_joints,
+        c.bad_quaternions,
+        c.renormalised_quaternions,
+        c.body_jumps,
+        udp.map(|u| format!("; udp: {} datagrams, {} rejected", u.datagrams, u.rejected))
+            .unwrap_or_default()
+    );
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({"summary": summary, "udp": udp, "published": published})
+        );
+    }
+    Ok(())
+}
+
+#[derive(Parser)]
+#[command(about = "Pose-stream speed: MCAP read frames/s; clean + retarget µs per frame")]
+struct BenchArgs {
+    /// Repetitions (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Seconds of synthetic 30 Hz motion per run.
+    #[arg(long, default_value_t = 60.0)]
+    seconds: f32,
+    #[arg(long)]
+    json: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+pub fn bench_pose(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: BenchArgs = super::parse(argv)?;
+    if a.runs == 0 || a.runs > 1000 {
+        bail!("--runs {} is outside 1..=1000", a.runs);
+    }
+    check_range("seconds", a.seconds, 1.0, 3600.0)?;
+    let frames = synthesize(
+        Motion::ArmSwing,
+        a.seconds,
+        30.0,
+        &SynthOptions {
+            noise: 0.005,
+            dropouts: 0.01,
+            seed: 1,
+        },
+    );
+    let dir = tempfile_dir()?;
+    let path = dir.join("bench.mcap");
+    write_recording(&path, &frames, &RecordingMeta::default())?;
+    let bytes = std::fs::read(&path)?;
+    let mut read_fps = Vec::new();
+    for run in 0..a.runs {
+        let t = Instant::now();
+        let r = PoseReader::from_bytes(path.clone(), bytes.clone())?;
+        let n = r.frames().try_fold(0usize, |n, f| f.map(|_| n + 1))?;
+        let s = t.elapsed().as_secs_f64();
+        read_fps.push(n as f64 / s);
+        eprintln!("bench pose: run {}: read {n} frames in {:.3} s", run + 1, s);
+    }
+    let rest = RestSkeleton::new(crate::synth::rest_skeleton());
+    let mut us = Vec::new();
+    for _ in 0..a.runs {
+        let mut c = Cleaner::new(CleanConfig::default());
+        let mut r = Retargeter::new(rest.clone(), RetargetOptions::default());
+        let mut acc = 0.0f32;
+        let t = Instant::now();
+        for f in &frames {
+            if let Some(cf) = c.clean(*f) {
+                acc += r.retarget(&cf).world_positions[7].x;
+            }
+        }
+        let s = t.elapsed().as_secs_f64();
+        std::hint::black_box(acc);
+        us.push(s * 1e6 / frames.len() as f64);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let fps = median(read_fps);
+    let per = median(us);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "frames": frames.len(), "runs": a.runs,
+                "mcap_read_frames_per_s": fps, "mcap_read_target": 100000,
+                "clean_retarget_us_per_frame": per, "clean_retarget_target_us": 20,
+            })
+        );
+    } else {
+        println!(
+            "MCAP read: {fps:.0} frames/s (median of {} runs, target >= 100000)\nclean + retarget: {per:.2} µs/frame (median, target <= 20)",
+            a.runs
+        );
+    }
+    Ok(())
+}
+
+fn tempfile_dir() -> anyhow::Result<PathBuf> {
+    let d = std::env::temp_dir().join(format!("tryon-bench-pose-{}", std::process::id()));
+    std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+    Ok(d)
 }

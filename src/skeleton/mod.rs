@@ -3,3 +3,5 @@
 pub mod joints;
 
 pub use joints::{BodyPart, Joint, JOINT_COUNT, JOINT_NAMES};
+pub mod retarget;
+pub mod swing_twist;

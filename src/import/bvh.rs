@@ -1,0 +1,524 @@
+//! BVH: hierarchy + motion, forward kinematics to world positions and rotations, mapped
+//! onto the 25 Kinect joints by name ([`JOINT_MAP`]), resampled to a chosen rate.
+//!
+//! Conventions: BVH rotations are in degrees, applied in the order the CHANNELS line
+//! lists them (R = R_first · R_second · R_third, intrinsic), Y up, the character facing +Z
+//! with its left at +X (CMU, MakeHuman). Units are guessed from the rest skeleton's height
+//! (see [`guess_unit`]) unless given. The body is placed in Kinect camera space like the
+//! synthetic motions: turned 180° about Y to face the camera, the first frame's root at
+//! x = 0, z = 2.5 m, the first frame's lowest foot on y = −1 m. Orientations follow the
+//! `pose` convention (bone ending at the joint, +Y along it): `G(parent) · B` with G the BVH
+//! joint's world rotation relative to its rest pose and B the bind frame of the rest bone.
+
+use super::{parse_f32, read_text, Error, Imported, Result};
+use crate::pose::{JointSample, PoseFrame, TrackingState};
+use crate::skeleton::{Joint, JOINT_COUNT};
+use glam::{Quat, Vec3};
+use std::path::Path;
+
+/// Candidate BVH joint names per Kinect joint (CMU/cgspeed, Mixamo-style, MakeHuman).
+/// `true` = take the joint's end site (or the end of its first child chain) if it has one.
+pub const JOINT_MAP: [(Joint, &[&str], bool); JOINT_COUNT] = [
+    (
+        Joint::SpineBase,
+        &["Hips", "hips", "pelvis", "Pelvis", "root"],
+        false,
+    ),
+    (
+        Joint::SpineMid,
+        &["Chest", "Spine1", "spine03", "Spine", "spine"],
+        false,
+    ),
+    (Joint::Neck, &["Neck", "neck01", "neck"], false),
+    (Joint::Head, &["Head", "head"], true),
+    (
+        Joint::ShoulderLeft,
+        &["LeftShoulder", "LeftArm", "upperarm01.L"],
+        false,
+    ),
+    (
+        Joint::ElbowLeft,
+        &["LeftElbow", "LeftForeArm", "lowerarm01.L"],
+        false,
+    ),
+    (
+        Joint::WristLeft,
+        &["LeftWrist", "LeftHand", "wrist.L"],
+        false,
+    ),
+    (
+        Joint::HandLeft,
+        &["lhand", "LeftHandMiddle1", "finger3-1.L"],
+        false,
+    ),
+    (
+        Joint::ShoulderRight,
+        &["RightShoulder", "RightArm", "upperarm01.R"],
+        false,
+    ),
+    (
+        Joint::ElbowRight,
+        &["RightElbow", "RightForeArm", "lowerarm01.R"],
+        false,
+    ),
+    (
+        Joint::WristRight,
+        &["RightWrist", "RightHand", "wrist.R"],
+        false,
+    ),
+    (
+        Joint::HandRight,
+        &["rhand", "RightHandMiddle1", "finger3-1.R"],
+        false,
+    ),
+    (
+        Joint::HipLeft,
+        &["LeftHip", "LeftUpLeg", "upperleg01.L"],
+        false,
+    ),
+    (
+        Joint::KneeLeft,
+        &["LeftKnee", "LeftLeg", "lowerleg01.L"],
+        false,
+    ),
+    (
+        Joint::AnkleLeft,
+        &["LeftAnkle", "LeftFoot", "foot.L"],
+        false,
+    ),
+    (
+        Joint::FootLeft,
+        &["LeftToe", "LeftToeBase", "toe3-1.L"],
+        false,
+    ),
+    (
+        Joint::HipRight,
+        &["RightHip", "RightUpLeg", "upperleg01.R"],
+        false,
+    ),
+    (
+        Joint::KneeRight,
+        &["RightKnee", "RightLeg", "lowerleg01.R"],
+        false,
+    ),
+    (
+        Joint::AnkleRight,
+        &["RightAnkle", "RightFoot", "foot.R"],
+        false,
+    ),
+    (
+        Joint::FootRight,
+        &["RightToe", "RightToeBase", "toe3-1.R"],
+        false,
+    ),
+    (
+        Joint::SpineShoulder,
+        &["lowerneck", "Spine2", "spine01", "Chest2"],
+        false,
+    ),
+    (
+        Joint::HandTipLeft,
+        &["LFingers", "LeftHandMiddle3", "finger3-3.L"],
+        true,
+    ),
+    (
+        Joint::ThumbLeft,
+        &["LThumb", "LeftHandThumb2", "finger1-3.L"],
+        true,
+    ),
+    (
+        Joint::HandTipRight,
+        &["RFingers", "RightHandMiddle3", "finger3-3.R"],
+        true,
+    ),
+    (
+        Joint::ThumbRight,
+        &["RThumb", "RightHandThumb2", "finger1-3.R"],
+        true,
+    ),
+];
+
+#[derive(Clone, Copy, Debug)]
+enum Channel {
+    Pos(usize),
+    Rot(Vec3),
+}
+
+#[derive(Clone, Debug)]
+struct BvhJoint {
+    name: String,
+    parent: Option<usize>,
+    offset: Vec3,
+    channels: Vec<Channel>,
+    /// Offset of the end site, if the joint has one.
+    end: Option<Vec3>,
+}
+
+/// Parsed BVH file.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    joints: Vec<BvhJoint>,
+    frame_time: f32,
+    /// Per frame, all channel values in file order.
+    motion: Vec<Vec<f32>>,
+}
+
+/// Metres per file unit from the rest skeleton's height `h` (file units):
+/// h < 3 → metres; 10..24 → decimetres (MakeHuman); 24..45 → CMU units (1/0.45 inch,
+/// 0.05644 m); 45..300 → centimetres; otherwise millimetres.
+pub fn guess_unit(h: f32) -> f32 {
+    match h {
+        h if h < 3.0 => 1.0,
+        h if h < 24.0 => 0.1,
+        h if h < 45.0 => 0.0254 / 0.45,
+        h if h < 300.0 => 0.01,
+        _ => 0.001,
+    }
+}
+
+fn parse(path: &Path, text: &str) -> Result<Bvh> {
+    let err = |line: usize, what: String| Error::Parse {
+        path: path.to_owned(),
+        line,
+        what,
+    };
+    let mut joints: Vec<BvhJoint> = Vec::new();
+    let mut stack: Vec<Option<usize>> = Vec::new(); // None = end site block
+    let mut pending_end = false;
+    let mut lines = text.lines().enumerate();
+    let mut n_channels = 0usize;
+    for (ln, raw) in lines.by_ref() {
+        let l = ln + 1;
+        let toks: Vec<&str> = raw.split_whitespace().collect();
+        let Some(&head) = toks.first() else { continue };
+        match head {
+            "HIERARCHY" => {}
+            "ROOT" | "JOINT" => {
+                let name = toks
+                    .get(1)
+                    .ok_or_else(|| err(l, "joint without a name".into()))?;
+                let parent = stack.last().copied().flatten();
+                if head == "JOINT" && parent.is_none() {
+                    return Err(err(l, format!("JOINT {name} outside a ROOT")));
+                }
+                joints.push(BvhJoint {
+                    name: name.to_string(),
+                    parent,
+                    offset: Vec3::ZERO,
+                    channels: Vec::new(),
+                    end: None,
+                });
+            }
+            "End" => pending_end = true,
+            "{" => {
+                if pending_end {
+                    stack.push(None);
+                    pending_end = false;
+                } else {
+                    stack.push(Some(
+                        joints
+                            .len()
+                            .checked_sub(1)
+                            .ok_or_else(|| err(l, "`{` before any joint".into()))?,
+                    ));
+                }
+            }
+            "}" => {
+                stack.pop().ok_or_else(|| err(l, "unbalanced `}`".into()))?;
+            }
+            "OFFSET" => {
+                if toks.len() != 4 {
+                    return Err(err(l, "OFFSET needs 3 numbers".into()));
+                }
+                let v = Vec3::new(
+                    parse_f32(path, l, "OFFSET x", toks[1])?,
+                    parse_f32(path, l, "OFFSET y", toks[2])?,
+                    parse_f32(path, l, "OFFSET z", toks[3])?,
+                );
+                match stack.last() {
+                    Some(Some(i)) => joints[*i].offset = v,
+                    Some(None) => {
+                        // End site of the joint owning the enclosing block.
+                        let owner = stack.iter().rev().find_map(|s| *s);
+                        if let Some(i) = owner {
+                            joints[i].end = Some(v);
+                        }
+                    }
+                    None => return Err(err(l, "OFFSET outside a joint".into())),
+                }
+            }
+            "CHANNELS" => {
+                let Some(Some(i)) = stack.last().copied() else {
+                    return Err(err(l, "CHANNELS outside a joint".into()));
+                };
+                let n: usize = toks
+                    .get(1)
+                    .and_then(|t| t.parse().ok())
+                    .ok_or_else(|| err(l, "CHANNELS needs a count".into()))?;
+                if toks.len() != n + 2 {
+                    return Err(err(
+                        l,
+                        format!("CHANNELS {n} lists {} names", toks.len() - 2),
+                    ));
+                }
+                for t in &toks[2..] {
+                    let c = match *t {
+                        "Xposition" => Channel::Pos(0),
+                        "Yposition" => Channel::Pos(1),
+                        "Zposition" => Channel::Pos(2),
+                        "Xrotation" => Channel::Rot(Vec3::X),
+                        "Yrotation" => Channel::Rot(Vec3::Y),
+                        "Zrotation" => Channel::Rot(Vec3::Z),
+                        other => return Err(err(l, format!("unknown channel `{other}`"))),
+                    };
+                    joints[i].channels.push(c);
+                }
+                n_channels += n;
+            }
+            "MOTION" => break,
+            other => return Err(err(l, format!("unexpected `{other}` in HIERARCHY"))),
+        }
+    }
+    if joints.is_empty() {
+        return Err(err(1, "no HIERARCHY joints".into()));
+    }
+    let mut frames_decl = None;
+    let mut frame_time = None;
+    let mut motion = Vec::new();
+    for (ln, raw) in lines {
+        let l = ln + 1;
+        let s = raw.trim();
+        if s.is_empty() {
+            continue;
+        }
+        if let Some(v) = s.strip_prefix("Frames:") {
+            frames_decl = v.trim().parse::<usize>().ok();
+            continue;
+        }
+        if let Some(v) = s.strip_prefix("Frame Time:") {
+            frame_time = Some(parse_f32(path, l, "Frame Time", v)?);
+            continue;
+        }
+        let vals: Vec<f32> = s
+            .split_whitespace()
+            .enumerate()
+            .map(|(k, t)| parse_f32(path, l, &format!("channel {k}"), t))
+            .collect::<Result<_>>()?;
+        if vals.len() != n_channels {
+            return Err(err(
+                l,
+                format!(
+                    "{} channel values, the hierarchy declares {n_channels}",
+                    vals.len()
+                ),
+            ));
+        }
+        motion.push(vals);
+    }
+    let frame_time = frame_time
+        .filter(|t| t.is_finite() && *t > 0.0)
+        .ok_or_else(|| err(0, "missing or non-positive `Frame Time:`".into()))?;
+    if motion.is_empty() {
+        return Err(Error::Empty {
+            path: path.to_owned(),
+        });
+    }
+    if let Some(n) = frames_decl {
+        if n != motion.len() {
+            eprintln!(
+                "warning: {}: header says {n} frames, found {}",
+                path.display(),
+                motion.len()
+            );
+        }
+    }
+    Ok(Bvh {
+        joints,
+        frame_time,
+        motion,
+    })
+}
+
+impl Bvh {
+    /// World positions and rotations of every joint (and end sites), file units.
+    fn fk(&self, values: Option<&[f32]>) -> (Vec<Vec3>, Vec<Quat>, Vec<Option<Vec3>>) {
+        let n = self.joints.len();
+        let mut pos = vec![Vec3::ZERO; n];
+        let mut rot = vec![Quat::IDENTITY; n];
+        let mut ends = vec![None; n];
+        let mut k = 0;
+        for (i, j) in self.joints.iter().enumerate() {
+            let mut t = j.offset;
+            let mut r = Quat::IDENTITY;
+            for c in &j.channels {
+                let v = values.map(|v| v[k]).unwrap_or(0.0);
+                k += 1;
+                match c {
+                    Channel::Pos(a) => {
+                        if values.is_some() {
+                            t[*a] = v;
+                            if j.parent.is_some() {
+                                // Joints with position channels: offset + channel (MakeHuman).
+                                t[*a] += j.offset[*a];
+                            }
+                        }
+                    }
+                    Channel::Rot(axis) => r *= Quat::from_axis_angle(*axis, v.to_radians()),
+                }
+            }
+            let (pp, pr) = match j.parent {
+                Some(p) => (pos[p], rot[p]),
+                None => (Vec3::ZERO, Quat::IDENTITY),
+            };
+            pos[i] = pp + pr * t;
+            rot[i] = (pr * r).normalize();
+            ends[i] = j.end.map(|e| pos[i] + rot[i] * e);
+        }
+        (pos, rot, ends)
+    }
+}
+
+/// Imports a BVH file, resampled to `rate_hz`; `unit` = metres per file unit (None: guess).
+pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 1000.0) {
+        return Err(Error::Invalid {
+            path: path.to_owned(),
+            what: format!("rate {rate_hz} Hz is outside 0..1000"),
+        });
+    }
+    let text = read_text(path)?;
+    let bvh = parse(path, &text)?;
+    // Resolve the mapping.
+    let mut map = [(0usize, false); JOINT_COUNT];
+    let mut missing = Vec::new();
+    for (kj, names, use_end) in JOINT_MAP {
+        match names
+            .iter()
+            .find_map(|n| bvh.joints.iter().position(|j| j.name == *n))
+        {
+            Some(i) => map[kj.index()] = (i, use_end),
+            None => missing.push(kj.name()),
+        }
+    }
+    if !missing.is_empty() {
+        let found: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
+        return Err(Error::MissingJoints {
+            path: path.to_owned(),
+            missing: missing.join(", "),
+            found: found.join(", "),
+        });
+    }
+    let pick = |pos: &[Vec3], ends: &[Option<Vec3>], kj: usize| {
+        let (i, use_end) = map[kj];
+        match (use_end, ends[i]) {
+            (true, Some(e)) if kj == Joint::Head.index() => (pos[i] + e) * 0.5,
+            (true, Some(e)) => e,
+            _ => pos[i],
+        }
+    };
+    // Rest pose (offsets only): unit guess and bind frames.
+    let (rp, rr, re) = bvh.fk(None);
+    let rest: Vec<Vec3> = (0..JOINT_COUNT).map(|k| pick(&rp, &re, k)).collect();
+    let height = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max)
+        - rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+    let unit = unit.unwrap_or_else(|| guess_unit(height));
+    if !(unit.is_finite() && unit > 0.0) {
+        return Err(Error::Invalid {
+            path: path.to_owned(),
+            what: format!("unit {unit} m is not a positive number"),
+        });
+    }
+    let binds: Vec<Quat> = Joint::ALL
+        .iter()
+        .map(|j| match j.parent() {
+            Some(p) => {
+                let d = (rest[j.index()] - rest[p.index()]).normalize_or_zero();
+                if d == Vec3::ZERO {
+                    Quat::IDENTITY
+                } else {
+                    Quat::from_rotation_arc(Vec3::Y, d)
+                }
+            }
+            None => Quat::IDENTITY,
+        })
+        .collect();
+    // Source frames mapped to Kinect joints (BVH space, file units).
+    let src: Vec<([Vec3; JOINT_COUNT], [Quat; JOINT_COUNT])> = bvh
+        .motion
+        .iter()
+        .map(|v| {
+            let (p, r, e) = bvh.fk(Some(v));
+            let pos: [Vec3; JOINT_COUNT] = std::array::from_fn(|k| pick(&p, &e, k));
+            let ori: [Quat; JOINT_COUNT] = std::array::from_fn(|k| {
+                let j = Joint::ALL[k];
+                let owner = j.parent().map(|pj| map[pj.index()].0).unwrap_or(map[k].0);
+                // World rotation relative to the rest pose, times the bind frame.
+                (r[owner] * rr[owner].conjugate() * binds[k]).normalize()
+            });
+            (pos, ori)
+        })
+        .collect();
+    // Placement in camera space from the first frame.
+    let turn = Quat::from_rotation_y(std::f32::consts::PI);
+    let first = &src[0].0;
+    let floor = [
+        Joint::FootLeft,
+        Joint::FootRight,
+        Joint::AnkleLeft,
+        Joint::AnkleRight,
+    ]
+    .iter()
+    .map(|j| first[j.index()].y)
+    .fold(f32::MAX, f32::min);
+    let root0 = first[0];
+    let place = |p: Vec3| {
+        let q = (p - Vec3::new(root0.x, floor, root0.z)) * unit;
+        turn * q + crate::synth::CAMERA_OFFSET
+    };
+    let duration = (src.len() - 1) as f32 * bvh.frame_time;
+    let n_out = (duration * rate_hz).floor() as usize + 1;
+    let frames = (0..n_out)
+        .map(|i| {
+            let t = i as f32 / rate_hz;
+            let x = (t / bvh.frame_time).min((src.len() - 1) as f32);
+            let a = x.floor() as usize;
+            let b = (a + 1).min(src.len() - 1);
+            let w = x - a as f32;
+            let mut f = PoseFrame {
+                seq: i as u64,
+                timestamp_ns: (i as f64 * 1e9 / rate_hz as f64).round() as u64,
+                body_id: 0,
+                ..PoseFrame::default()
+            };
+            for (k, j) in Joint::ALL.iter().enumerate() {
+                let p = src[a].0[k].lerp(src[b].0[k], w);
+                let q = src[a].1[k].slerp(src[b].1[k], w);
+                f.joints[k] = JointSample {
+                    position: place(p),
+                    orientation: (!j.is_leaf()).then(|| (turn * q).normalize()),
+                    state: TrackingState::Tracked,
+                };
+            }
+            f
+        })
+        .collect();
+    Ok(Imported { frames, rate_hz })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bvh_with_unbalanced_braces_or_short_motion_lines_is_rejected_with_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.bvh");
+        std::fs::write(
+            &p,
+            "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2\n",
+        )
+        .unwrap();
+        let e = import(&p, 30.0, None).unwrap_err().to_string();
+        assert!(e.contains("bad.bvh:10"), "{e}");
+    }
+}

@@ -1,0 +1,74 @@
+//! Kinect v2 CSV (LabanotationSuite's KinectReader): per line `ticks, 25 × (x, y, z, state),`
+//! (ticks of 100 ns; camera space, metres; state 0 not tracked, 1 inferred, 2 tracked).
+//! Timestamps are made relative to the first line; no orientations.
+
+use super::{parse_f32, read_text, Error, Imported, Result};
+use crate::pose::{PoseFrame, TrackingState};
+use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
+use glam::Vec3;
+use std::path::Path;
+
+pub fn import(path: &Path) -> Result<Imported> {
+    let text = read_text(path)?;
+    let mut frames = Vec::new();
+    let mut t0: Option<u64> = None;
+    for (ln, line) in text.lines().enumerate() {
+        let line_no = ln + 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let toks: Vec<&str> = line.trim_end_matches(',').split(',').collect();
+        if toks.len() != 1 + 4 * JOINT_COUNT {
+            return Err(Error::Parse {
+                path: path.to_owned(),
+                line: line_no,
+                what: format!(
+                    "{} fields, expected 1 + 25 × 4 = 101 (timestamp, x, y, z, state per joint)",
+                    toks.len()
+                ),
+            });
+        }
+        let ticks: u64 = toks[0].trim().parse().map_err(|_| Error::Parse {
+            path: path.to_owned(),
+            line: line_no,
+            what: format!("timestamp `{}` is not a tick count", toks[0]),
+        })?;
+        let base = *t0.get_or_insert(ticks);
+        let Some(rel) = ticks.checked_sub(base) else {
+            return Err(Error::Parse {
+                path: path.to_owned(),
+                line: line_no,
+                what: format!("timestamp {ticks} is before the first line's {base}"),
+            });
+        };
+        let mut f = PoseFrame {
+            seq: frames.len() as u64,
+            timestamp_ns: rel * 100,
+            body_id: 0,
+            ..PoseFrame::default()
+        };
+        for (j, s) in f.joints.iter_mut().enumerate() {
+            let k = 1 + 4 * j;
+            let name = JOINT_NAMES[j];
+            let c = |i: usize, axis: &str| {
+                parse_f32(path, line_no, &format!("{name}.{axis}"), toks[k + i])
+            };
+            s.position = Vec3::new(c(0, "x")?, c(1, "y")?, c(2, "z")?);
+            let st: i64 = toks[k + 3].trim().parse().unwrap_or(-1);
+            s.state = TrackingState::from_kinect(st).ok_or_else(|| Error::Parse {
+                path: path.to_owned(),
+                line: line_no,
+                what: format!("{name}.state `{}` is not 0, 1 or 2", toks[k + 3]),
+            })?;
+        }
+        frames.push(f);
+    }
+    if frames.is_empty() {
+        return Err(Error::Empty {
+            path: path.to_owned(),
+        });
+    }
+    let rate_hz = super::estimate_rate(&frames);
+    Ok(Imported { frames, rate_hz })
+}

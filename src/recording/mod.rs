@@ -1,0 +1,508 @@
+//! Pose recordings as MCAP files (crate `mcap`), chunked and zstd-compressed.
+//!
+//! Topics (both `json` message encoding with `jsonschema` schemas, so Foxglove opens them):
+//! - [`POSE_TOPIC`] `/pose`, schema [`POSE_SCHEMA_NAME`] `tryon.PoseFrame`: one message per
+//!   frame, `{"seq", "timestamp_ns", "body_id", "joints": [25 × {"name", "position": [x,y,z],
+//!   "orientation": [x,y,z,w] | null, "state": "tracked"|"inferred"|"not_tracked"}]}`,
+//!   Kinect v2 camera space, metres, quaternion order **x y z w**. A non-finite coordinate
+//!   is written as `null` and read back as NaN (the cleaner deals with it).
+//! - [`TRANSFORMS_TOPIC`] `/tf`, schema `foxglove.FrameTransforms`: per joint a transform
+//!   from the parent joint's frame (root: `kinect_camera`) to the joint's frame; a joint's
+//!   frame is at its position, rotated by its orientation (identity when it has none).
+//!
+//! Message log/publish time = the frame's `timestamp_ns`. The reader accepts only the pose
+//! schema it knows and reports truncated files and corrupt chunks as [`Error`]s that name
+//! the file; it never panics.
+
+use crate::pose::{JointSample, PoseFrame, TrackingState};
+use crate::skeleton::{Joint, JOINT_COUNT, JOINT_NAMES};
+use glam::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+pub const POSE_TOPIC: &str = "/pose";
+pub const POSE_SCHEMA_NAME: &str = "tryon.PoseFrame";
+pub const TRANSFORMS_TOPIC: &str = "/tf";
+pub const TRANSFORMS_SCHEMA_NAME: &str = "foxglove.FrameTransforms";
+/// Frame id of the camera (parent of the root joint's frame).
+pub const CAMERA_FRAME: &str = "kinect_camera";
+
+/// What went wrong reading or writing a recording. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{path}: cannot {op}: {source}")]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        source: std::io::Error,
+    },
+    #[error("{path}: not an MCAP file (bad magic bytes)")]
+    NotMcap { path: PathBuf },
+    #[error("{path}: truncated MCAP file ({what})")]
+    Truncated { path: PathBuf, what: String },
+    #[error("{path}: corrupt chunk: {what}")]
+    CorruptChunk { path: PathBuf, what: String },
+    #[error("{path}: corrupt MCAP record: {what}")]
+    Corrupt { path: PathBuf, what: String },
+    #[error("{path}: no `{POSE_TOPIC}` channel with schema `{POSE_SCHEMA_NAME}` (found: {found})")]
+    UnknownSchema { path: PathBuf, found: String },
+    #[error("{path}: pose message {index} (seq {seq:?}): {what}")]
+    BadFrame {
+        path: PathBuf,
+        index: usize,
+        seq: Option<u64>,
+        what: String,
+    },
+    #[error("{path}: cannot write MCAP: {source}")]
+    Write {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Free-form facts about a recording, stored as MCAP metadata record `tryon`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordingMeta {
+    /// Where the frames came from (e.g. `synth walk seed 1`, `kinect-csv Ges01.csv`).
+    pub source: String,
+    /// Nominal frame rate, Hz (0 = unknown).
+    pub rate_hz: f32,
+}
+
+#[derive(Serialize, Deserialize)]
+struct WireJoint<'a> {
+    #[serde(borrow)]
+    name: std::borrow::Cow<'a, str>,
+    position: [Option<f32>; 3],
+    orientation: Option<[f32; 4]>,
+    state: TrackingState,
+}
+
+#[derive(Serialize, Deserialize)]
+struct WireFrame<'a> {
+    seq: u64,
+    timestamp_ns: u64,
+    body_id: u64,
+    #[serde(borrow)]
+    joints: Vec<WireJoint<'a>>,
+}
+
+fn finite(v: f32) -> Option<f32> {
+    v.is_finite().then_some(v)
+}
+
+/// The JSON encoding of a frame on [`POSE_TOPIC`] (also the UDP datagram format).
+pub fn frame_to_json(f: &PoseFrame) -> Vec<u8> {
+    let w = WireFrame {
+        seq: f.seq,
+        timestamp_ns: f.timestamp_ns,
+        body_id: f.body_id,
+        joints: f
+            .joints
+            .iter()
+            .zip(JOINT_NAMES)
+            .map(|(s, n)| WireJoint {
+                name: n.into(),
+                position: [
+                    finite(s.position.x),
+                    finite(s.position.y),
+                    finite(s.position.z),
+                ],
+                orientation: s.orientation.map(|q| q.to_array()),
+                state: s.state,
+            })
+            .collect(),
+    };
+    serde_json::to_vec(&w).expect("serialising plain numbers cannot fail")
+}
+
+/// Parses one JSON frame (see module docs); the error says which field is wrong.
+pub fn frame_from_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
+    let w: WireFrame = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+    if w.joints.len() != JOINT_COUNT {
+        return Err(format!("{} joints, expected {JOINT_COUNT}", w.joints.len()));
+    }
+    let mut f = PoseFrame {
+        seq: w.seq,
+        timestamp_ns: w.timestamp_ns,
+        body_id: w.body_id,
+        ..PoseFrame::default()
+    };
+    for (i, (j, s)) in w.joints.iter().zip(f.joints.iter_mut()).enumerate() {
+        if j.name != JOINT_NAMES[i] {
+            return Err(format!(
+                "joint {i} is `{}`, expected `{}`",
+                j.name, JOINT_NAMES[i]
+            ));
+        }
+        let c = |v: Option<f32>| v.unwrap_or(f32::NAN);
+        *s = JointSample {
+            position: Vec3::new(c(j.position[0]), c(j.position[1]), c(j.position[2])),
+            orientation: j.orientation.map(Quat::from_array),
+            state: j.state,
+        };
+    }
+    Ok(f)
+}
+
+fn pose_schema() -> String {
+    serde_json::json!({
+        "title": POSE_SCHEMA_NAME,
+        "description": "Kinect v2 skeleton frame: 25 joints in SDK order, camera space (metres, Y up, Z away from the sensor), orientation quaternion x y z w of the bone ending at the joint",
+        "type": "object",
+        "properties": {
+            "seq": {"type": "integer", "minimum": 0},
+            "timestamp_ns": {"type": "integer", "minimum": 0},
+            "body_id": {"type": "integer", "minimum": 0},
+            "joints": {
+                "type": "array", "minItems": 25, "maxItems": 25,
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "name": {"type": "string", "enum": JOINT_NAMES},
+                        "position": {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3},
+                        "orientation": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+                        "state": {"type": "string", "enum": ["not_tracked", "inferred", "tracked"]}
+                    },
+                    "required": ["name", "position", "orientation", "state"]
+                }
+            }
+        },
+        "required": ["seq", "timestamp_ns", "body_id", "joints"]
+    })
+    .to_string()
+}
+
+fn transforms_schema() -> String {
+    let vec3 = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}});
+    let quat = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}});
+    let time = serde_json::json!({"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}});
+    serde_json::json!({
+        "title": TRANSFORMS_SCHEMA_NAME,
+        "description": "An array of FrameTransform messages",
+        "type": "object",
+        "properties": {
+            "transforms": {"type": "array", "items": {
+                "title": "foxglove.FrameTransform",
+                "type": "object",
+                "properties": {
+                    "timestamp": time,
+                    "parent_frame_id": {"type": "string"},
+                    "child_frame_id": {"type": "string"},
+                    "translation": vec3,
+                    "rotation": quat
+                }
+            }}
+        }
+    })
+    .to_string()
+}
+
+/// The `foxglove.FrameTransforms` message of a frame (module docs).
+pub fn frame_transforms_json(f: &PoseFrame) -> Vec<u8> {
+    let sane = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };
+    let rot = |j: Joint| {
+        f.joint(j)
+            .orientation
+            .filter(|q| q.is_finite() && q.length_squared() > 1e-6)
+            .map(|q| q.normalize())
+            .unwrap_or(Quat::IDENTITY)
+    };
+    let sec = f.timestamp_ns / 1_000_000_000;
+    let nsec = f.timestamp_ns % 1_000_000_000;
+    let transforms: Vec<serde_json::Value> = Joint::ALL
+        .iter()
+        .map(|&j| {
+            let p = sane(f.joint(j).position);
+            let (parent, pp, pq) = match j.parent() {
+                Some(pj) => (pj.name(), sane(f.joint(pj).position), rot(pj)),
+                None => (CAMERA_FRAME, Vec3::ZERO, Quat::IDENTITY),
+            };
+            let t = pq.inverse() * (p - pp);
+            let r = pq.inverse() * rot(j);
+            serde_json::json!({
+                "timestamp": {"sec": sec, "nsec": nsec},
+                "parent_frame_id": parent,
+                "child_frame_id": j.name(),
+                "translation": {"x": t.x, "y": t.y, "z": t.z},
+                "rotation": {"x": r.x, "y": r.y, "z": r.z, "w": r.w},
+            })
+        })
+        .collect();
+    serde_json::to_vec(&serde_json::json!({ "transforms": transforms }))
+        .expect("serialising plain numbers cannot fail")
+}
+
+/// Writes `frames` to `path` (both topics, zstd chunks, metadata `tryon`).
+pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) -> Result<()> {
+    let io = |op, source| Error::Io {
+        path: path.to_owned(),
+        op,
+        source,
+    };
+    let we = |source| Error::Write {
+        path: path.to_owned(),
+        source,
+    };
+    let file = std::fs::File::create(path).map_err(|e| io("create", e))?;
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("")
+        .create(std::io::BufWriter::new(file))
+        .map_err(we)?;
+    let pose_schema = w
+        .add_schema(POSE_SCHEMA_NAME, "jsonschema", pose_schema().as_bytes())
+        .map_err(we)?;
+    let tf_schema = w
+        .add_schema(
+            TRANSFORMS_SCHEMA_NAME,
+            "jsonschema",
+            transforms_schema().as_bytes(),
+        )
+        .map_err(we)?;
+    let none = BTreeMap::new();
+    let pose_ch = w
+        .add_channel(pose_schema, POSE_TOPIC, "json", &none)
+        .map_err(we)?;
+    let tf_ch = w
+        .add_channel(tf_schema, TRANSFORMS_TOPIC, "json", &none)
+        .map_err(we)?;
+    for (i, f) in frames.iter().enumerate() {
+        for (ch, data) in [
+            (pose_ch, frame_to_json(f)),
+            (tf_ch, frame_transforms_json(f)),
+        ] {
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: i as u32,
+                log_time: f.timestamp_ns,
+                publish_time: f.timestamp_ns,
+            };
+            w.write_to_known_channel(&header, &data).map_err(we)?;
+        }
+    }
+    let mut md = BTreeMap::new();
+    md.insert("source".to_string(), meta.source.clone());
+    md.insert("rate_hz".to_string(), meta.rate_hz.to_string());
+    w.write_metadata(&mcap::records::Metadata {
+        name: "tryon".into(),
+        metadata: md,
+    })
+    .map_err(we)?;
+    w.finish().map_err(we)?;
+    let inner = w.into_inner();
+    inner
+        .into_inner()
+        .map_err(|e| io("flush", e.into_error()))?
+        .sync_all()
+        .map_err(|e| io("sync", e))?;
+    Ok(())
+}
+
+/// An opened, validated pose recording (the whole file in memory).
+pub struct PoseReader {
+    path: PathBuf,
+    bytes: Vec<u8>,
+    meta: RecordingMeta,
+    pose_channel: u16,
+    /// Number of pose messages the summary announces (None without statistics).
+    pub announced_frames: Option<u64>,
+}
+
+impl PoseReader {
+    /// Opens `path`, checks that it is a complete MCAP with the pose schema.
+    pub fn open(path: impl AsRef<Path>) -> Result<PoseReader> {
+        let path = path.as_ref().to_owned();
+        let bytes = std::fs::read(&path).map_err(|source| Error::Io {
+            path: path.clone(),
+            op: "read",
+            source,
+        })?;
+        Self::from_bytes(path, bytes)
+    }
+
+    /// As [`open`](Self::open) on bytes already in memory; `path` names them in errors.
+    pub fn from_bytes(path: PathBuf, bytes: Vec<u8>) -> Result<PoseReader> {
+        if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
+            return Err(Error::NotMcap { path });
+        }
+        if !bytes.ends_with(mcap::MAGIC) {
+            return Err(Error::Truncated {
+                path,
+                what: format!(
+                    "{} bytes, no end magic: the file was cut short",
+                    bytes.len()
+                ),
+            });
+        }
+        let summary = mcap::Summary::read(&bytes)
+            .map_err(|e| classify(&path, e))?
+            .ok_or_else(|| Error::Truncated {
+                path: path.clone(),
+                what: "no summary section".into(),
+            })?;
+        let found: Vec<String> = summary
+            .channels
+            .values()
+            .map(|c| {
+                format!(
+                    "{} ({})",
+                    c.topic,
+                    c.schema
+                        .as_ref()
+                        .map(|s| s.name.as_str())
+                        .unwrap_or("no schema")
+                )
+            })
+            .collect();
+        let pose = summary.channels.values().find(|c| {
+            c.topic == POSE_TOPIC
+                && c.message_encoding == "json"
+                && c.schema
+                    .as_ref()
+                    .is_some_and(|s| s.name == POSE_SCHEMA_NAME && s.encoding == "jsonschema")
+        });
+        let Some(pose) = pose else {
+            return Err(Error::UnknownSchema {
+                path,
+                found: if found.is_empty() {
+                    "no channels".into()
+                } else {
+                    found.join(", ")
+                },
+            });
+        };
+        let pose_channel = pose.id;
+        let announced_frames = summary
+            .stats
+            .as_ref()
+            .and_then(|s| s.channel_message_counts.get(&pose_channel).copied());
+        let mut meta = RecordingMeta::default();
+        for idx in &summary.metadata_indexes {
+            if idx.name == "tryon" {
+                if let Ok(md) = mcap::read::metadata(&bytes, idx) {
+                    meta.source = md.metadata.get("source").cloned().unwrap_or_default();
+                    meta.rate_hz = md
+                        .metadata
+                        .get("rate_hz")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(0.0);
+                }
+            }
+        }
+        Ok(PoseReader {
+            path,
+            bytes,
+            meta,
+            pose_channel,
+            announced_frames,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn meta(&self) -> &RecordingMeta {
+        &self.meta
+    }
+
+    /// Pose frames in file order; an error ends the useful part of the iteration.
+    pub fn frames(&self) -> impl Iterator<Item = Result<PoseFrame>> + '_ {
+        let stream = mcap::MessageStream::new_with_options(
+            &self.bytes,
+            mcap::read::Options::ValidateChunkCrcs.into(),
+        );
+        let mut index = 0usize;
+        let mut failed = false;
+        let (stream, first_err) = match stream {
+            Ok(s) => (Some(s), None),
+            Err(e) => (None, Some(classify(&self.path, e))),
+        };
+        first_err
+            .map(Err)
+            .into_iter()
+            .chain(stream.into_iter().flatten().filter_map(move |m| {
+                if failed {
+                    return None;
+                }
+                match m {
+                    Err(e) => {
+                        failed = true;
+                        Some(Err(classify(&self.path, e)))
+                    }
+                    Ok(m) if m.channel.id != self.pose_channel => None,
+                    Ok(m) => {
+                        let i = index;
+                        index += 1;
+                        Some(frame_from_json(&m.data).map_err(|what| {
+                            failed = true;
+                            Error::BadFrame {
+                                path: self.path.clone(),
+                                index: i,
+                                seq: Some(m.sequence as u64),
+                                what,
+                            }
+                        }))
+                    }
+                }
+            }))
+    }
+
+    /// All frames, or the first error.
+    pub fn read_all(&self) -> Result<Vec<PoseFrame>> {
+        self.frames().collect()
+    }
+}
+
+/// Reads a whole recording.
+pub fn read_recording(path: impl AsRef<Path>) -> Result<(Vec<PoseFrame>, RecordingMeta)> {
+    let r = PoseReader::open(path)?;
+    let frames = r.read_all()?;
+    Ok((frames, r.meta.clone()))
+}
+
+fn classify(path: &Path, e: mcap::McapError) -> Error {
+    use mcap::McapError as M;
+    let path = path.to_owned();
+    let what = e.to_string();
+    match e {
+        M::UnexpectedEof | M::BadFooter => Error::Truncated { path, what },
+        M::BadMagic => Error::NotMcap { path },
+        M::BadChunkCrc { .. }
+        | M::DecompressionError(_)
+        | M::UnexpectedEoc
+        | M::BadChunkLength { .. }
+        | M::ChunkTooLarge(_)
+        | M::UnsupportedCompression(_) => Error::CorruptChunk { path, what },
+        M::Io(io) => Error::CorruptChunk {
+            path,
+            what: format!("decompression failed: {io}"),
+        },
+        _ => Error::Corrupt { path, what },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_with_nan_survives_json_as_nan_and_names_are_checked() {
+        let mut f = PoseFrame::default();
+        f.joints[3].position = Vec3::new(f32::NAN, 1.0, 2.0);
+        f.joints[4].orientation = Some(Quat::from_xyzw(0.0, 0.0, 0.0, 1.0));
+        let back = frame_from_json(&frame_to_json(&f)).unwrap();
+        assert!(back.joints[3].position.x.is_nan());
+        assert_eq!(back.joints[3].position.y, 1.0);
+        assert_eq!(back.joints[4].orientation, Some(Quat::IDENTITY));
+        let bad = String::from_utf8(frame_to_json(&f))
+            .unwrap()
+            .replace("\"Neck\"", "\"Nose\"");
+        let e = frame_from_json(bad.as_bytes()).unwrap_err();
+        assert!(e.contains("Nose"), "{e}");
+    }
+}
