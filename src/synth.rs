@@ -261,7 +261,7 @@ pub fn bind_frame(rest: &[Vec3; JOINT_COUNT], j: Joint) -> Quat {
         Some(p) => rest[j.index()] - rest[p.index()],
         None => rest[Joint::SpineMid.index()] - rest[j.index()],
     };
-    Quat::from_rotation_arc(Vec3::Y, d.normalize())
+    crate::skeleton::retarget::arc(Vec3::Y, d.normalize())
 }
 
 /// Synthesises `seconds · rate_hz` frames (rounded) of `motion`.

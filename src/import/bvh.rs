@@ -163,17 +163,33 @@ pub struct Bvh {
     motion: Vec<Vec<f32>>,
 }
 
-/// Metres per file unit from the rest skeleton's height `h` (file units):
-/// h < 3 → metres; 10..24 → decimetres (MakeHuman); 24..45 → CMU units (1/0.45 inch,
-/// 0.05644 m); 45..300 → centimetres; otherwise millimetres.
-pub fn guess_unit(h: f32) -> f32 {
-    match h {
-        h if h < 3.0 => 1.0,
-        h if h < 24.0 => 0.1,
-        h if h < 45.0 => 0.0254 / 0.45,
-        h if h < 300.0 => 0.01,
-        _ => 0.001,
+/// Metres per file unit, guessed from the rest leg length `leg` (hip → knee → ankle, file
+/// units): the candidate unit (m, dm, CMU's 1/0.45 inch, inch, cm, mm) that makes the leg
+/// closest to 0.8 m (on a log scale).
+pub fn guess_unit(leg: f32) -> f32 {
+    const UNITS: [f32; 6] = [1.0, 0.1, 0.0254 / 0.45, 0.0254, 0.01, 0.001];
+    UNITS
+        .into_iter()
+        .min_by(|a, b| {
+            let e = |u: f32| (leg * u / 0.8).ln().abs();
+            e(*a).total_cmp(&e(*b))
+        })
+        .unwrap_or(1.0)
+}
+
+/// Rotation taking the file's axes to the avatar convention (Y up, facing +Z, left at +X),
+/// from the rest skeleton: up = root → head, left = right hip → left hip.
+fn axis_fix(rest: &[Vec3]) -> Quat {
+    let up = (rest[Joint::Head.index()] - rest[Joint::SpineBase.index()]).normalize_or_zero();
+    let left0 = rest[Joint::HipLeft.index()] - rest[Joint::HipRight.index()];
+    let left = (left0 - up * left0.dot(up)).normalize_or_zero();
+    if up == Vec3::ZERO || left == Vec3::ZERO {
+        return Quat::IDENTITY;
     }
+    let fwd = left.cross(up);
+    // Columns: where the file's left/up/forward are; we want them at X/Y/Z.
+    let m = glam::Mat3::from_cols(left, up, fwd);
+    Quat::from_mat3(&m.transpose()).normalize()
 }
 
 fn parse(path: &Path, text: &str) -> Result<Bvh> {
@@ -419,9 +435,11 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     // Rest pose (offsets only): unit guess and bind frames.
     let (rp, rr, re) = bvh.fk(None);
     let rest: Vec<Vec3> = (0..JOINT_COUNT).map(|k| pick(&rp, &re, k)).collect();
-    let height = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max)
-        - rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);
-    let unit = unit.unwrap_or_else(|| guess_unit(height));
+    let leg = rest[Joint::HipLeft.index()].distance(rest[Joint::KneeLeft.index()])
+        + rest[Joint::KneeLeft.index()].distance(rest[Joint::AnkleLeft.index()]);
+    let unit = unit.unwrap_or_else(|| guess_unit(leg));
+    let fix = axis_fix(&rest);
+    let rest: Vec<Vec3> = rest.iter().map(|p| fix * *p).collect();
     if !(unit.is_finite() && unit > 0.0) {
         return Err(Error::Invalid {
             path: path.to_owned(),
@@ -436,7 +454,7 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
                 if d == Vec3::ZERO {
                     Quat::IDENTITY
                 } else {
-                    Quat::from_rotation_arc(Vec3::Y, d)
+                    crate::skeleton::retarget::arc(Vec3::Y, d)
                 }
             }
             None => Quat::IDENTITY,
@@ -448,12 +466,12 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
         .iter()
         .map(|v| {
             let (p, r, e) = bvh.fk(Some(v));
-            let pos: [Vec3; JOINT_COUNT] = std::array::from_fn(|k| pick(&p, &e, k));
+            let pos: [Vec3; JOINT_COUNT] = std::array::from_fn(|k| fix * pick(&p, &e, k));
             let ori: [Quat; JOINT_COUNT] = std::array::from_fn(|k| {
                 let j = Joint::ALL[k];
                 let owner = j.parent().map(|pj| map[pj.index()].0).unwrap_or(map[k].0);
                 // World rotation relative to the rest pose, times the bind frame.
-                (r[owner] * rr[owner].conjugate() * binds[k]).normalize()
+                (fix * r[owner] * rr[owner].conjugate() * fix.conjugate() * binds[k]).normalize()
             });
             (pos, ori)
         })

@@ -61,7 +61,7 @@ impl RestSkeleton {
                 let d = (joints[j.index()] - joints[p.index()]).normalize_or_zero();
                 dir[j.index()] = d;
                 if d != Vec3::ZERO {
-                    bind[j.index()] = Quat::from_rotation_arc(Vec3::Y, d);
+                    bind[j.index()] = arc(Vec3::Y, d);
                 }
                 let k = &mut n_children[p.index()];
                 children[p.index()][*k as usize] = j as u8;
@@ -133,6 +133,17 @@ pub struct Retargeter {
     root_ref: Option<Vec3>,
     twist_ref: [Option<f32>; JOINT_COUNT],
     pub stats: RetargetStats,
+}
+
+/// Shortest-arc rotation from unit `a` to unit `b`. Unlike `Quat::from_rotation_arc` it
+/// does not snap angles below ~7e-4 rad to identity (that would break 1e-4 accuracy).
+pub fn arc(a: Vec3, b: Vec3) -> Quat {
+    let d = a.dot(b);
+    if d < -1.0 + 1e-6 {
+        return Quat::from_axis_angle(a.any_orthonormal_vector(), std::f32::consts::PI);
+    }
+    let c = a.cross(b);
+    Quat::from_xyzw(c.x, c.y, c.z, 1.0 + d).normalize()
 }
 
 /// Kabsch: the rotation R minimising Σ |R·u_i − v_i|² (f64 SVD).
@@ -208,7 +219,7 @@ impl Retargeter {
                     match bone(i, c) {
                         Some(d) => {
                             let from = wp * rest.dir[c];
-                            let mut q = (Quat::from_rotation_arc(from, d) * wp).normalize();
+                            let mut q = (arc(from, d) * wp).normalize();
                             if use_twist {
                                 q = twist(rest, options, twist_ref, stats, q, c, frame);
                             }
@@ -235,7 +246,7 @@ impl Retargeter {
                     }
                     match m {
                         0 => wp,
-                        1 => (Quat::from_rotation_arc(wp * u[0], v[0]) * wp).normalize(),
+                        1 => (arc(wp * u[0], v[0]) * wp).normalize(),
                         _ => best_rotation(&u[..m], &v[..m]).unwrap_or(wp),
                     }
                 }
