@@ -106,23 +106,40 @@ fn a_truncated_file_is_rejected_with_its_name() {
 }
 
 #[test]
-fn a_corrupt_chunk_is_rejected_not_panicked_on() {
+fn a_corrupt_pose_chunk_is_rejected_not_panicked_on() {
     let dir = tempfile::tempdir().unwrap();
     let (p, _) = walk_file(dir.path());
     let bytes = std::fs::read(&p).unwrap();
-    let mut flipped = 0;
-    for at in [bytes.len() / 4, bytes.len() / 3, bytes.len() / 2] {
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let pose_id = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/pose")
+        .unwrap()
+        .id;
+    let chunk = summary
+        .chunk_indexes
+        .iter()
+        .find(|c| c.message_index_offsets.contains_key(&pose_id))
+        .unwrap();
+    let (start, len) = (
+        chunk.chunk_start_offset as usize,
+        chunk.chunk_length as usize,
+    );
+    // Flip bytes in the compressed payload (past the chunk header) at several places.
+    for at in [start + len / 3, start + len / 2, start + len - 10] {
         let mut b = bytes.clone();
         b[at] ^= 0x5A;
         let c = dir.path().join("corrupt.mcap");
         std::fs::write(&c, &b).unwrap();
-        let e = PoseReader::open(&c).and_then(|r| r.read_all()).unwrap_err();
-        assert!(e.to_string().contains("corrupt.mcap"), "{e}");
-        if matches!(e, Error::CorruptChunk { .. }) {
-            flipped += 1;
+        match PoseReader::open(&c).and_then(|r| r.read_all()) {
+            Ok(_) => panic!("flipped byte {at} went unnoticed"),
+            Err(e) => {
+                assert!(matches!(e, Error::CorruptChunk { .. }), "byte {at}: {e}");
+                assert!(e.to_string().contains("corrupt.mcap"), "{e}");
+            }
         }
     }
-    assert!(flipped >= 1, "no flip was reported as a corrupt chunk");
 }
 
 #[test]

@@ -2,10 +2,11 @@
 //!
 //! Topics (both `json` message encoding with `jsonschema` schemas, so Foxglove opens them):
 //! - [`POSE_TOPIC`] `/pose`, schema [`POSE_SCHEMA_NAME`] `tryon.PoseFrame`: one message per
-//!   frame, `{"seq", "timestamp_ns", "body_id", "joints": [25 × {"name", "position": [x,y,z],
-//!   "orientation": [x,y,z,w] | null, "state": "tracked"|"inferred"|"not_tracked"}]}`,
-//!   Kinect v2 camera space, metres, quaternion order **x y z w**. A non-finite coordinate
-//!   is written as `null` and read back as NaN (the cleaner deals with it).
+//!   frame, `{"seq", "timestamp_ns", "body_id", "positions": [25 × [x,y,z]],
+//!   "orientations": [25 × ([x,y,z,w] | null)], "states": [25 × 0|1|2]}` in Kinect v2 joint
+//!   order, camera space, metres, quaternion order **x y z w**, states as Kinect's numbers
+//!   (0 not tracked, 1 inferred, 2 tracked). A non-finite coordinate is written as `null`
+//!   and read back as NaN (the cleaner deals with it).
 //! - [`TRANSFORMS_TOPIC`] `/tf`, schema `foxglove.FrameTransforms`: per joint a transform
 //!   from the parent joint's frame (root: `kinect_camera`) to the joint's frame; a joint's
 //!   frame is at its position, rotated by its orientation (identity when it has none).
@@ -72,22 +73,16 @@ pub struct RecordingMeta {
     pub rate_hz: f32,
 }
 
+/// The `/pose` message: arrays indexed by Kinect v2 joint order (no per-joint keys, so
+/// decoding stays cheap); states are Kinect's numbers (0 not tracked, 1 inferred, 2 tracked).
 #[derive(Serialize, Deserialize)]
-struct WireJoint<'a> {
-    #[serde(borrow)]
-    name: std::borrow::Cow<'a, str>,
-    position: [Option<f32>; 3],
-    orientation: Option<[f32; 4]>,
-    state: TrackingState,
-}
-
-#[derive(Serialize, Deserialize)]
-struct WireFrame<'a> {
+struct WireFrame {
     seq: u64,
     timestamp_ns: u64,
     body_id: u64,
-    #[serde(borrow)]
-    joints: Vec<WireJoint<'a>>,
+    positions: [[Option<f32>; 3]; JOINT_COUNT],
+    orientations: [Option<[f32; 4]>; JOINT_COUNT],
+    states: [u8; JOINT_COUNT],
 }
 
 fn finite(v: f32) -> Option<f32> {
@@ -100,21 +95,15 @@ pub fn frame_to_json(f: &PoseFrame) -> Vec<u8> {
         seq: f.seq,
         timestamp_ns: f.timestamp_ns,
         body_id: f.body_id,
-        joints: f
-            .joints
-            .iter()
-            .zip(JOINT_NAMES)
-            .map(|(s, n)| WireJoint {
-                name: n.into(),
-                position: [
-                    finite(s.position.x),
-                    finite(s.position.y),
-                    finite(s.position.z),
-                ],
-                orientation: s.orientation.map(|q| q.to_array()),
-                state: s.state,
-            })
-            .collect(),
+        positions: f.joints.map(|s| {
+            [
+                finite(s.position.x),
+                finite(s.position.y),
+                finite(s.position.z),
+            ]
+        }),
+        orientations: f.joints.map(|s| s.orientation.map(|q| q.to_array())),
+        states: f.joints.map(|s| s.state as u8),
     };
     serde_json::to_vec(&w).expect("serialising plain numbers cannot fail")
 }
@@ -122,27 +111,24 @@ pub fn frame_to_json(f: &PoseFrame) -> Vec<u8> {
 /// Parses one JSON frame (see module docs); the error says which field is wrong.
 pub fn frame_from_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
     let w: WireFrame = serde_json::from_slice(data).map_err(|e| e.to_string())?;
-    if w.joints.len() != JOINT_COUNT {
-        return Err(format!("{} joints, expected {JOINT_COUNT}", w.joints.len()));
-    }
     let mut f = PoseFrame {
         seq: w.seq,
         timestamp_ns: w.timestamp_ns,
         body_id: w.body_id,
         ..PoseFrame::default()
     };
-    for (i, (j, s)) in w.joints.iter().zip(f.joints.iter_mut()).enumerate() {
-        if j.name != JOINT_NAMES[i] {
-            return Err(format!(
-                "joint {i} is `{}`, expected `{}`",
-                j.name, JOINT_NAMES[i]
-            ));
-        }
-        let c = |v: Option<f32>| v.unwrap_or(f32::NAN);
+    let c = |v: Option<f32>| v.unwrap_or(f32::NAN);
+    for (i, s) in f.joints.iter_mut().enumerate() {
+        let p = w.positions[i];
         *s = JointSample {
-            position: Vec3::new(c(j.position[0]), c(j.position[1]), c(j.position[2])),
-            orientation: j.orientation.map(Quat::from_array),
-            state: j.state,
+            position: Vec3::new(c(p[0]), c(p[1]), c(p[2])),
+            orientation: w.orientations[i].map(Quat::from_array),
+            state: TrackingState::from_kinect(w.states[i] as i64).ok_or_else(|| {
+                format!(
+                    "states[{i}] ({}) = {} is not 0, 1 or 2",
+                    JOINT_NAMES[i], w.states[i]
+                )
+            })?,
         };
     }
     Ok(f)
@@ -157,21 +143,23 @@ fn pose_schema() -> String {
             "seq": {"type": "integer", "minimum": 0},
             "timestamp_ns": {"type": "integer", "minimum": 0},
             "body_id": {"type": "integer", "minimum": 0},
-            "joints": {
+            "positions": {
+                "description": format!("[x, y, z] metres per joint, in order: {}", JOINT_NAMES.join(", ")),
                 "type": "array", "minItems": 25, "maxItems": 25,
-                "items": {
-                    "type": "object",
-                    "properties": {
-                        "name": {"type": "string", "enum": JOINT_NAMES},
-                        "position": {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3},
-                        "orientation": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
-                        "state": {"type": "string", "enum": ["not_tracked", "inferred", "tracked"]}
-                    },
-                    "required": ["name", "position", "orientation", "state"]
-                }
+                "items": {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3}
+            },
+            "orientations": {
+                "description": "[x, y, z, w] absolute orientation of the bone ending at each joint, or null",
+                "type": "array", "minItems": 25, "maxItems": 25,
+                "items": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
+            },
+            "states": {
+                "description": "0 not tracked, 1 inferred, 2 tracked (Kinect TrackingState)",
+                "type": "array", "minItems": 25, "maxItems": 25,
+                "items": {"type": "integer", "minimum": 0, "maximum": 2}
             }
         },
-        "required": ["seq", "timestamp_ns", "body_id", "joints"]
+        "required": ["seq", "timestamp_ns", "body_id", "positions", "orientations", "states"]
     })
     .to_string()
 }
@@ -270,19 +258,22 @@ pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) 
     let tf_ch = w
         .add_channel(tf_schema, TRANSFORMS_TOPIC, "json", &none)
         .map_err(we)?;
-    for (i, f) in frames.iter().enumerate() {
-        for (ch, data) in [
-            (pose_ch, frame_to_json(f)),
-            (tf_ch, frame_transforms_json(f)),
-        ] {
+    // Pose messages first, then transforms, in chunks of their own: a reader of poses
+    // decompresses only the pose chunks (the transforms are 2.5× larger).
+    for (ch, encode) in [
+        (pose_ch, frame_to_json as fn(&PoseFrame) -> Vec<u8>),
+        (tf_ch, frame_transforms_json),
+    ] {
+        for (i, f) in frames.iter().enumerate() {
             let header = mcap::records::MessageHeader {
                 channel_id: ch,
                 sequence: i as u32,
                 log_time: f.timestamp_ns,
                 publish_time: f.timestamp_ns,
             };
-            w.write_to_known_channel(&header, &data).map_err(we)?;
+            w.write_to_known_channel(&header, &encode(f)).map_err(we)?;
         }
+        w.flush().map_err(we)?;
     }
     let mut md = BTreeMap::new();
     md.insert("source".to_string(), meta.source.clone());
@@ -308,6 +299,8 @@ pub struct PoseReader {
     bytes: Vec<u8>,
     meta: RecordingMeta,
     pose_channel: u16,
+    /// Chunks holding pose messages, in file order.
+    pose_chunks: Vec<mcap::records::ChunkIndex>,
     /// Number of pose messages the summary announces (None without statistics).
     pub announced_frames: Option<u64>,
 }
@@ -393,11 +386,26 @@ impl PoseReader {
                 }
             }
         }
+        let mut pose_chunks: Vec<mcap::records::ChunkIndex> = summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| c.message_index_offsets.contains_key(&pose_channel))
+            .cloned()
+            .collect();
+        pose_chunks.sort_by_key(|c| c.chunk_start_offset);
+        if pose_chunks.is_empty() && announced_frames.unwrap_or(0) > 0 {
+            return Err(Error::Corrupt {
+                path,
+                what: "pose messages announced but no chunk index lists them (unindexed MCAP)"
+                    .into(),
+            });
+        }
         Ok(PoseReader {
             path,
             bytes,
             meta,
             pose_channel,
+            pose_chunks,
             announced_frames,
         })
     }
@@ -410,46 +418,129 @@ impl PoseReader {
         &self.meta
     }
 
-    /// Pose frames in file order; an error ends the useful part of the iteration.
+    /// Pose frames in file order; an error ends the iteration.
     pub fn frames(&self) -> impl Iterator<Item = Result<PoseFrame>> + '_ {
-        let stream = mcap::MessageStream::new_with_options(
-            &self.bytes,
-            mcap::read::Options::ValidateChunkCrcs.into(),
-        );
+        let mut chunks = self.pose_chunks.iter();
+        let mut current: std::vec::IntoIter<Result<PoseFrame>> = Vec::new().into_iter();
         let mut index = 0usize;
         let mut failed = false;
-        let (stream, first_err) = match stream {
-            Ok(s) => (Some(s), None),
-            Err(e) => (None, Some(classify(&self.path, e))),
+        std::iter::from_fn(move || loop {
+            if failed {
+                return None;
+            }
+            if let Some(r) = current.next() {
+                failed = r.is_err();
+                return Some(r);
+            }
+            let c = chunks.next()?;
+            current = match self.decode_chunk(c, &mut index) {
+                Ok(v) => v.into_iter(),
+                Err(e) => vec![Err(e)].into_iter(),
+            };
+        })
+    }
+
+    /// Decompresses one chunk (CRC-checked) and decodes its pose messages.
+    fn decode_chunk(
+        &self,
+        idx: &mcap::records::ChunkIndex,
+        index: &mut usize,
+    ) -> Result<Vec<Result<PoseFrame>>> {
+        let corrupt = |what: String| Error::CorruptChunk {
+            path: self.path.clone(),
+            what: format!("chunk at byte {}: {what}", idx.chunk_start_offset),
         };
-        first_err
-            .map(Err)
-            .into_iter()
-            .chain(stream.into_iter().flatten().filter_map(move |m| {
-                if failed {
-                    return None;
-                }
-                match m {
-                    Err(e) => {
-                        failed = true;
-                        Some(Err(classify(&self.path, e)))
+        let start = idx.chunk_start_offset as usize;
+        let end = start.saturating_add(idx.chunk_length as usize);
+        if end > self.bytes.len() || start + 9 > end || self.bytes[start] != 0x06 {
+            return Err(corrupt(
+                "the summary's chunk index points outside any chunk".into(),
+            ));
+        }
+        let (header, data) = match mcap::parse_record(0x06, &self.bytes[start + 9..end])
+            .map_err(|e| corrupt(e.to_string()))?
+        {
+            mcap::records::Record::Chunk { header, data } => (header, data),
+            _ => return Err(corrupt("not a chunk record".into())),
+        };
+        let owned;
+        let plain: &[u8] = match header.compression.as_str() {
+            "" => &data,
+            "zstd" => {
+                owned = zstd::bulk::decompress(&data, header.uncompressed_size as usize)
+                    .map_err(|e| corrupt(format!("zstd: {e}")))?;
+                &owned
+            }
+            other => {
+                // Other codecs (lz4): mcap's own chunk reader, without the CRC check.
+                let recs = mcap::read::ChunkReader::new(header.clone(), &data)
+                    .map_err(|e| corrupt(e.to_string()))?;
+                let mut out = Vec::new();
+                for r in recs {
+                    match r.map_err(|e| corrupt(format!("{other}: {e}")))? {
+                        mcap::records::Record::Message { header: h, data }
+                            if h.channel_id == self.pose_channel =>
+                        {
+                            out.push(self.decode(&data, h.sequence, index));
+                        }
+                        _ => {}
                     }
-                    Ok(m) if m.channel.id != self.pose_channel => None,
-                    Ok(m) => {
-                        let i = index;
-                        index += 1;
-                        Some(frame_from_json(&m.data).map_err(|what| {
-                            failed = true;
-                            Error::BadFrame {
-                                path: self.path.clone(),
-                                index: i,
-                                seq: Some(m.sequence as u64),
-                                what,
-                            }
-                        }))
-                    }
                 }
-            }))
+                return Ok(out);
+            }
+        };
+        if plain.len() as u64 != header.uncompressed_size {
+            return Err(corrupt(format!(
+                "{} bytes after decompression, header says {}",
+                plain.len(),
+                header.uncompressed_size
+            )));
+        }
+        if header.uncompressed_crc != 0 {
+            let crc = crc32fast::hash(plain);
+            if crc != header.uncompressed_crc {
+                return Err(corrupt(format!(
+                    "CRC {crc:08X}, header says {:08X}",
+                    header.uncompressed_crc
+                )));
+            }
+        }
+        // Records: opcode u8, length u64 LE, body. A message body: channel u16,
+        // sequence u32, log_time u64, publish_time u64, then the data.
+        let mut out = Vec::new();
+        let mut at = 0usize;
+        while at < plain.len() {
+            let Some(h) = plain.get(at..at + 9) else {
+                return Err(corrupt(format!("record header cut at byte {at}")));
+            };
+            let len = u64::from_le_bytes(h[1..9].try_into().expect("8 bytes")) as usize;
+            let body = plain
+                .get(at + 9..(at + 9).saturating_add(len))
+                .ok_or_else(|| corrupt(format!("record at byte {at} runs past the chunk")))?;
+            if h[0] == 0x05 {
+                if body.len() < 22 {
+                    return Err(corrupt(format!("message record at byte {at} is too short")));
+                }
+                let ch = u16::from_le_bytes([body[0], body[1]]);
+                if ch == self.pose_channel {
+                    let seq = u32::from_le_bytes(body[2..6].try_into().expect("4 bytes"));
+                    out.push(self.decode(&body[22..], seq, index));
+                }
+            }
+            at += 9 + len;
+        }
+        Ok(out)
+    }
+
+    fn decode(&self, data: &[u8], sequence: u32, index: &mut usize) -> Result<PoseFrame> {
+        let i = *index;
+        *index += 1;
+        frame_from_json(data).map_err(|what| Error::BadFrame {
+            path: self.path.clone(),
+            index: i,
+            seq: Some(sequence as u64),
+            what,
+        })
     }
 
     /// All frames, or the first error.
@@ -491,7 +582,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_frame_with_nan_survives_json_as_nan_and_names_are_checked() {
+    fn a_frame_with_nan_survives_json_as_nan_and_a_bad_state_is_named() {
         let mut f = PoseFrame::default();
         f.joints[3].position = Vec3::new(f32::NAN, 1.0, 2.0);
         f.joints[4].orientation = Some(Quat::from_xyzw(0.0, 0.0, 0.0, 1.0));
@@ -501,8 +592,10 @@ mod tests {
         assert_eq!(back.joints[4].orientation, Some(Quat::IDENTITY));
         let bad = String::from_utf8(frame_to_json(&f))
             .unwrap()
-            .replace("\"Neck\"", "\"Nose\"");
+            .replace("\"states\":[0,", "\"states\":[7,");
         let e = frame_from_json(bad.as_bytes()).unwrap_err();
-        assert!(e.contains("Nose"), "{e}");
+        assert!(e.contains("SpineBase"), "{e}");
+        let e = frame_from_json(b"{\"seq\": 1}").unwrap_err();
+        assert!(e.contains("missing field"), "{e}");
     }
 }
