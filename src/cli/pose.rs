@@ -393,6 +393,27 @@ struct BenchArgs {
     json: bool,
 }
 
+/// CPU time of the calling thread, seconds (excludes time other processes held the core).
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Runs `f` (which returns how many frames it did), returns (wall, cpu) seconds per frame.
+fn timed(mut f: impl FnMut() -> anyhow::Result<usize>) -> anyhow::Result<(f64, f64)> {
+    let (t, c) = (Instant::now(), thread_cpu_s());
+    let n = f()?.max(1) as f64;
+    Ok((t.elapsed().as_secs_f64() / n, (thread_cpu_s() - c) / n))
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
@@ -418,46 +439,55 @@ pub fn bench_pose(argv: Vec<String>) -> anyhow::Result<()> {
     let path = dir.join("bench.mcap");
     write_recording(&path, &frames, &RecordingMeta::default())?;
     let bytes = std::fs::read(&path)?;
-    let mut read_fps = Vec::new();
-    for run in 0..a.runs {
-        let t = Instant::now();
-        let r = PoseReader::from_bytes(path.clone(), bytes.clone())?;
-        let n = r.frames().try_fold(0usize, |n, f| f.map(|_| n + 1))?;
-        let s = t.elapsed().as_secs_f64();
-        read_fps.push(n as f64 / s);
-        eprintln!("bench pose: run {}: read {n} frames in {:.3} s", run + 1, s);
+    let (mut read_wall, mut read_cpu) = (Vec::new(), Vec::new());
+    for _ in 0..a.runs {
+        let (w, c) = timed(|| {
+            let r = PoseReader::from_bytes(path.clone(), bytes.clone())?;
+            let n = r.frames().try_fold(0usize, |n, f| f.map(|_| n + 1))?;
+            Ok(n)
+        })?;
+        read_wall.push(1.0 / w);
+        read_cpu.push(1.0 / c);
     }
     let rest = RestSkeleton::new(crate::synth::rest_skeleton());
-    let mut us = Vec::new();
+    let (mut cr_wall, mut cr_cpu) = (Vec::new(), Vec::new());
     for _ in 0..a.runs {
         let mut c = Cleaner::new(CleanConfig::default());
         let mut r = Retargeter::new(rest.clone(), RetargetOptions::default());
-        let mut acc = 0.0f32;
-        let t = Instant::now();
-        for f in &frames {
-            if let Some(cf) = c.clean(*f) {
-                acc += r.retarget(&cf).world_positions[7].x;
+        let (w, cpu) = timed(|| {
+            let mut acc = 0.0f32;
+            for f in &frames {
+                if let Some(cf) = c.clean(*f) {
+                    acc += r.retarget(&cf).world_positions[7].x;
+                }
             }
-        }
-        let s = t.elapsed().as_secs_f64();
-        std::hint::black_box(acc);
-        us.push(s * 1e6 / frames.len() as f64);
+            std::hint::black_box(acc);
+            Ok(frames.len())
+        })?;
+        cr_wall.push(w * 1e6);
+        cr_cpu.push(cpu * 1e6);
     }
     let _ = std::fs::remove_dir_all(&dir);
-    let fps = median(read_fps);
-    let per = median(us);
+    let (fps_wall, fps_cpu) = (median(read_wall), median(read_cpu));
+    let (us_wall, us_cpu) = (median(cr_wall), median(cr_cpu));
     if a.json {
         println!(
             "{}",
             serde_json::json!({
                 "frames": frames.len(), "runs": a.runs,
-                "mcap_read_frames_per_s": fps, "mcap_read_target": 100000,
-                "clean_retarget_us_per_frame": per, "clean_retarget_target_us": 20,
+                "mcap_read_frames_per_s": fps_cpu, "mcap_read_frames_per_wall_s": fps_wall,
+                "mcap_read_target": 100000,
+                "clean_retarget_us_per_frame": us_cpu, "clean_retarget_wall_us_per_frame": us_wall,
+                "clean_retarget_target_us": 20,
+                "timing": "median of runs; per frame of thread CPU time (wall time alongside)",
             })
         );
     } else {
         println!(
-            "MCAP read: {fps:.0} frames/s (median of {} runs, target >= 100000)\nclean + retarget: {per:.2} µs/frame (median, target <= 20)",
+            "MCAP read:        {fps_cpu:.0} frames/s of CPU time ({fps_wall:.0} per wall second), target >= 100000\n\
+             clean + retarget: {us_cpu:.2} µs CPU per frame ({us_wall:.2} µs wall), target <= 20\n\
+             ({} frames of noisy arm-swing, median of {} runs)",
+            frames.len(),
             a.runs
         );
     }
