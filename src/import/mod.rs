@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 /// Why an import failed; names the file and, where it applies, the line and field.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read")]
     Io {
         path: PathBuf,
         source: std::io::Error,

@@ -32,7 +32,7 @@ pub const CAMERA_FRAME: &str = "kinect_camera";
 /// What went wrong reading or writing a recording. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: cannot {op}: {source}")]
+    #[error("{path}: cannot {op}")]
     Io {
         path: PathBuf,
         op: &'static str,
@@ -55,7 +55,7 @@ pub enum Error {
         seq: Option<u64>,
         what: String,
     },
-    #[error("{path}: cannot write MCAP: {source}")]
+    #[error("{path}: cannot write MCAP")]
     Write {
         path: PathBuf,
         source: mcap::McapError,
