@@ -120,7 +120,14 @@ pub fn import(argv: Vec<String>) -> anyhow::Result<()> {
         Format::Bvh => import::bvh::import(&a.input, a.rate, a.unit)?,
     };
     let meta = RecordingMeta {
-        source: format!("{:?} {}", a.format, a.input.display()),
+        source: format!(
+            "{} {}",
+            a.format
+                .to_possible_value()
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default(),
+            a.input.display()
+        ),
         rate_hz: imp.rate_hz,
     };
     write_recording(&a.out, &imp.frames, &meta)?;

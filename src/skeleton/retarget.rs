@@ -290,24 +290,22 @@ fn twist(
     c: usize,
     frame: &PoseFrame,
 ) -> Quat {
-    {
-        let Some(o) = frame.joints[c].orientation else {
-            return swing;
-        };
-        let len2 = o.length_squared();
-        if !(o.is_finite() && (len2 - 1.0).abs() < 0.01) {
-            stats.bad_orientations += 1;
-            return swing;
-        }
-        let o = STREAM_TO_AVATAR * o.normalize();
-        let f = swing * rest.bind[c];
-        let delta = f.conjugate() * o;
-        let mut ang = twist_angle(delta, Vec3::Y);
-        if options.calibrate_twist {
-            ang -= *twist_ref[c].get_or_insert(ang);
-        }
-        (swing * Quat::from_axis_angle(rest.dir[c], ang)).normalize()
+    let Some(o) = frame.joints[c].orientation else {
+        return swing;
+    };
+    let len2 = o.length_squared();
+    if !(o.is_finite() && (len2 - 1.0).abs() < 0.01) {
+        stats.bad_orientations += 1;
+        return swing;
     }
+    let o = STREAM_TO_AVATAR * o.normalize();
+    let f = swing * rest.bind[c];
+    let delta = f.conjugate() * o;
+    let mut ang = twist_angle(delta, Vec3::Y);
+    if options.calibrate_twist {
+        ang -= *twist_ref[c].get_or_insert(ang);
+    }
+    (swing * Quat::from_axis_angle(rest.dir[c], ang)).normalize()
 }
 
 #[cfg(test)]
