@@ -8,6 +8,7 @@
 //!
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
+pub mod avatar;
 pub mod cli;
 pub mod geometry;
 pub mod measurements;
