@@ -68,6 +68,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::simulate::bench_sim,
     ),
     (
+        "bench avatar",
+        "scaled-LBS skinning and collision-body update speed",
+        tryon::cli::avatar::bench_avatar,
+    ),
+    (
         "bench latency",
         "per-hop latency of the three processes",
         tryon::cli::demo::bench_latency,

@@ -48,7 +48,8 @@ pub fn build_parametric(m: &Measurements, pose: RestPose, target_vertices: usize
         (lm.neck_y, m.neck),
     ];
     // Pass 1 at a guessed grid step; pass 2 with the step and torso axes corrected.
-    let mut step = 0.0105 * (m.height / 1.7) * (6000.0 / target_vertices as f32).sqrt();
+    // Marching tetrahedra gives about 6.9 / step² vertices on a 1.7 m body.
+    let mut step = (6.9 / target_vertices as f32).sqrt() * (m.height / 1.7);
     let mut correction = [1.0f32; 4];
     let mut result = None;
     for pass in 0..2 {
@@ -67,7 +68,7 @@ pub fn build_parametric(m: &Measurements, pose: RestPose, target_vertices: usize
                 correction[k] *= ratios[k].clamp(0.6, 1.6);
             }
             let got = mesh.positions.len() as f32;
-            step *= (got / target_vertices as f32).sqrt().clamp(0.5, 2.0);
+            step *= (got / target_vertices as f32).sqrt().clamp(0.33, 3.0);
         } else {
             fit_girths(&mut mesh, &targets, axis, &rest)?;
             result = Some((mesh, labels));
