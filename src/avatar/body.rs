@@ -365,22 +365,30 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
         return Err(AvatarError::Build(format!("grid {nx}x{ny}x{nz} too large")));
     }
     let node = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    // Body-centred cubic lattice: grid nodes plus cell centres (ids after the nodes). Its
+    // tetrahedra (two adjacent centres + the edge of their shared face) are symmetric under
+    // the axis mirrors, so left and right limbs come out alike.
+    let n_nodes = nx * ny * nz;
+    let (cx, cy, cz) = (nx - 1, ny - 1, nz - 1);
+    let center = |i: usize, j: usize, k: usize| n_nodes + i + cx * (j + cy * k);
     let pos = |n: usize| {
-        let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
-        lo + Vec3::new(i as f32, j as f32, k as f32) * h
-    };
-    let mut f = vec![0f32; nx * ny * nz];
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let mut v = prims.field(pos(node(i, j, k)));
-                // No value exactly on the surface: keeps every edge crossing well defined.
-                if v.abs() < 1e-7 {
-                    v = 1e-7;
-                }
-                f[node(i, j, k)] = v;
-            }
+        if n < n_nodes {
+            let (i, j, k) = (n % nx, (n / nx) % ny, n / (nx * ny));
+            lo + Vec3::new(i as f32, j as f32, k as f32) * h
+        } else {
+            let c = n - n_nodes;
+            let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
+            lo + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) * h
         }
+    };
+    let mut f = vec![0f32; n_nodes + cx * cy * cz];
+    for (n, v) in f.iter_mut().enumerate() {
+        let mut x = prims.field(pos(n));
+        // No value exactly on the surface: keeps every edge crossing well defined.
+        if x.abs() < 1e-7 {
+            x = 1e-7;
+        }
+        *v = x;
     }
     let mut positions: Vec<Vec3> = Vec::new();
     let mut edge_vertex: HashMap<u64, u32> = HashMap::new();
@@ -393,68 +401,112 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
             (positions.len() - 1) as u32
         })
     };
-    const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-    for k in 0..nz - 1 {
-        for j in 0..ny - 1 {
-            for i in 0..nx - 1 {
-                let c = |bits: usize| node(i + (bits & 1), j + ((bits >> 1) & 1), k + ((bits >> 2) & 1));
-                let corners: [usize; 8] = std::array::from_fn(c);
-                let n_in = corners.iter().filter(|&&n| f[n] < 0.0).count();
-                if n_in == 0 || n_in == 8 {
-                    continue;
-                }
-                for pm in PERMS {
-                    let b1 = 1 << pm[0];
-                    let b2 = b1 | (1 << pm[1]);
-                    let tet = [corners[0], corners[b1], corners[b2], corners[7]];
-                    let (ins, outs): (Vec<usize>, Vec<usize>) = tet.iter().partition(|&&n| f[n] < 0.0);
-                    let cen = |s: &[usize]| s.iter().map(|&n| pos(n)).sum::<Vec3>() / s.len() as f32;
-                    match ins.len() {
-                        1 | 3 => {
-                            let (s, others) = if ins.len() == 1 { (ins[0], &outs) } else { (outs[0], &ins) };
-                            let mut t = [
-                                vert(s, others[0], &mut positions),
-                                vert(s, others[1], &mut positions),
-                                vert(s, others[2], &mut positions),
-                            ];
-                            let out_dir = cen(&outs) - cen(&ins);
-                            let [a, b, cc] = t.map(|v| positions[v as usize]);
-                            if (b - a).cross(cc - a).dot(out_dir) < 0.0 {
-                                t.swap(1, 2);
-                            }
-                            triangles.push(t);
-                        }
-                        2 => {
-                            let (a, b, c_, d) = (ins[0], ins[1], outs[0], outs[1]);
-                            let q = [
-                                vert(a, c_, &mut positions),
-                                vert(a, d, &mut positions),
-                                vert(b, d, &mut positions),
-                                vert(b, c_, &mut positions),
-                            ];
-                            let qp = q.map(|v| positions[v as usize]);
-                            let n = (qp[1] - qp[0]).cross(qp[2] - qp[0]) + (qp[2] - qp[0]).cross(qp[3] - qp[0]);
-                            let out_dir = cen(&outs) - cen(&ins);
-                            if n.dot(out_dir) >= 0.0 {
-                                triangles.push([q[0], q[1], q[2]]);
-                                triangles.push([q[0], q[2], q[3]]);
-                            } else {
-                                triangles.push([q[0], q[2], q[1]]);
-                                triangles.push([q[0], q[3], q[2]]);
-                            }
-                        }
-                        _ => {}
+    let mut tet = |tet: [usize; 4], positions: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>| {
+        let (ins, outs): (Vec<usize>, Vec<usize>) = tet.iter().partition(|&&n| f[n] < 0.0);
+        if ins.is_empty() || outs.is_empty() {
+            return;
+        }
+        let cen = |s: &[usize]| s.iter().map(|&n| pos(n)).sum::<Vec3>() / s.len() as f32;
+        let out_dir = cen(&outs) - cen(&ins);
+        if ins.len() == 2 {
+            let (a, b, c_, d) = (ins[0], ins[1], outs[0], outs[1]);
+            let q = [
+                vert(a, c_, positions),
+                vert(a, d, positions),
+                vert(b, d, positions),
+                vert(b, c_, positions),
+            ];
+            let qp = q.map(|v| positions[v as usize]);
+            let n = (qp[1] - qp[0]).cross(qp[2] - qp[0]) + (qp[2] - qp[0]).cross(qp[3] - qp[0]);
+            if n.dot(out_dir) >= 0.0 {
+                triangles.push([q[0], q[1], q[2]]);
+                triangles.push([q[0], q[2], q[3]]);
+            } else {
+                triangles.push([q[0], q[2], q[1]]);
+                triangles.push([q[0], q[3], q[2]]);
+            }
+        } else {
+            let (s, others) = if ins.len() == 1 { (ins[0], &outs) } else { (outs[0], &ins) };
+            let mut t = [
+                vert(s, others[0], positions),
+                vert(s, others[1], positions),
+                vert(s, others[2], positions),
+            ];
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            if (b - a).cross(c - a).dot(out_dir) < 0.0 {
+                t.swap(1, 2);
+            }
+            triangles.push(t);
+        }
+    };
+    for k in 0..cz {
+        for j in 0..cy {
+            for i in 0..cx {
+                let c0 = center(i, j, k);
+                // The +x, +y, +z neighbour centres and the 4 corners of the shared face.
+                let faces: [(bool, usize, [usize; 4]); 3] = [
+                    (i + 1 < cx, 0, [node(i + 1, j, k), node(i + 1, j + 1, k), node(i + 1, j + 1, k + 1), node(i + 1, j, k + 1)]),
+                    (j + 1 < cy, 1, [node(i, j + 1, k), node(i + 1, j + 1, k), node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)]),
+                    (k + 1 < cz, 2, [node(i, j, k + 1), node(i + 1, j, k + 1), node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)]),
+                ];
+                for (ok, axis, q) in faces {
+                    if !ok {
+                        continue;
+                    }
+                    let c1 = match axis {
+                        0 => center(i + 1, j, k),
+                        1 => center(i, j + 1, k),
+                        _ => center(i, j, k + 1),
+                    };
+                    let s0 = f[c0] < 0.0;
+                    if q.iter().all(|&n| (f[n] < 0.0) == s0) && (f[c1] < 0.0) == s0 {
+                        continue;
+                    }
+                    for m in 0..4 {
+                        tet([c0, c1, q[m], q[(m + 1) % 4]], &mut positions, &mut triangles);
                     }
                 }
             }
         }
     }
-    let mesh = largest_component(TriMesh { positions, triangles });
+    let mut mesh = largest_component(TriMesh { positions, triangles });
+    taubin(&mut mesh, 12);
     if mesh.triangles.is_empty() {
         return Err(AvatarError::Build("the implicit body is empty".into()));
     }
     let labels = mesh.positions.iter().map(|&p| prims.label(p) as u8).collect();
     Ok((mesh, labels))
+}
+
+/// Taubin λ|μ smoothing: removes the grid's staircase without shrinking the body (the
+/// exact height / girth fit comes after). Topology is untouched.
+fn taubin(mesh: &mut TriMesh, iterations: usize) {
+    let n = mesh.positions.len();
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if !nbrs[a as usize].contains(&b) {
+                nbrs[a as usize].push(b);
+            }
+            if !nbrs[b as usize].contains(&a) {
+                nbrs[b as usize].push(a);
+            }
+        }
+    }
+    let mut next = mesh.positions.clone();
+    for it in 0..iterations * 2 {
+        let f = if it % 2 == 0 { 0.5 } else { -0.53 };
+        for v in 0..n {
+            let nb = &nbrs[v];
+            if nb.is_empty() {
+                continue;
+            }
+            let c = nb.iter().map(|&u| mesh.positions[u as usize]).sum::<Vec3>() / nb.len() as f32;
+            next[v] = mesh.positions[v] + (c - mesh.positions[v]) * f;
+        }
+        std::mem::swap(&mut mesh.positions, &mut next);
+    }
 }
 
 fn largest_component(mesh: TriMesh) -> TriMesh {
