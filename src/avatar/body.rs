@@ -322,8 +322,10 @@ fn primitives(m: &Measurements, j: &[Vec3; JOINT_COUNT], corr: [f32; 4], step: f
         (ShoulderRight, ElbowRight, WristRight, HandRight, HandTipRight),
     ] {
         // Shoulder: from the spine out to the shoulder joint, sloping like the trapezius.
-        let inner = Vec3::new(p(sh).x * 0.35, p(sh).y - 0.005 * h, p(sh).z);
-        cap(inner, p(sh), 0.040 * arm_k, 0.047 * arm_k, SpineShoulder);
+        // Kept low enough that the shoulders never reach the neck landmark's section.
+        let inner = Vec3::new(p(sh).x * 0.35, p(sh).y - 0.02 * h, p(sh).z);
+        let outer = p(sh) - Vec3::Y * 0.01 * h;
+        cap(inner, outer, 0.035 * arm_k, 0.045 * arm_k, SpineShoulder);
         cap(p(sh), p(el), 0.046 * arm_k, 0.037 * arm_k, sh);
         cap(p(el), p(wr), 0.037 * arm_k, 0.026 * arm_k, el);
         cap(p(wr), p(ha_), 0.026 * arm_k, 0.028 * arm_k, wr);

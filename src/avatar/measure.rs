@@ -239,6 +239,68 @@ pub fn components(mesh: &TriMesh) -> (Vec<u32>, usize) {
     (id, count)
 }
 
+/// Segment p-q against triangle (a, b, c), Möller-Trumbore, strict interior (f64).
+fn segment_hits_triangle(p: glam::DVec3, q: glam::DVec3, a: glam::DVec3, b: glam::DVec3, c: glam::DVec3) -> bool {
+    let d = q - p;
+    let (e1, e2) = (b - a, c - a);
+    let h = d.cross(e2);
+    let det = e1.dot(h);
+    if det.abs() < 1e-18 {
+        return false;
+    }
+    let s = p - a;
+    let u = s.dot(h) / det;
+    let qv = s.cross(e1);
+    let v = d.dot(qv) / det;
+    let t = e2.dot(qv) / det;
+    let eps = 1e-9;
+    u > eps && v > eps && u + v < 1.0 - eps && t > eps && t < 1.0 - eps
+}
+
+/// Number of pairs of triangles that share no vertex and intersect (0 for an embedded
+/// surface). Uniform grid over triangle bounds; meant for tests and checks.
+pub fn self_intersections(mesh: &TriMesh) -> usize {
+    let tris = &mesh.triangles;
+    if tris.is_empty() {
+        return 0;
+    }
+    let (lo, hi) = bounds(&mesh.positions);
+    let cell = ((hi - lo).max_element() / (tris.len() as f32).cbrt()).max(1e-6) * 1.5;
+    let key = |p: Vec3| ((p - lo) / cell).floor().as_ivec3();
+    let mut grid: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        let ps = t.map(|i| mesh.positions[i as usize]);
+        let (a, b) = (key(ps[0].min(ps[1]).min(ps[2])), key(ps[0].max(ps[1]).max(ps[2])));
+        for x in a.x..=b.x {
+            for y in a.y..=b.y {
+                for z in a.z..=b.z {
+                    grid.entry((x, y, z)).or_default().push(ti as u32);
+                }
+            }
+        }
+    }
+    let mut hits = std::collections::HashSet::new();
+    for list in grid.values() {
+        for (i, &ta) in list.iter().enumerate() {
+            for &tb in &list[i + 1..] {
+                let (ia, ib) = (tris[ta as usize], tris[tb as usize]);
+                if ia.iter().any(|v| ib.contains(v)) {
+                    continue;
+                }
+                let pa = ia.map(|v| mesh.positions[v as usize].as_dvec3());
+                let pb = ib.map(|v| mesh.positions[v as usize].as_dvec3());
+                let edge_hits = |x: &[glam::DVec3; 3], y: &[glam::DVec3; 3]| {
+                    (0..3).any(|k| segment_hits_triangle(x[k], x[(k + 1) % 3], y[0], y[1], y[2]))
+                };
+                if edge_hits(&pa, &pb) || edge_hits(&pb, &pa) {
+                    hits.insert((ta.min(tb), ta.max(tb)));
+                }
+            }
+        }
+    }
+    hits.len()
+}
+
 /// Axis-aligned bounds of a point set.
 pub fn bounds(p: &[Vec3]) -> (Vec3, Vec3) {
     p.iter()
@@ -289,5 +351,22 @@ mod tests {
         let mut c = cube();
         c.triangles[0].swap(1, 2);
         assert!(!closedness(&c).watertight);
+    }
+
+    #[test]
+    fn two_crossing_triangles_are_one_self_intersection_and_a_cube_has_none() {
+        let m = TriMesh {
+            positions: vec![
+                Vec3::new(-1.0, 0.0, -1.0),
+                Vec3::new(1.0, 0.0, -1.0),
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(0.0, -1.0, 0.0),
+                Vec3::new(0.2, 1.0, 0.0),
+                Vec3::new(-0.2, 1.0, 0.1),
+            ],
+            triangles: vec![[0, 1, 2], [3, 4, 5]],
+        };
+        assert_eq!(self_intersections(&m), 1);
+        assert_eq!(self_intersections(&cube()), 0);
     }
 }
