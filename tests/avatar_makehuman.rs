@@ -1,0 +1,48 @@
+//! The MakeHuman body with its MPFB2 rigs (skips when ../shared/data is absent).
+
+use std::path::PathBuf;
+use tryon::avatar::lbs::{JointPose, Skinner};
+use tryon::avatar::makehuman::{load, MakeHumanRig};
+use tryon::skeleton::Joint;
+
+fn dir() -> Option<PathBuf> {
+    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bodies/makehuman");
+    if d.join("base.obj").exists() {
+        Some(d)
+    } else {
+        eprintln!("skipped: {} is absent", d.display());
+        None
+    }
+}
+
+#[test]
+fn the_makehuman_body_loads_with_13380_vertices_and_the_cmu_mb_rig() {
+    let Some(d) = dir() else { return };
+    let a = load(&d, MakeHumanRig::CmuMb).unwrap();
+    assert_eq!(a.mesh.positions.len(), 13_380);
+    assert_eq!(a.rig.bones.len(), 31);
+    a.check().unwrap();
+    // Metres, about 1.67 m tall, Y up; left at +X.
+    let (lo, hi) = tryon::avatar::measure::bounds(&a.mesh.positions);
+    assert!((hi.y - lo.y - 1.67).abs() < 0.05, "height {}", hi.y - lo.y);
+    let rest = a.rig.kinect_rest_joints();
+    assert!(rest[Joint::ShoulderLeft.index()].x > 0.0);
+    assert!(rest[Joint::Head.index()].y > rest[Joint::SpineBase.index()].y);
+    assert!(tryon::avatar::measure::signed_volume(&a.mesh) > 0.0);
+    // Every Kinect joint but the leaves drives a bone.
+    assert_eq!(a.rig.kinect.iter().flatten().count(), 19);
+    let mut s = Skinner::new(&a).unwrap();
+    s.skin_kinect(&JointPose::rest(&rest));
+    let worst = s.positions.iter().zip(&a.mesh.positions).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max);
+    assert!(worst < 1e-5, "rest pose moved a vertex by {worst}");
+}
+
+#[test]
+fn the_game_engine_rig_loads_with_its_53_bones_and_normalised_weights() {
+    let Some(d) = dir() else { return };
+    let a = load(&d, MakeHumanRig::GameEngine).unwrap();
+    assert_eq!(a.mesh.positions.len(), 13_380);
+    assert_eq!(a.rig.bones.len(), 53);
+    assert!(a.weights.weights.iter().all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-4));
+    assert_eq!(a.rig.bones[a.rig.kinect[Joint::ElbowLeft.index()].unwrap()].name, "lowerarm_l");
+}
