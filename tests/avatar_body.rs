@@ -13,9 +13,16 @@ fn check(m: &Measurements, pose: RestPose, vertices: usize, what: &str) {
     let c = closedness(&a.mesh);
     assert!(c.watertight, "{what}: {c:?}");
     assert_eq!(components(&a.mesh).1, 1, "{what}: one connected surface");
-    assert_eq!(self_intersections(&a.mesh), 0, "{what}: self-intersections in the rest pose");
+    assert_eq!(
+        self_intersections(&a.mesh),
+        0,
+        "{what}: self-intersections in the rest pose"
+    );
     let n = a.mesh.positions.len() as f32;
-    assert!((n / vertices as f32 - 1.0).abs() < 0.25, "{what}: {n} vertices for {vertices} asked");
+    assert!(
+        (n / vertices as f32 - 1.0).abs() < 0.25,
+        "{what}: {n} vertices for {vertices} asked"
+    );
     let got = measure(&a.mesh, m);
     for (name, g, w) in [
         ("height", got.height, m.height),
@@ -26,14 +33,32 @@ fn check(m: &Measurements, pose: RestPose, vertices: usize, what: &str) {
     ] {
         assert!(within(g, w, 0.02), "{what} {name}: measured {g}, asked {w}");
     }
-    let lo = a.mesh.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
-    assert!(lo.abs() < 1e-5, "{what}: feet on y = 0, lowest vertex at {lo}");
+    let lo = a
+        .mesh
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::MAX, f32::min);
+    assert!(
+        lo.abs() < 1e-5,
+        "{what}: feet on y = 0, lowest vertex at {lo}"
+    );
 }
 
 #[test]
 fn every_preset_is_closed_outward_embedded_and_measures_back_within_two_percent() {
-    for p in [Preset::Slim, Preset::Standard, Preset::Strong, Preset::Child] {
-        check(&Measurements::preset(p), RestPose::A, 3000, &format!("{p:?}"));
+    for p in [
+        Preset::Slim,
+        Preset::Standard,
+        Preset::Strong,
+        Preset::Child,
+    ] {
+        check(
+            &Measurements::preset(p),
+            RestPose::A,
+            3000,
+            &format!("{p:?}"),
+        );
     }
 }
 
@@ -57,7 +82,9 @@ fn the_checked_measurements_of_the_acceptance_script_come_back_within_two_percen
 fn absurd_measurements_and_resolutions_are_refused_with_the_field_named() {
     let mut m = Measurements::preset(Preset::Standard);
     m.height = -1.0;
-    let e = build_parametric(&m, RestPose::A, 3000).unwrap_err().to_string();
+    let e = build_parametric(&m, RestPose::A, 3000)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("height"), "{e}");
     let mut m = Measurements::preset(Preset::Standard);
     m.waist = 1.6;
@@ -79,5 +106,8 @@ fn the_parametric_weights_are_normalised_non_negative_and_at_most_four() {
     }
     // Smooth across joints: some vertices blend two or more bones.
     let blended = a.weights.weights.iter().filter(|w| w[1] > 0.1).count();
-    assert!(blended > a.mesh.positions.len() / 20, "only {blended} blended vertices");
+    assert!(
+        blended > a.mesh.positions.len() / 20,
+        "only {blended} blended vertices"
+    );
 }

@@ -15,20 +15,45 @@ fn a_t_shirt_collision_body_has_torso_and_arm_capsules_and_no_legs() {
     let c = CollisionBody::build(&a, &parts, 800).unwrap();
     assert!(!c.capsules.is_empty());
     for &b in &c.capsule_bones {
-        assert!(parts.contains(&a.rig.body_part(b)), "capsule on {}", a.rig.bones[b].name);
+        assert!(
+            parts.contains(&a.rig.body_part(b)),
+            "capsule on {}",
+            a.rig.bones[b].name
+        );
     }
-    let names: Vec<&str> = c.capsule_bones.iter().map(|&b| a.rig.bones[b].name.as_str()).collect();
-    assert!(names.contains(&"ShoulderLeft") && names.contains(&"SpineMid"), "{names:?}");
-    assert!(!names.iter().any(|n| n.contains("Knee") || n.contains("Hip")), "{names:?}");
+    let names: Vec<&str> = c
+        .capsule_bones
+        .iter()
+        .map(|&b| a.rig.bones[b].name.as_str())
+        .collect();
+    assert!(
+        names.contains(&"ShoulderLeft") && names.contains(&"SpineMid"),
+        "{names:?}"
+    );
+    assert!(
+        !names
+            .iter()
+            .any(|n| n.contains("Knee") || n.contains("Hip")),
+        "{names:?}"
+    );
     // Decimated, and no vertex below the crotch (no legs).
     let n = c.mesh.positions.len();
     assert!(n > 200 && n < 1600, "{n} collision vertices");
     let crotch = m.landmarks().crotch_y;
-    let lowest = c.mesh.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+    let lowest = c
+        .mesh
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::MAX, f32::min);
     assert!(lowest > crotch - 0.1, "lowest collision vertex at {lowest}");
     // Capsule radii are body-sized: upper arm a few centimetres, torso a dozen.
     for (cap, &b) in c.capsules.iter().zip(&c.capsule_bones) {
-        assert!(cap.ra > 0.01 && cap.ra < 0.25 && cap.rb > 0.01 && cap.rb < 0.25, "{}: {cap:?}", a.rig.bones[b].name);
+        assert!(
+            cap.ra > 0.01 && cap.ra < 0.25 && cap.rb > 0.01 && cap.rb < 0.25,
+            "{}: {cap:?}",
+            a.rig.bones[b].name
+        );
     }
     assert_eq!(c.normals.len(), n);
 }
@@ -42,7 +67,14 @@ fn the_collision_body_follows_the_skinned_pose() {
     let mut s = Skinner::new(&a).unwrap();
     let mut pose = JointPose::rest(&rest);
     let q = Quat::from_axis_angle(Vec3::Z, 0.8);
-    for j in [Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft, Joint::HandLeft, Joint::HandTipLeft, Joint::ThumbLeft] {
+    for j in [
+        Joint::ShoulderLeft,
+        Joint::ElbowLeft,
+        Joint::WristLeft,
+        Joint::HandLeft,
+        Joint::HandTipLeft,
+        Joint::ThumbLeft,
+    ] {
         pose.world_rotations[j.index()] = q;
     }
     s.skin_kinect(&pose);
@@ -50,7 +82,11 @@ fn the_collision_body_follows_the_skinned_pose() {
     for (p, &v) in c.mesh.positions.iter().zip(&c.source) {
         assert_eq!(*p, s.positions[v as usize]);
     }
-    let i = c.capsule_bones.iter().position(|&b| a.rig.bones[b].name == "ShoulderLeft").unwrap();
+    let i = c
+        .capsule_bones
+        .iter()
+        .position(|&b| a.rig.bones[b].name == "ShoulderLeft")
+        .unwrap();
     let sh = rest[Joint::ShoulderLeft.index()];
     let want = sh + q * (rest[Joint::ElbowLeft.index()] - sh);
     assert!(c.capsules[i].a.distance(sh) < 1e-5);

@@ -18,7 +18,13 @@ fn a_saved_glb_loads_back_with_the_same_mesh_rig_weights_and_kinect_mapping() {
     for (x, y) in a.rig.bones.iter().zip(&b.rig.bones) {
         assert_eq!(x.name, y.name);
         assert_eq!(x.parent, y.parent);
-        assert!(x.head.distance(y.head) < 1e-5, "{}: {} vs {}", x.name, x.head, y.head);
+        assert!(
+            x.head.distance(y.head) < 1e-5,
+            "{}: {} vs {}",
+            x.name,
+            x.head,
+            y.head
+        );
     }
     assert_eq!(b.rig.kinect, a.rig.kinect);
     assert_eq!(b.weights.joints, a.weights.joints);
@@ -45,10 +51,17 @@ fn an_obj_or_a_glb_without_skin_is_refused_because_a_rig_is_needed() {
     let bytes = std::fs::read(&glb).unwrap();
     let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let mut doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
-    doc["nodes"].as_array_mut().unwrap().last_mut().unwrap().as_object_mut().unwrap().remove("skin");
+    doc["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .last_mut()
+        .unwrap()
+        .as_object_mut()
+        .unwrap()
+        .remove("skin");
     doc.as_object_mut().unwrap().remove("skins");
     let mut js = serde_json::to_vec(&doc).unwrap();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let bin = &bytes[20 + json_len..];

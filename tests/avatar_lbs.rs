@@ -9,14 +9,20 @@ use tryon::skeleton::{joints::topological_order, Joint, JOINT_COUNT};
 
 fn body() -> (Avatar, [Vec3; JOINT_COUNT]) {
     let m = Measurements::preset(Preset::Standard);
-    (build_parametric(&m, RestPose::A, 2500).unwrap(), m.rest_joints(RestPose::A))
+    (
+        build_parametric(&m, RestPose::A, 2500).unwrap(),
+        m.rest_joints(RestPose::A),
+    )
 }
 
 /// World rotations from local ones (parents first), as the retargeter produces them.
 fn world(local: &[(Joint, Quat)]) -> [Quat; JOINT_COUNT] {
     let mut w = [Quat::IDENTITY; JOINT_COUNT];
     for j in topological_order() {
-        let l = local.iter().find(|x| x.0 == j).map_or(Quat::IDENTITY, |x| x.1);
+        let l = local
+            .iter()
+            .find(|x| x.0 == j)
+            .map_or(Quat::IDENTITY, |x| x.1);
         w[j.index()] = j.parent().map_or(Quat::IDENTITY, |p| w[p.index()]) * l;
     }
     w
@@ -52,15 +58,26 @@ fn scaling_a_bone_moves_its_children_by_the_asked_amount_and_nothing_above() {
     // Descendants translate with it; joints above or beside stay put.
     let wrist = at(Joint::WristLeft) - rest[Joint::WristLeft.index()];
     assert!((wrist - bone * 0.2).length() < 1e-5);
-    for j in [Joint::ShoulderLeft, Joint::SpineShoulder, Joint::ElbowRight, Joint::Head, Joint::KneeLeft] {
+    for j in [
+        Joint::ShoulderLeft,
+        Joint::SpineShoulder,
+        Joint::ElbowRight,
+        Joint::Head,
+        Joint::KneeLeft,
+    ] {
         assert!(at(j).distance(rest[j.index()]) < 1e-6, "{j:?} moved");
     }
     // Skinned: vertices bound only to bones outside the arm do not move.
     s.skin_kinect(&JointPose::rest(&rest));
-    let arm: Vec<usize> = [Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft, Joint::HandLeft]
-        .iter()
-        .map(|&j| s.bone_of(j).unwrap())
-        .collect();
+    let arm: Vec<usize> = [
+        Joint::ShoulderLeft,
+        Joint::ElbowLeft,
+        Joint::WristLeft,
+        Joint::HandLeft,
+    ]
+    .iter()
+    .map(|&j| s.bone_of(j).unwrap())
+    .collect();
     let mut checked = 0;
     for (v, (jw, ww)) in a.weights.joints.iter().zip(&a.weights.weights).enumerate() {
         if (0..4).all(|k| ww[k] == 0.0 || !arm.contains(&(jw[k] as usize))) {
@@ -82,11 +99,17 @@ fn slenderizing_below_the_papers_limit_is_clamped_to_point_nine_with_a_warning()
     assert_eq!(s.bone_scale(b), (1.0, 0.9));
     // Thickness-only scaling keeps the joints and narrows the waist.
     let heads = s.scaled_rest_heads();
-    assert!(heads[s.bone_of(Joint::SpineShoulder).unwrap()].distance(rest[Joint::SpineShoulder.index()]) < 1e-6);
+    assert!(
+        heads[s.bone_of(Joint::SpineShoulder).unwrap()]
+            .distance(rest[Joint::SpineShoulder.index()])
+            < 1e-6
+    );
     s.skin_kinect(&JointPose::rest(&rest));
     let r = |p: &[Vec3], v: usize| (p[v] - Vec3::new(0.0, p[v].y, 0.0)).length();
     let dominant = a.weights.dominant();
-    let v = (0..a.mesh.positions.len()).find(|&v| dominant[v] as usize == b && a.weights.weights[v][0] > 0.99).unwrap();
+    let v = (0..a.mesh.positions.len())
+        .find(|&v| dominant[v] as usize == b && a.weights.weights[v][0] > 0.99)
+        .unwrap();
     assert!(r(&s.positions, v) < r(&a.mesh.positions, v));
 }
 
@@ -96,11 +119,17 @@ fn a_swung_arm_lands_the_skinned_elbow_and_wrist_where_forward_kinematics_puts_t
     let mut s = Skinner::new(&a).unwrap();
     let raise = Quat::from_axis_angle(Vec3::Z, 1.0);
     let mut pose = JointPose::rest(&rest);
-    pose.world_rotations = world(&[(Joint::ShoulderLeft, raise), (Joint::SpineMid, Quat::from_axis_angle(Vec3::Y, 0.3))]);
+    pose.world_rotations = world(&[
+        (Joint::ShoulderLeft, raise),
+        (Joint::SpineMid, Quat::from_axis_angle(Vec3::Y, 0.3)),
+    ]);
     pose.world_positions[0] += Vec3::new(0.1, 0.0, 0.2);
     s.skin_kinect(&pose);
     assert!(s.positions.iter().all(|p| p.is_finite()));
-    assert!(s.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-3 || *n == Vec3::ZERO));
+    assert!(s
+        .normals
+        .iter()
+        .all(|n| (n.length() - 1.0).abs() < 1e-3 || *n == Vec3::ZERO));
     let heads: Vec<Vec3> = s.world_heads().collect();
     let sh = heads[s.bone_of(Joint::ShoulderLeft).unwrap()];
     let el = heads[s.bone_of(Joint::ElbowLeft).unwrap()];

@@ -33,7 +33,12 @@ fn the_makehuman_body_loads_with_13380_vertices_and_the_cmu_mb_rig() {
     assert_eq!(a.rig.kinect.iter().flatten().count(), 19);
     let mut s = Skinner::new(&a).unwrap();
     s.skin_kinect(&JointPose::rest(&rest));
-    let worst = s.positions.iter().zip(&a.mesh.positions).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max);
+    let worst = s
+        .positions
+        .iter()
+        .zip(&a.mesh.positions)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max);
     assert!(worst < 1e-5, "rest pose moved a vertex by {worst}");
 }
 
@@ -43,6 +48,13 @@ fn the_game_engine_rig_loads_with_its_53_bones_and_normalised_weights() {
     let a = load(&d, MakeHumanRig::GameEngine).unwrap();
     assert_eq!(a.mesh.positions.len(), 13_380);
     assert_eq!(a.rig.bones.len(), 53);
-    assert!(a.weights.weights.iter().all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-4));
-    assert_eq!(a.rig.bones[a.rig.kinect[Joint::ElbowLeft.index()].unwrap()].name, "lowerarm_l");
+    assert!(a
+        .weights
+        .weights
+        .iter()
+        .all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-4));
+    assert_eq!(
+        a.rig.bones[a.rig.kinect[Joint::ElbowLeft.index()].unwrap()].name,
+        "lowerarm_l"
+    );
 }

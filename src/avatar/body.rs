@@ -30,7 +30,11 @@ pub const MIN_VERTICES: usize = 1000;
 pub const MAX_VERTICES: usize = 60_000;
 
 /// Builds the parametric avatar. `target_vertices` is approximate (within about 15%).
-pub fn build_parametric(m: &Measurements, pose: RestPose, target_vertices: usize) -> Result<Avatar> {
+pub fn build_parametric(
+    m: &Measurements,
+    pose: RestPose,
+    target_vertices: usize,
+) -> Result<Avatar> {
     m.validate()?;
     if !(MIN_VERTICES..=MAX_VERTICES).contains(&target_vertices) {
         return Err(AvatarError::Parameter {
@@ -58,9 +62,8 @@ pub fn build_parametric(m: &Measurements, pose: RestPose, target_vertices: usize
         fit_height(&mut mesh, m.height);
         let mut ratios = [1.0f32; 4];
         for (k, &(y, want)) in targets.iter().enumerate() {
-            let l = body_loop(&mesh, y, axis).ok_or_else(|| {
-                AvatarError::Build(format!("no cross-section at y = {y:.3} m"))
-            })?;
+            let l = body_loop(&mesh, y, axis)
+                .ok_or_else(|| AvatarError::Build(format!("no cross-section at y = {y:.3} m")))?;
             ratios[k] = want / perimeter(&l);
         }
         if pass == 0 {
@@ -77,7 +80,9 @@ pub fn build_parametric(m: &Measurements, pose: RestPose, target_vertices: usize
     let (mesh, labels) = result.expect("two passes ran");
     let c = closedness(&mesh);
     if !c.watertight {
-        return Err(AvatarError::Build(format!("the extracted surface is not closed: {c:?}")));
+        return Err(AvatarError::Build(format!(
+            "the extracted surface is not closed: {c:?}"
+        )));
     }
     let rig = Rig::kinect(&rest);
     // Labels are Kinect joints; bones of the Kinect rig are sorted parents-first.
@@ -153,9 +158,17 @@ impl Torso {
             let f = (1.0 - u * u).sqrt();
             (self.hip.1 * f, self.hip.2 * f)
         } else if y < self.waist.0 {
-            lerp(self.hip, self.waist, (y - self.hip.0) / (self.waist.0 - self.hip.0))
+            lerp(
+                self.hip,
+                self.waist,
+                (y - self.hip.0) / (self.waist.0 - self.hip.0),
+            )
         } else if y < self.chest.0 {
-            lerp(self.waist, self.chest, (y - self.waist.0) / (self.chest.0 - self.waist.0))
+            lerp(
+                self.waist,
+                self.chest,
+                (y - self.waist.0) / (self.chest.0 - self.waist.0),
+            )
         } else {
             let u = ((y - self.chest.0) / (self.top - self.chest.0)).clamp(0.0, 1.0);
             let f = (1.0 - u * u).sqrt().max(0.3);
@@ -224,7 +237,14 @@ impl Prims {
         for (s, j) in &self.list {
             let e = shape_sdf(s, &self.torso, p);
             if e < best.0 {
-                best = (e, if matches!(s, Shape::Torso) { self.torso.label(p.y) } else { *j });
+                best = (
+                    e,
+                    if matches!(s, Shape::Torso) {
+                        self.torso.label(p.y)
+                    } else {
+                        *j
+                    },
+                );
             }
         }
         best.1
@@ -295,8 +315,20 @@ fn primitives(m: &Measurements, j: &[Vec3; JOINT_COUNT], corr: [f32; 4], step: f
     // Neck and head.
     let neck_r = m.neck * corr[3] / std::f32::consts::TAU;
     let ss = p(SpineShoulder);
-    cap(ss - Vec3::Y * 0.02 * h, p(Neck), neck_r * 1.05, neck_r, SpineShoulder);
-    cap(p(Neck), p(Head) - Vec3::Y * 0.03 * h, neck_r, neck_r * 1.05, Neck);
+    cap(
+        ss - Vec3::Y * 0.02 * h,
+        p(Neck),
+        neck_r * 1.05,
+        neck_r,
+        SpineShoulder,
+    );
+    cap(
+        p(Neck),
+        p(Head) - Vec3::Y * 0.03 * h,
+        neck_r,
+        neck_r * 1.05,
+        Neck,
+    );
     let head_r = Vec3::new(0.046 * h, 0.066 * h, 0.056 * h);
     list.push((
         Shape::Ellipsoid {
@@ -319,7 +351,13 @@ fn primitives(m: &Measurements, j: &[Vec3; JOINT_COUNT], corr: [f32; 4], step: f
     let arm_k = (m.chest / 0.92).sqrt() * (h / 1.7).sqrt();
     for (sh, el, wr, ha_, tip) in [
         (ShoulderLeft, ElbowLeft, WristLeft, HandLeft, HandTipLeft),
-        (ShoulderRight, ElbowRight, WristRight, HandRight, HandTipRight),
+        (
+            ShoulderRight,
+            ElbowRight,
+            WristRight,
+            HandRight,
+            HandTipRight,
+        ),
     ] {
         // Shoulder: from the spine out to the shoulder joint, sloping like the trapezius.
         // Kept low enough that the shoulders never reach the neck landmark's section.
@@ -397,11 +435,13 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut vert = |a: usize, b: usize, positions: &mut Vec<Vec3>| -> u32 {
         let (a, b) = (a.min(b), a.max(b));
-        *edge_vertex.entry(((a as u64) << 32) | b as u64).or_insert_with(|| {
-            let t = (f[a] / (f[a] - f[b])).clamp(0.01, 0.99);
-            positions.push(pos(a).lerp(pos(b), t));
-            (positions.len() - 1) as u32
-        })
+        *edge_vertex
+            .entry(((a as u64) << 32) | b as u64)
+            .or_insert_with(|| {
+                let t = (f[a] / (f[a] - f[b])).clamp(0.01, 0.99);
+                positions.push(pos(a).lerp(pos(b), t));
+                (positions.len() - 1) as u32
+            })
     };
     let mut tet = |tet: [usize; 4], positions: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>| {
         let (ins, outs): (Vec<usize>, Vec<usize>) = tet.iter().partition(|&&n| f[n] < 0.0);
@@ -428,7 +468,11 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
                 triangles.push([q[0], q[3], q[2]]);
             }
         } else {
-            let (s, others) = if ins.len() == 1 { (ins[0], &outs) } else { (outs[0], &ins) };
+            let (s, others) = if ins.len() == 1 {
+                (ins[0], &outs)
+            } else {
+                (outs[0], &ins)
+            };
             let mut t = [
                 vert(s, others[0], positions),
                 vert(s, others[1], positions),
@@ -447,9 +491,36 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
                 let c0 = center(i, j, k);
                 // The +x, +y, +z neighbour centres and the 4 corners of the shared face.
                 let faces: [(bool, usize, [usize; 4]); 3] = [
-                    (i + 1 < cx, 0, [node(i + 1, j, k), node(i + 1, j + 1, k), node(i + 1, j + 1, k + 1), node(i + 1, j, k + 1)]),
-                    (j + 1 < cy, 1, [node(i, j + 1, k), node(i + 1, j + 1, k), node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)]),
-                    (k + 1 < cz, 2, [node(i, j, k + 1), node(i + 1, j, k + 1), node(i + 1, j + 1, k + 1), node(i, j + 1, k + 1)]),
+                    (
+                        i + 1 < cx,
+                        0,
+                        [
+                            node(i + 1, j, k),
+                            node(i + 1, j + 1, k),
+                            node(i + 1, j + 1, k + 1),
+                            node(i + 1, j, k + 1),
+                        ],
+                    ),
+                    (
+                        j + 1 < cy,
+                        1,
+                        [
+                            node(i, j + 1, k),
+                            node(i + 1, j + 1, k),
+                            node(i + 1, j + 1, k + 1),
+                            node(i, j + 1, k + 1),
+                        ],
+                    ),
+                    (
+                        k + 1 < cz,
+                        2,
+                        [
+                            node(i, j, k + 1),
+                            node(i + 1, j, k + 1),
+                            node(i + 1, j + 1, k + 1),
+                            node(i, j + 1, k + 1),
+                        ],
+                    ),
                 ];
                 for (ok, axis, q) in faces {
                     if !ok {
@@ -465,18 +536,29 @@ fn extract(prims: &Prims, h: f32) -> Result<(TriMesh, Vec<u8>)> {
                         continue;
                     }
                     for m in 0..4 {
-                        tet([c0, c1, q[m], q[(m + 1) % 4]], &mut positions, &mut triangles);
+                        tet(
+                            [c0, c1, q[m], q[(m + 1) % 4]],
+                            &mut positions,
+                            &mut triangles,
+                        );
                     }
                 }
             }
         }
     }
-    let mut mesh = largest_component(TriMesh { positions, triangles });
+    let mut mesh = largest_component(TriMesh {
+        positions,
+        triangles,
+    });
     taubin(&mut mesh, 12);
     if mesh.triangles.is_empty() {
         return Err(AvatarError::Build("the implicit body is empty".into()));
     }
-    let labels = mesh.positions.iter().map(|&p| prims.label(p) as u8).collect();
+    let labels = mesh
+        .positions
+        .iter()
+        .map(|&p| prims.label(p) as u8)
+        .collect();
     Ok((mesh, labels))
 }
 
@@ -533,7 +615,10 @@ fn largest_component(mesh: TriMesh) -> TriMesh {
         .filter(|t| id[t[0] as usize] == keep)
         .map(|t| t.map(|v| remap[v as usize]))
         .collect();
-    TriMesh { positions, triangles }
+    TriMesh {
+        positions,
+        triangles,
+    }
 }
 
 /// Feet on y = 0 and the top of the head at `height`.
@@ -569,7 +654,11 @@ fn fit_girths(
         }
         let i = knots.iter().rposition(|k| k.0 <= y).unwrap_or(0);
         let (a, b) = (knots[i], knots[(i + 1).min(knots.len() - 1)]);
-        let t = if b.0 > a.0 { (y - a.0) / (b.0 - a.0) } else { 0.0 };
+        let t = if b.0 > a.0 {
+            (y - a.0) / (b.0 - a.0)
+        } else {
+            0.0
+        };
         (a.1 + (b.1 - a.1) * t, a.2.lerp(b.2, t))
     };
     for p in &mut mesh.positions {

@@ -33,7 +33,11 @@ pub struct CollisionBody {
 
 impl CollisionBody {
     /// Builds the collision body of `parts` with about `target_vertices` mesh vertices.
-    pub fn build(avatar: &Avatar, parts: &[BodyPart], target_vertices: usize) -> Result<CollisionBody> {
+    pub fn build(
+        avatar: &Avatar,
+        parts: &[BodyPart],
+        target_vertices: usize,
+    ) -> Result<CollisionBody> {
         if parts.is_empty() {
             return Err(AvatarError::Parameter {
                 field: "parts",
@@ -44,7 +48,10 @@ impl CollisionBody {
         let part_of: Vec<BodyPart> = (0..rig.bones.len()).map(|b| rig.body_part(b)).collect();
         let dominant = avatar.weights.dominant();
         let pos = &avatar.mesh.positions;
-        let keep: Vec<bool> = dominant.iter().map(|&b| parts.contains(&part_of[b as usize])).collect();
+        let keep: Vec<bool> = dominant
+            .iter()
+            .map(|&b| parts.contains(&part_of[b as usize]))
+            .collect();
 
         // Capsules per bone of the chosen parts.
         let mut rest_capsules = Vec::new();
@@ -68,7 +75,13 @@ impl CollisionBody {
                     continue;
                 }
                 let d = (*p - (a + ab * t.clamp(0.0, 1.0))).length();
-                let k = if t < 0.33 { 0 } else if t < 0.67 { 1 } else { 2 };
+                let k = if t < 0.33 {
+                    0
+                } else if t < 0.67 {
+                    1
+                } else {
+                    2
+                };
                 s[k] += d;
                 n[k] += 1;
             }
@@ -78,7 +91,12 @@ impl CollisionBody {
             }
             let mean = s.iter().sum::<f32>() / total as f32;
             let r = |k: usize| if n[k] > 0 { s[k] / n[k] as f32 } else { mean };
-            rest_capsules.push(Capsule { a, b: e, ra: r(0), rb: r(2) });
+            rest_capsules.push(Capsule {
+                a,
+                b: e,
+                ra: r(0),
+                rb: r(2),
+            });
             capsule_bones.push(b);
         }
 
@@ -108,7 +126,11 @@ impl CollisionBody {
             if !keep[v] {
                 continue;
             }
-            let key = ((p.x / cell).floor() as i32, (p.y / cell).floor() as i32, (p.z / cell).floor() as i32);
+            let key = (
+                (p.x / cell).floor() as i32,
+                (p.y / cell).floor() as i32,
+                (p.z / cell).floor() as i32,
+            );
             let c = *cluster_of.entry(key).or_insert_with(|| {
                 members.push(Vec::new());
                 (members.len() - 1) as u32
@@ -121,7 +143,11 @@ impl CollisionBody {
             .map(|m| {
                 let mean = m.iter().map(|&v| pos[v as usize]).sum::<Vec3>() / m.len() as f32;
                 *m.iter()
-                    .min_by(|&&a, &&b| pos[a as usize].distance(mean).total_cmp(&pos[b as usize].distance(mean)))
+                    .min_by(|&&a, &&b| {
+                        pos[a as usize]
+                            .distance(mean)
+                            .total_cmp(&pos[b as usize].distance(mean))
+                    })
                     .expect("clusters are not empty")
             })
             .collect();
@@ -167,9 +193,18 @@ impl CollisionBody {
         for (dst, &v) in self.mesh.positions.iter_mut().zip(&self.source) {
             *dst = skinned_positions[v as usize];
         }
-        recompute_normals(&self.mesh.positions, &self.mesh.triangles, &mut self.normals);
+        recompute_normals(
+            &self.mesh.positions,
+            &self.mesh.triangles,
+            &mut self.normals,
+        );
         let mats = skinner.bone_transforms();
-        for ((dst, rest), &b) in self.capsules.iter_mut().zip(&self.rest_capsules).zip(&self.capsule_bones) {
+        for ((dst, rest), &b) in self
+            .capsules
+            .iter_mut()
+            .zip(&self.rest_capsules)
+            .zip(&self.capsule_bones)
+        {
             let m = &mats[b];
             let (_, t) = skinner.bone_scale(b);
             *dst = Capsule {

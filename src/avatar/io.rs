@@ -45,7 +45,10 @@ pub fn save(avatar: &Avatar, path: &Path) -> Result<()> {
     match ext(path).as_str() {
         "glb" => save_glb(avatar, path),
         "obj" => save_obj(&avatar.mesh, path),
-        e => Err(io_err(path, format!("unknown avatar file type `.{e}` (use .glb or .obj)"))),
+        e => Err(io_err(
+            path,
+            format!("unknown avatar file type `.{e}` (use .glb or .obj)"),
+        )),
     }
 }
 
@@ -56,7 +59,10 @@ pub fn load(path: &Path) -> Result<Avatar> {
         "obj" => Err(AvatarError::NoRig {
             path: path.display().to_string(),
         }),
-        e => Err(io_err(path, format!("unknown avatar file type `.{e}` (use .glb)"))),
+        e => Err(io_err(
+            path,
+            format!("unknown avatar file type `.{e}` (use .glb)"),
+        )),
     }
 }
 
@@ -68,7 +74,7 @@ fn ext(path: &Path) -> String {
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
-    while v.len() % 4 != 0 {
+    while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
 }
@@ -94,19 +100,36 @@ pub fn save_glb(avatar: &Avatar, path: &Path) -> Result<()> {
     };
     let f32s = |v: &mut Vec<u8>, x: f32| v.extend_from_slice(&x.to_le_bytes());
     let mut b = Vec::new();
-    mesh.positions.iter().for_each(|p| p.to_array().iter().for_each(|&x| f32s(&mut b, x)));
+    mesh.positions
+        .iter()
+        .for_each(|p| p.to_array().iter().for_each(|&x| f32s(&mut b, x)));
     let v_pos = push_view(&mut bin, &b, Some(34962));
     b.clear();
-    normals.iter().for_each(|p| p.to_array().iter().for_each(|&x| f32s(&mut b, x)));
+    normals
+        .iter()
+        .for_each(|p| p.to_array().iter().for_each(|&x| f32s(&mut b, x)));
     let v_nrm = push_view(&mut bin, &b, Some(34962));
     b.clear();
-    avatar.weights.joints.iter().flatten().for_each(|&j| b.extend_from_slice(&j.to_le_bytes()));
+    avatar
+        .weights
+        .joints
+        .iter()
+        .flatten()
+        .for_each(|&j| b.extend_from_slice(&j.to_le_bytes()));
     let v_jnt = push_view(&mut bin, &b, Some(34962));
     b.clear();
-    avatar.weights.weights.iter().flatten().for_each(|&x| f32s(&mut b, x));
+    avatar
+        .weights
+        .weights
+        .iter()
+        .flatten()
+        .for_each(|&x| f32s(&mut b, x));
     let v_wgt = push_view(&mut bin, &b, Some(34962));
     b.clear();
-    mesh.triangles.iter().flatten().for_each(|&i| b.extend_from_slice(&i.to_le_bytes()));
+    mesh.triangles
+        .iter()
+        .flatten()
+        .for_each(|&i| b.extend_from_slice(&i.to_le_bytes()));
     let v_idx = push_view(&mut bin, &b, Some(34963));
     b.clear();
     let bones = &avatar.rig.bones;
@@ -133,7 +156,9 @@ pub fn save_glb(avatar: &Avatar, path: &Path) -> Result<()> {
         .enumerate()
         .map(|(i, bone)| {
             let rel = bone.head - bone.parent.map_or(Vec3::ZERO, |p| bones[p].head);
-            let children: Vec<usize> = (0..bones.len()).filter(|&c| bones[c].parent == Some(i)).collect();
+            let children: Vec<usize> = (0..bones.len())
+                .filter(|&c| bones[c].parent == Some(i))
+                .collect();
             let mut v = json!({"name": bone.name, "translation": rel.to_array()});
             if !children.is_empty() {
                 v["children"] = json!(children);
@@ -185,7 +210,10 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
         why,
     };
     let (doc, buffers, _) = gltf::import(path).map_err(|e| io_err(path, e))?;
-    let Some(node) = doc.nodes().find(|n| n.mesh().is_some() && n.skin().is_some()) else {
+    let Some(node) = doc
+        .nodes()
+        .find(|n| n.mesh().is_some() && n.skin().is_some())
+    else {
         return Err(AvatarError::NoRig {
             path: path.display().to_string(),
         });
@@ -206,7 +234,10 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
         }
     }
     let joint_of_node = |ni: usize| joints.iter().position(|j| j.index() == ni);
-    let ibm: Vec<Mat4> = match skin.reader(|b| Some(&buffers[b.index()])).read_inverse_bind_matrices() {
+    let ibm: Vec<Mat4> = match skin
+        .reader(|b| Some(&buffers[b.index()]))
+        .read_inverse_bind_matrices()
+    {
         Some(it) => it.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
         None => Vec::new(),
     };
@@ -214,7 +245,12 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
         let mut m = Mat4::IDENTITY;
         let mut cur = Some(ni);
         while let Some(i) = cur {
-            let t = doc.nodes().nth(i).expect("index in range").transform().matrix();
+            let t = doc
+                .nodes()
+                .nth(i)
+                .expect("index in range")
+                .transform()
+                .matrix();
             m = Mat4::from_cols_array_2d(&t) * m;
             cur = node_parent[i];
         }
@@ -223,7 +259,11 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
     let mut names: Vec<String> = joints
         .iter()
         .enumerate()
-        .map(|(i, j)| j.name().map(str::to_string).unwrap_or_else(|| format!("bone{i}")))
+        .map(|(i, j)| {
+            j.name()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("bone{i}"))
+        })
         .collect();
     for i in 0..names.len() {
         if names[..i].contains(&names[i]) {
@@ -260,12 +300,20 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
                 (None, Some(p)) => heads[i] + (heads[i] - heads[p]).normalize_or(Vec3::Y) * 0.05,
                 (None, None) => heads[i] + Vec3::Y * 0.05,
             };
-            (names[i].clone(), parent[i].map(|p| names[p].clone()), heads[i], tail)
+            (
+                names[i].clone(),
+                parent[i].map(|p| names[p].clone()),
+                heads[i],
+                tail,
+            )
         })
         .collect();
     let table = mapping_for(&names);
     let rig = Rig::new(bones, table).map_err(|e| bad("skeleton", e))?;
-    let remap: Vec<u16> = names.iter().map(|n| rig.bone(n).expect("same names") as u16).collect();
+    let remap: Vec<u16> = names
+        .iter()
+        .map(|n| rig.bone(n).expect("same names") as u16)
+        .collect();
 
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
@@ -296,34 +344,49 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
             .into_f32()
             .collect();
         if j.len() != p.len() || w.len() != p.len() {
-            return Err(bad("mesh", "JOINTS_0 / WEIGHTS_0 counts differ from POSITION".into()));
+            return Err(bad(
+                "mesh",
+                "JOINTS_0 / WEIGHTS_0 counts differ from POSITION".into(),
+            ));
         }
         let idx: Vec<u32> = match r.read_indices() {
             Some(i) => i.into_u32().collect(),
             None => (0..p.len() as u32).collect(),
         };
-        if idx.len() % 3 != 0 || idx.iter().any(|&i| i as usize >= p.len()) {
-            return Err(bad("indices", "not a list of triangles over the vertices".into()));
+        if !idx.len().is_multiple_of(3) || idx.iter().any(|&i| i as usize >= p.len()) {
+            return Err(bad(
+                "indices",
+                "not a list of triangles over the vertices".into(),
+            ));
         }
         for (jv, wv) in j.iter().zip(&w) {
             let mut inf: Vec<(u16, f32)> = Vec::with_capacity(4);
             for k in 0..4 {
                 let b = jv[k] as usize;
                 if b >= remap.len() {
-                    return Err(bad("JOINTS_0", format!("bone index {b} past {} joints", remap.len())));
+                    return Err(bad(
+                        "JOINTS_0",
+                        format!("bone index {b} past {} joints", remap.len()),
+                    ));
                 }
                 inf.push((remap[b], wv[k]));
             }
             weights.push_top4(&mut inf, 0);
         }
-        triangles.extend(idx.chunks(3).map(|c| [c[0] + base, c[1] + base, c[2] + base]));
+        triangles.extend(
+            idx.chunks(3)
+                .map(|c| [c[0] + base, c[1] + base, c[2] + base]),
+        );
         if p.iter().any(|v| !v.is_finite()) {
             return Err(bad("POSITION", "a vertex is not finite".into()));
         }
         positions.extend(p);
     }
     let avatar = Avatar {
-        mesh: TriMesh { positions, triangles },
+        mesh: TriMesh {
+            positions,
+            triangles,
+        },
         rig,
         weights,
         measurements: None,
@@ -336,7 +399,11 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
 /// game_engine), or an empty one.
 pub fn mapping_for(names: &[String]) -> &'static [Option<&'static str>; JOINT_COUNT] {
     static NONE: [Option<&str>; JOINT_COUNT] = [None; JOINT_COUNT];
-    for t in [&KINECT_TO_PARAMETRIC, &KINECT_TO_CMU_MB, &KINECT_TO_GAME_ENGINE] {
+    for t in [
+        &KINECT_TO_PARAMETRIC,
+        &KINECT_TO_CMU_MB,
+        &KINECT_TO_GAME_ENGINE,
+    ] {
         if t.iter().flatten().all(|n| names.iter().any(|x| x == n)) {
             return t;
         }

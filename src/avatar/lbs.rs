@@ -139,10 +139,19 @@ impl Skinner {
 
     /// Sets one bone's length and thickness scales (clamped; warnings returned and printed
     /// to stderr). Takes effect at the next pose.
-    pub fn set_bone_scale(&mut self, bone: usize, length: f32, thickness: f32) -> Vec<ScaleWarning> {
+    pub fn set_bone_scale(
+        &mut self,
+        bone: usize,
+        length: f32,
+        thickness: f32,
+    ) -> Vec<ScaleWarning> {
         let mut warnings = Vec::new();
         let mut clamp = |what: &'static str, asked: f32, lo: f32, hi: f32| {
-            let used = if asked.is_finite() { asked.clamp(lo, hi) } else { 1.0 };
+            let used = if asked.is_finite() {
+                asked.clamp(lo, hi)
+            } else {
+                1.0
+            };
             if used != asked {
                 let w = ScaleWarning {
                     bone: self.names[bone].clone(),
@@ -272,10 +281,22 @@ impl Skinner {
                 &mats[j[2] as usize],
                 &mats[j[3] as usize],
             );
-            let x = m0.matrix3.x_axis * w[0] + m1.matrix3.x_axis * w[1] + m2.matrix3.x_axis * w[2] + m3.matrix3.x_axis * w[3];
-            let y = m0.matrix3.y_axis * w[0] + m1.matrix3.y_axis * w[1] + m2.matrix3.y_axis * w[2] + m3.matrix3.y_axis * w[3];
-            let z = m0.matrix3.z_axis * w[0] + m1.matrix3.z_axis * w[1] + m2.matrix3.z_axis * w[2] + m3.matrix3.z_axis * w[3];
-            let t = m0.translation * w[0] + m1.translation * w[1] + m2.translation * w[2] + m3.translation * w[3];
+            let x = m0.matrix3.x_axis * w[0]
+                + m1.matrix3.x_axis * w[1]
+                + m2.matrix3.x_axis * w[2]
+                + m3.matrix3.x_axis * w[3];
+            let y = m0.matrix3.y_axis * w[0]
+                + m1.matrix3.y_axis * w[1]
+                + m2.matrix3.y_axis * w[2]
+                + m3.matrix3.y_axis * w[3];
+            let z = m0.matrix3.z_axis * w[0]
+                + m1.matrix3.z_axis * w[1]
+                + m2.matrix3.z_axis * w[2]
+                + m3.matrix3.z_axis * w[3];
+            let t = m0.translation * w[0]
+                + m1.translation * w[1]
+                + m2.translation * w[2]
+                + m3.translation * w[3];
             *out = Vec3::from(x * r.x + y * r.y + z * r.z + t);
         }
         recompute_normals(&self.positions, &self.triangles, &mut self.normals);

@@ -64,7 +64,11 @@ fn parse_obj(path: &Path) -> Result<Obj> {
         let mut it = line.split_whitespace();
         match it.next() {
             Some("v") => {
-                let c: Vec<f32> = it.take(3).map(|t| t.parse::<f32>()).collect::<std::result::Result<_, _>>().map_err(|e| bad(ln + 1, e.to_string()))?;
+                let c: Vec<f32> = it
+                    .take(3)
+                    .map(|t| t.parse::<f32>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|e| bad(ln + 1, e.to_string()))?;
                 if c.len() != 3 || c.iter().any(|x| !x.is_finite()) {
                     return Err(bad(ln + 1, "a vertex needs 3 finite coordinates".into()));
                 }
@@ -74,7 +78,12 @@ fn parse_obj(path: &Path) -> Result<Obj> {
             Some("f") => {
                 let mut f = Vec::new();
                 for t in it {
-                    let i: i64 = t.split('/').next().unwrap_or("").parse().map_err(|_| bad(ln + 1, format!("bad face index `{t}`")))?;
+                    let i: i64 = t
+                        .split('/')
+                        .next()
+                        .unwrap_or("")
+                        .parse()
+                        .map_err(|_| bad(ln + 1, format!("bad face index `{t}`")))?;
                     if i < 1 || i as usize > positions.len() {
                         return Err(bad(ln + 1, format!("face index {i} out of range")));
                     }
@@ -95,27 +104,40 @@ fn parse_obj(path: &Path) -> Result<Obj> {
 pub fn load(dir: &Path, rig_kind: MakeHumanRig) -> Result<Avatar> {
     let obj_path = dir.join("base.obj");
     let obj = parse_obj(&obj_path)?;
-    let body = obj.faces.get("body").ok_or_else(|| AvatarError::Malformed {
-        path: obj_path.display().to_string(),
-        what: "OBJ",
-        why: "no group `body`".into(),
-    })?;
+    let body = obj
+        .faces
+        .get("body")
+        .ok_or_else(|| AvatarError::Malformed {
+            path: obj_path.display().to_string(),
+            what: "OBJ",
+            why: "no group `body`".into(),
+        })?;
     // Body vertices, renumbered densely in their original order.
     let mut remap = vec![u32::MAX; obj.positions.len()];
     let mut used: Vec<u32> = body.iter().flatten().copied().collect();
     used.sort_unstable();
     used.dedup();
-    let positions: Vec<Vec3> = used.iter().map(|&v| obj.positions[v as usize] * MAKEHUMAN_TO_METRES).collect();
+    let positions: Vec<Vec3> = used
+        .iter()
+        .map(|&v| obj.positions[v as usize] * MAKEHUMAN_TO_METRES)
+        .collect();
     for (k, &v) in used.iter().enumerate() {
         remap[v as usize] = k as u32;
     }
     let mut triangles = Vec::with_capacity(body.len() * 2);
     for f in body {
         for k in 1..f.len() - 1 {
-            triangles.push([remap[f[0] as usize], remap[f[k] as usize], remap[f[k + 1] as usize]]);
+            triangles.push([
+                remap[f[0] as usize],
+                remap[f[k] as usize],
+                remap[f[k + 1] as usize],
+            ]);
         }
     }
-    let mut mesh = TriMesh { positions, triangles };
+    let mut mesh = TriMesh {
+        positions,
+        triangles,
+    };
     if super::measure::signed_volume(&mesh) < 0.0 {
         mesh.triangles.iter_mut().for_each(|t| t.swap(1, 2));
     }
@@ -125,7 +147,10 @@ pub fn load(dir: &Path, rig_kind: MakeHumanRig) -> Result<Avatar> {
         let mut v: Vec<u32> = f.iter().flatten().copied().collect();
         v.sort_unstable();
         v.dedup();
-        Some(v.iter().map(|&i| obj.positions[i as usize]).sum::<Vec3>() / v.len() as f32 * MAKEHUMAN_TO_METRES)
+        Some(
+            v.iter().map(|&i| obj.positions[i as usize]).sum::<Vec3>() / v.len() as f32
+                * MAKEHUMAN_TO_METRES,
+        )
     };
 
     let stem = rig_kind.file_stem();
@@ -136,32 +161,57 @@ pub fn load(dir: &Path, rig_kind: MakeHumanRig) -> Result<Avatar> {
         what: "rig",
         why,
     };
-    let obj_map = rig_json.as_object().ok_or_else(|| bad_rig("not a JSON object".into()))?;
+    let obj_map = rig_json
+        .as_object()
+        .ok_or_else(|| bad_rig("not a JSON object".into()))?;
     let end = |bone: &str, v: &serde_json::Value, which: &str| -> Result<Vec3> {
         let e = &v[which];
         if let Some(p) = e["cube_name"].as_str().and_then(cube) {
             return Ok(p);
         }
         // Fallback: Blender's default position (Z up, metres) → Y up.
-        let d = e["default_position"].as_array().ok_or_else(|| bad_rig(format!("bone `{bone}`: no {which} position")))?;
-        let c: Vec<f32> = d.iter().filter_map(|x| x.as_f64()).map(|x| x as f32).collect();
+        let d = e["default_position"]
+            .as_array()
+            .ok_or_else(|| bad_rig(format!("bone `{bone}`: no {which} position")))?;
+        let c: Vec<f32> = d
+            .iter()
+            .filter_map(|x| x.as_f64())
+            .map(|x| x as f32)
+            .collect();
         if c.len() != 3 {
-            return Err(bad_rig(format!("bone `{bone}`: {which} position is not 3 numbers")));
+            return Err(bad_rig(format!(
+                "bone `{bone}`: {which} position is not 3 numbers"
+            )));
         }
         Ok(Vec3::new(c[0], c[2], -c[1]))
     };
     let mut bones = Vec::new();
     for (name, v) in obj_map {
-        let parent = v["parent"].as_str().filter(|p| !p.is_empty()).map(str::to_string);
-        bones.push((name.clone(), parent, end(name, v, "head")?, end(name, v, "tail")?));
+        let parent = v["parent"]
+            .as_str()
+            .filter(|p| !p.is_empty())
+            .map(str::to_string);
+        bones.push((
+            name.clone(),
+            parent,
+            end(name, v, "head")?,
+            end(name, v, "tail")?,
+        ));
     }
     let table = match rig_kind {
         MakeHumanRig::CmuMb => &KINECT_TO_CMU_MB,
         MakeHumanRig::GameEngine => &KINECT_TO_GAME_ENGINE,
     };
     let rig = Rig::new(bones, table).map_err(bad_rig)?;
-    if let Some(j) = table.iter().enumerate().find(|(j, n)| n.is_some() && rig.kinect[*j].is_none()) {
-        return Err(bad_rig(format!("the mapping names bone `{}` which the rig lacks", j.1.unwrap())));
+    if let Some(j) = table
+        .iter()
+        .enumerate()
+        .find(|(j, n)| n.is_some() && rig.kinect[*j].is_none())
+    {
+        return Err(bad_rig(format!(
+            "the mapping names bone `{}` which the rig lacks",
+            j.1.unwrap()
+        )));
     }
 
     let w_path = dir.join(format!("weights.{stem}.json"));
@@ -171,17 +221,31 @@ pub fn load(dir: &Path, rig_kind: MakeHumanRig) -> Result<Avatar> {
         what: "weights",
         why,
     };
-    let groups = wj["weights"].as_object().ok_or_else(|| bad_w("no `weights` object".into()))?;
+    let groups = wj["weights"]
+        .as_object()
+        .ok_or_else(|| bad_w("no `weights` object".into()))?;
     let n = mesh.positions.len();
     let mut per_vertex: Vec<Vec<(u16, f32)>> = vec![Vec::new(); n];
     for (bone, list) in groups {
-        let b = rig.bone(bone).ok_or_else(|| bad_w(format!("bone `{bone}` is not in the rig")))? as u16;
-        for pair in list.as_array().ok_or_else(|| bad_w(format!("bone `{bone}`: not a list")))? {
+        let b = rig
+            .bone(bone)
+            .ok_or_else(|| bad_w(format!("bone `{bone}` is not in the rig")))?
+            as u16;
+        for pair in list
+            .as_array()
+            .ok_or_else(|| bad_w(format!("bone `{bone}`: not a list")))?
+        {
             let (v, w) = (pair[0].as_u64(), pair[1].as_f64());
             let (Some(v), Some(w)) = (v, w) else {
-                return Err(bad_w(format!("bone `{bone}`: entry {pair} is not [vertex, weight]")));
+                return Err(bad_w(format!(
+                    "bone `{bone}`: entry {pair} is not [vertex, weight]"
+                )));
             };
-            if (v as usize) < remap.len() && remap[v as usize] != u32::MAX && w.is_finite() && w > 0.0 {
+            if (v as usize) < remap.len()
+                && remap[v as usize] != u32::MAX
+                && w.is_finite()
+                && w > 0.0
+            {
                 per_vertex[remap[v as usize] as usize].push((b, w as f32));
             }
         }

@@ -69,7 +69,10 @@ pub fn cross_section(mesh: &TriMesh, y: f32) -> Vec<Vec<Vec2>> {
     let mut node = |a: u32, b: u32, points: &mut Vec<Vec2>, links: &mut Vec<[usize; 2]>| {
         let key = (a.min(b), a.max(b));
         *node_of.entry(key).or_insert_with(|| {
-            let (pa, pb) = (mesh.positions[key.0 as usize], mesh.positions[key.1 as usize]);
+            let (pa, pb) = (
+                mesh.positions[key.0 as usize],
+                mesh.positions[key.1 as usize],
+            );
             let t = (y - pa.y) / (pb.y - pa.y);
             let p = pa + (pb - pa) * t;
             points.push(Vec2::new(p.x, p.z));
@@ -190,11 +193,17 @@ pub fn measure(mesh: &TriMesh, m: &Measurements) -> Measured {
     let (lo, hi) = mesh
         .positions
         .iter()
-        .fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+        .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
     let axis_z = spine_z(m);
     let g = |y: f32| girth(mesh, y, axis_z).unwrap_or(0.0);
     Measured {
-        height: if mesh.positions.is_empty() { 0.0 } else { hi - lo },
+        height: if mesh.positions.is_empty() {
+            0.0
+        } else {
+            hi - lo
+        },
         chest: g(lm.chest_y),
         waist: g(lm.waist_y),
         hip: g(lm.hip_y),
@@ -240,7 +249,13 @@ pub fn components(mesh: &TriMesh) -> (Vec<u32>, usize) {
 }
 
 /// Segment p-q against triangle (a, b, c), Möller-Trumbore, strict interior (f64).
-fn segment_hits_triangle(p: glam::DVec3, q: glam::DVec3, a: glam::DVec3, b: glam::DVec3, c: glam::DVec3) -> bool {
+fn segment_hits_triangle(
+    p: glam::DVec3,
+    q: glam::DVec3,
+    a: glam::DVec3,
+    b: glam::DVec3,
+    c: glam::DVec3,
+) -> bool {
     let d = q - p;
     let (e1, e2) = (b - a, c - a);
     let h = d.cross(e2);
@@ -270,7 +285,10 @@ pub fn self_intersections(mesh: &TriMesh) -> usize {
     let mut grid: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();
     for (ti, t) in tris.iter().enumerate() {
         let ps = t.map(|i| mesh.positions[i as usize]);
-        let (a, b) = (key(ps[0].min(ps[1]).min(ps[2])), key(ps[0].max(ps[1]).max(ps[2])));
+        let (a, b) = (
+            key(ps[0].min(ps[1]).min(ps[2])),
+            key(ps[0].max(ps[1]).max(ps[2])),
+        );
         for x in a.x..=b.x {
             for y in a.y..=b.y {
                 for z in a.z..=b.z {
@@ -303,10 +321,10 @@ pub fn self_intersections(mesh: &TriMesh) -> usize {
 
 /// Axis-aligned bounds of a point set.
 pub fn bounds(p: &[Vec3]) -> (Vec3, Vec3) {
-    p.iter()
-        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), q| {
-            (lo.min(*q), hi.max(*q))
-        })
+    p.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), q| (lo.min(*q), hi.max(*q)),
+    )
 }
 
 #[cfg(test)]
@@ -330,7 +348,10 @@ mod tests {
             .iter()
             .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
             .collect();
-        TriMesh { positions, triangles }
+        TriMesh {
+            positions,
+            triangles,
+        }
     }
 
     #[test]

@@ -68,17 +68,34 @@ impl Avatar {
                 n
             )));
         }
-        if let Some(t) = self.mesh.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
-            return Err(AvatarError::Build(format!("triangle {t:?} indexes past {n} vertices")));
+        if let Some(t) = self
+            .mesh
+            .triangles
+            .iter()
+            .find(|t| t.iter().any(|&i| i as usize >= n))
+        {
+            return Err(AvatarError::Build(format!(
+                "triangle {t:?} indexes past {n} vertices"
+            )));
         }
         let nb = self.rig.bones.len();
-        for (v, (j, w)) in self.weights.joints.iter().zip(&self.weights.weights).enumerate() {
+        for (v, (j, w)) in self
+            .weights
+            .joints
+            .iter()
+            .zip(&self.weights.weights)
+            .enumerate()
+        {
             let s: f32 = w.iter().sum();
             if w.iter().any(|x| !x.is_finite() || *x < 0.0) || (s - 1.0).abs() > 1e-4 {
-                return Err(AvatarError::Build(format!("vertex {v}: weights {w:?} are not normalised")));
+                return Err(AvatarError::Build(format!(
+                    "vertex {v}: weights {w:?} are not normalised"
+                )));
             }
             if j.iter().zip(w).any(|(&b, &x)| x > 0.0 && b as usize >= nb) {
-                return Err(AvatarError::Build(format!("vertex {v}: bone index past {nb} bones")));
+                return Err(AvatarError::Build(format!(
+                    "vertex {v}: bone index past {nb} bones"
+                )));
             }
         }
         Ok(())

@@ -45,31 +45,31 @@ pub const KINECT_TO_PARAMETRIC: [Option<&str>; JOINT_COUNT] = {
 /// Kinect joint (index order) → MakeHuman / MPFB2 `cmu_mb` bone. Leaves (whose Kinect
 /// orientation is undefined) are `None`: their bones follow the parent.
 pub const KINECT_TO_CMU_MB: [Option<&str>; JOINT_COUNT] = [
-    Some("Hips"),         // SpineBase
-    Some("Spine"),        // SpineMid
-    Some("Neck"),         // Neck
-    Some("Head"),         // Head
-    Some("LeftArm"),      // ShoulderLeft
-    Some("LeftForeArm"),  // ElbowLeft
-    Some("LeftHand"),     // WristLeft
-    Some("LeftFingerBase"), // HandLeft
-    Some("RightArm"),     // ShoulderRight
-    Some("RightForeArm"), // ElbowRight
-    Some("RightHand"),    // WristRight
+    Some("Hips"),            // SpineBase
+    Some("Spine"),           // SpineMid
+    Some("Neck"),            // Neck
+    Some("Head"),            // Head
+    Some("LeftArm"),         // ShoulderLeft
+    Some("LeftForeArm"),     // ElbowLeft
+    Some("LeftHand"),        // WristLeft
+    Some("LeftFingerBase"),  // HandLeft
+    Some("RightArm"),        // ShoulderRight
+    Some("RightForeArm"),    // ElbowRight
+    Some("RightHand"),       // WristRight
     Some("RightFingerBase"), // HandRight
-    Some("LeftUpLeg"),    // HipLeft
-    Some("LeftLeg"),      // KneeLeft
-    Some("LeftFoot"),     // AnkleLeft
-    None,                 // FootLeft (leaf; LeftToeBase follows LeftFoot)
-    Some("RightUpLeg"),   // HipRight
-    Some("RightLeg"),     // KneeRight
-    Some("RightFoot"),    // AnkleRight
-    None,                 // FootRight
-    Some("Spine1"),       // SpineShoulder
-    None,                 // HandTipLeft
-    None,                 // ThumbLeft
-    None,                 // HandTipRight
-    None,                 // ThumbRight
+    Some("LeftUpLeg"),       // HipLeft
+    Some("LeftLeg"),         // KneeLeft
+    Some("LeftFoot"),        // AnkleLeft
+    None,                    // FootLeft (leaf; LeftToeBase follows LeftFoot)
+    Some("RightUpLeg"),      // HipRight
+    Some("RightLeg"),        // KneeRight
+    Some("RightFoot"),       // AnkleRight
+    None,                    // FootRight
+    Some("Spine1"),          // SpineShoulder
+    None,                    // HandTipLeft
+    None,                    // ThumbLeft
+    None,                    // HandTipRight
+    None,                    // ThumbRight
 ];
 
 /// Kinect joint (index order) → MakeHuman / MPFB2 `game_engine` bone (Unreal naming).
@@ -120,7 +120,8 @@ impl Rig {
                 let p = match parent {
                     None => None,
                     Some(pn) => {
-                        let pi = index(pn).ok_or(format!("bone `{name}`: unknown parent `{pn}`"))?;
+                        let pi =
+                            index(pn).ok_or(format!("bone `{name}`: unknown parent `{pn}`"))?;
                         if placed[pi] == usize::MAX {
                             continue;
                         }

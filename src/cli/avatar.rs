@@ -76,7 +76,10 @@ pub fn avatar(argv: Vec<String>) -> anyhow::Result<()> {
     }
     m.validate()?;
     let t0 = Instant::now();
-    eprintln!("building a parametric body ({} vertices asked)...", a.vertices);
+    eprintln!(
+        "building a parametric body ({} vertices asked)...",
+        a.vertices
+    );
     let av = build_parametric(&m, a.pose, a.vertices)?;
     let build_ms = t0.elapsed().as_secs_f64() * 1e3;
     crate::avatar::io::save(&av, &a.out)?;
@@ -148,7 +151,8 @@ pub fn swing_pose(rest: &[Vec3; JOINT_COUNT], frame: usize) -> JointPose {
             if p.world_rotations[j.index()] == Quat::IDENTITY {
                 p.world_rotations[j.index()] = p.world_rotations[par.index()];
             } else {
-                p.world_rotations[j.index()] = p.world_rotations[par.index()] * p.world_rotations[j.index()];
+                p.world_rotations[j.index()] =
+                    p.world_rotations[par.index()] * p.world_rotations[j.index()];
             }
         }
     }
@@ -162,7 +166,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchArgs = super::parse(argv)?;
-    anyhow::ensure!(a.frames > 0 && a.runs > 0, "--frames and --runs must be positive");
+    anyhow::ensure!(
+        a.frames > 0 && a.runs > 0,
+        "--frames and --runs must be positive"
+    );
     let m = Measurements::preset(Preset::Standard);
     eprintln!("building a {}-vertex body...", a.vertices);
     let av = build_parametric(&m, RestPose::A, a.vertices)?;
@@ -182,9 +189,17 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
             col.update(&sk);
         }
         col_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
-        eprintln!("run {}: skin {:.4} ms/frame, collision {:.4} ms/frame", run + 1, skin_ms[run], col_ms[run]);
+        eprintln!(
+            "run {}: skin {:.4} ms/frame, collision {:.4} ms/frame",
+            run + 1,
+            skin_ms[run],
+            col_ms[run]
+        );
     }
-    anyhow::ensure!(sk.positions.iter().all(|p| p.is_finite()), "skinning produced a non-finite vertex");
+    anyhow::ensure!(
+        sk.positions.iter().all(|p| p.is_finite()),
+        "skinning produced a non-finite vertex"
+    );
     let (s, c) = (median(skin_ms.clone()), median(col_ms.clone()));
     if a.json {
         println!(
