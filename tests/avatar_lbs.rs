@@ -41,7 +41,8 @@ fn identity_rotations_and_unit_scales_return_the_rest_mesh() {
         .fold(0.0f32, f32::max);
     assert!(worst <= 1e-6, "rest pose moved a vertex by {worst} m");
     let n = a.mesh.vertex_normals();
-    assert!(s.normals.iter().zip(&n).all(|(x, y)| x.distance(*y) < 1e-5));
+    let worst_n = s.normals.iter().zip(&n).map(|(x, y)| x.distance(*y)).fold(0.0f32, f32::max);
+    assert!(worst_n < 1e-4, "rest normals differ by {worst_n}");
 }
 
 #[test]

@@ -82,6 +82,7 @@ pub struct Skinner {
     pub positions: Vec<Vec3>,
     /// Unit normals of the skinned mesh.
     pub normals: Vec<Vec3>,
+    scratch: Vec<Vec3A>,
     /// Pose inputs that were not finite or not rotations and were replaced (counted).
     pub rejected_inputs: u64,
 }
@@ -114,6 +115,7 @@ impl Skinner {
             mats: vec![Affine3A::IDENTITY; nb],
             positions: avatar.mesh.positions.clone(),
             normals: avatar.mesh.vertex_normals(),
+            scratch: vec![Vec3A::ZERO; avatar.mesh.positions.len()],
             rejected_inputs: 0,
         };
         s.pose_bones(Vec3::from(s.heads[0]), None);
@@ -269,37 +271,27 @@ impl Skinner {
     /// Skins every vertex with the last pose and recomputes the normals. No allocation.
     pub fn skin(&mut self) {
         let mats = &self.mats;
+        // Σ_k w_k (M_k v): transforming then blending costs less than blending matrices,
+        // and most vertices have one or two influences (weights are sorted, largest first).
         for ((out, r), (j, w)) in self
             .positions
             .iter_mut()
             .zip(&self.rest)
             .zip(self.joints.iter().zip(&self.weights))
         {
-            let (m0, m1, m2, m3) = (
-                &mats[j[0] as usize],
-                &mats[j[1] as usize],
-                &mats[j[2] as usize],
-                &mats[j[3] as usize],
-            );
-            let x = m0.matrix3.x_axis * w[0]
-                + m1.matrix3.x_axis * w[1]
-                + m2.matrix3.x_axis * w[2]
-                + m3.matrix3.x_axis * w[3];
-            let y = m0.matrix3.y_axis * w[0]
-                + m1.matrix3.y_axis * w[1]
-                + m2.matrix3.y_axis * w[2]
-                + m3.matrix3.y_axis * w[3];
-            let z = m0.matrix3.z_axis * w[0]
-                + m1.matrix3.z_axis * w[1]
-                + m2.matrix3.z_axis * w[2]
-                + m3.matrix3.z_axis * w[3];
-            let t = m0.translation * w[0]
-                + m1.translation * w[1]
-                + m2.translation * w[2]
-                + m3.translation * w[3];
-            *out = Vec3::from(x * r.x + y * r.y + z * r.z + t);
+            let mut p = mats[j[0] as usize].transform_point3a(*r) * w[0];
+            if w[1] != 0.0 {
+                p += mats[j[1] as usize].transform_point3a(*r) * w[1];
+                if w[2] != 0.0 {
+                    p += mats[j[2] as usize].transform_point3a(*r) * w[2];
+                    if w[3] != 0.0 {
+                        p += mats[j[3] as usize].transform_point3a(*r) * w[3];
+                    }
+                }
+            }
+            *out = Vec3::from(p);
         }
-        recompute_normals(&self.positions, &self.triangles, &mut self.normals);
+        recompute_normals_a(&self.positions, &self.triangles, &mut self.scratch, &mut self.normals);
     }
 
     /// Poses from a Kinect joint pose and skins.
@@ -320,6 +312,21 @@ pub fn recompute_normals(positions: &[Vec3], triangles: &[[u32; 3]], out: &mut [
         }
     }
     out.iter_mut().for_each(|n| *n = n.normalize_or_zero());
+}
+
+/// [`recompute_normals`] with a SIMD accumulation buffer (no allocation).
+fn recompute_normals_a(positions: &[Vec3], triangles: &[[u32; 3]], acc: &mut [Vec3A], out: &mut [Vec3]) {
+    acc.iter_mut().for_each(|n| *n = Vec3A::ZERO);
+    for t in triangles {
+        let [a, b, c] = t.map(|i| Vec3A::from(positions[i as usize]));
+        let n = (b - a).cross(c - a);
+        for &i in t {
+            acc[i as usize] += n;
+        }
+    }
+    for (o, n) in out.iter_mut().zip(acc.iter()) {
+        *o = Vec3::from(n.normalize_or_zero());
+    }
 }
 
 /// Rejects a pose that cannot be used at all (for callers who prefer an error to holding).

@@ -92,6 +92,11 @@ impl Avatar {
                     "vertex {v}: weights {w:?} are not normalised"
                 )));
             }
+            if (1..4).any(|k| w[k] > w[k - 1]) {
+                return Err(AvatarError::Build(format!(
+                    "vertex {v}: weights {w:?} are not sorted largest first"
+                )));
+            }
             if j.iter().zip(w).any(|(&b, &x)| x > 0.0 && b as usize >= nb) {
                 return Err(AvatarError::Build(format!(
                     "vertex {v}: bone index past {nb} bones"

@@ -218,7 +218,8 @@ impl Rig {
     }
 }
 
-/// Per-vertex skin weights: at most 4 influences, non-negative, summing to 1.
+/// Per-vertex skin weights: at most 4 influences, non-negative, summing to 1, sorted
+/// largest first (unused slots are zero and last: the skinner stops at the first zero).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SkinWeights {
     /// Bone indices; unused slots have weight 0 (and bone 0).
