@@ -4,6 +4,7 @@
 use crate::avatar::body::build_parametric;
 use crate::avatar::collision::{parts_for_upper_body, CollisionBody};
 use crate::avatar::lbs::{JointPose, Skinner};
+use crate::avatar::makehuman::MakeHumanRig;
 use crate::avatar::measure::{closedness, measure};
 use crate::measurements::{Measurements, Preset, RestPose};
 use crate::skeleton::{Joint, JOINT_COUNT};
@@ -13,7 +14,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Parser, Debug)]
-#[command(about = "Build a parametric body from measurements (metres), write OBJ or GLB")]
+#[command(
+    about = "Build a parametric body from measurements (metres), write OBJ or GLB",
+    allow_negative_numbers = true
+)]
 struct AvatarArgs {
     /// Start from this preset; explicit measurements override its fields.
     #[arg(long, value_enum, default_value = "standard")]
@@ -46,10 +50,50 @@ struct AvatarArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Instead of the parametric body, convert the MakeHuman body with this MPFB2 rig.
+    #[arg(long, value_enum)]
+    makehuman: Option<MakeHumanRig>,
+    /// Folder of the MakeHuman data.
+    #[arg(long, default_value = "../shared/data/bodies/makehuman")]
+    makehuman_dir: PathBuf,
+}
+
+fn makehuman(a: &AvatarArgs, rig: MakeHumanRig) -> anyhow::Result<()> {
+    let av = crate::avatar::makehuman::load(&a.makehuman_dir, rig)?;
+    crate::avatar::io::save(&av, &a.out)?;
+    let c = closedness(&av.mesh);
+    let (lo, hi) = crate::avatar::measure::bounds(&av.mesh.positions);
+    if a.json {
+        let j = serde_json::json!({
+            "out": a.out.display().to_string(),
+            "source": "makehuman",
+            "rig": rig.file_stem(),
+            "vertices": av.mesh.positions.len(),
+            "triangles": av.mesh.triangles.len(),
+            "bones": av.rig.bones.len(),
+            "watertight": c.watertight,
+            "measured": {"height": hi.y - lo.y},
+        });
+        println!("{j}");
+    } else {
+        println!(
+            "wrote {}: MakeHuman body, {} vertices, {} triangles, {} bones ({}), height {:.3} m",
+            a.out.display(),
+            av.mesh.positions.len(),
+            av.mesh.triangles.len(),
+            av.rig.bones.len(),
+            rig.file_stem(),
+            hi.y - lo.y
+        );
+    }
+    Ok(())
 }
 
 pub fn avatar(argv: Vec<String>) -> anyhow::Result<()> {
     let a: AvatarArgs = super::parse(argv)?;
+    if let Some(rig) = a.makehuman {
+        return makehuman(&a, rig);
+    }
     let mut m = Measurements::preset(a.preset);
     // Height alone scales the preset's lengths so the body stays proportioned.
     if let Some(h) = a.height {
