@@ -170,9 +170,11 @@ impl Torso {
                 (y - self.waist.0) / (self.chest.0 - self.waist.0),
             )
         } else {
+            // Superelliptic cap: the width holds up to the shoulders, the depth rounds off.
             let u = ((y - self.chest.0) / (self.top - self.chest.0)).clamp(0.0, 1.0);
-            let f = (1.0 - u * u).sqrt().max(0.3);
-            (self.chest.1 * f, self.chest.2 * f)
+            let fa = (1.0 - u.powi(4)).powf(0.25).max(0.3);
+            let fb = (1.0 - u * u).sqrt().max(0.3);
+            (self.chest.1 * fa, self.chest.2 * fb)
         }
     }
 
