@@ -3,7 +3,10 @@
 use std::process::Command;
 
 fn tryon(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tryon")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -11,15 +14,36 @@ fn tryon_avatar_json_reports_a_watertight_body_measured_within_two_percent() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("b.obj");
     let o = tryon(&[
-        "avatar", "--height", "1.70", "--chest", "0.857", "--waist", "0.795", "--hip", "0.904",
-        "--vertices", "2500", "--out", out.to_str().unwrap(), "--json",
+        "avatar",
+        "--height",
+        "1.70",
+        "--chest",
+        "0.857",
+        "--waist",
+        "0.795",
+        "--hip",
+        "0.904",
+        "--vertices",
+        "2500",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8(o.stdout).unwrap();
-    assert_eq!(stdout.trim().lines().count(), 1, "one JSON object: {stdout}");
+    assert_eq!(
+        stdout.trim().lines().count(),
+        1,
+        "one JSON object: {stdout}"
+    );
     let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(j["watertight"], true);
-    for (k, want) in [("height", 1.70), ("chest", 0.857), ("waist", 0.795), ("hip", 0.904)] {
+    for (k, want) in [
+        ("height", 1.70),
+        ("chest", 0.857),
+        ("waist", 0.795),
+        ("hip", 0.904),
+    ] {
         let got = j["measured"][k].as_f64().unwrap();
         assert!(((got - want) / want).abs() < 0.02, "{k}: {got}");
     }
@@ -48,7 +72,15 @@ fn a_negative_height_or_a_waist_larger_than_the_height_is_a_clear_error() {
 fn a_glb_written_by_the_cli_loads_as_a_skinned_avatar() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("b.glb");
-    let o = tryon(&["avatar", "--preset", "child", "--vertices", "2000", "--out", out.to_str().unwrap()]);
+    let o = tryon(&[
+        "avatar",
+        "--preset",
+        "child",
+        "--vertices",
+        "2000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let a = tryon::avatar::io::load(&out).unwrap();
     assert_eq!(a.rig.bones.len(), 25);

@@ -41,7 +41,12 @@ fn identity_rotations_and_unit_scales_return_the_rest_mesh() {
         .fold(0.0f32, f32::max);
     assert!(worst <= 1e-6, "rest pose moved a vertex by {worst} m");
     let n = a.mesh.vertex_normals();
-    let worst_n = s.normals.iter().zip(&n).map(|(x, y)| x.distance(*y)).fold(0.0f32, f32::max);
+    let worst_n = s
+        .normals
+        .iter()
+        .zip(&n)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0f32, f32::max);
     assert!(worst_n < 1e-4, "rest normals differ by {worst_n}");
 }
 
@@ -151,4 +156,57 @@ fn nan_and_zero_quaternions_in_a_frame_are_replaced_and_counted_never_spread() {
     s.skin_kinect(&pose);
     assert!(s.positions.iter().all(|p| p.is_finite()));
     assert_eq!(s.rejected_inputs, 3);
+}
+
+/// Swing-only retargeting of one real Kinect frame (shortest arc per one-child joint,
+/// parent-carried), the same convention as `skeleton::retarget`.
+fn swing_from_positions(rest: &[Vec3; JOINT_COUNT], p: &[Vec3; JOINT_COUNT]) -> JointPose {
+    let mut w = [Quat::IDENTITY; JOINT_COUNT];
+    for j in topological_order() {
+        let parent = j.parent().map_or(Quat::IDENTITY, |q| w[q.index()]);
+        let children: Vec<Joint> = j.children().collect();
+        w[j.index()] = if children.len() == 1 {
+            let c = children[0];
+            let from = (parent * (rest[c.index()] - rest[j.index()])).normalize();
+            let to = (p[c.index()] - p[j.index()]).normalize_or(from);
+            Quat::from_rotation_arc(from, to) * parent
+        } else {
+            parent
+        };
+    }
+    JointPose {
+        world_positions: *rest,
+        world_rotations: w,
+    }
+}
+
+#[test]
+fn a_real_kinect_frame_poses_the_avatar_without_nan_and_points_the_arm_where_the_sensor_saw_it() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/mocap/kinect_v2/labanotation/Ges01_wavehand.csv");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("skipped: {} is absent", path.display());
+        return;
+    };
+    let (a, rest) = body();
+    let mut s = Skinner::new(&a).unwrap();
+    for line in text.lines().step_by(40).take(5) {
+        let f: Vec<f32> = line
+            .split(',')
+            .filter(|t| !t.is_empty())
+            .skip(1)
+            .map(|t| t.parse().unwrap())
+            .collect();
+        // Camera space → avatar space: a half turn about Y.
+        let p: [Vec3; JOINT_COUNT] =
+            std::array::from_fn(|j| Vec3::new(-f[4 * j], f[4 * j + 1], -f[4 * j + 2]));
+        let pose = swing_from_positions(&rest, &p);
+        s.skin_kinect(&pose);
+        assert!(s.positions.iter().chain(&s.normals).all(|v| v.is_finite()));
+        let heads: Vec<Vec3> = s.world_heads().collect();
+        let at = |j: Joint| heads[s.bone_of(j).unwrap()];
+        let got = (at(Joint::ElbowLeft) - at(Joint::ShoulderLeft)).normalize();
+        let want = (p[Joint::ElbowLeft.index()] - p[Joint::ShoulderLeft.index()]).normalize();
+        assert!(got.dot(want) > 0.999, "upper arm {got} vs sensor {want}");
+    }
 }

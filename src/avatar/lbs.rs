@@ -291,7 +291,12 @@ impl Skinner {
             }
             *out = Vec3::from(p);
         }
-        recompute_normals_a(&self.positions, &self.triangles, &mut self.scratch, &mut self.normals);
+        recompute_normals_a(
+            &self.positions,
+            &self.triangles,
+            &mut self.scratch,
+            &mut self.normals,
+        );
     }
 
     /// Poses from a Kinect joint pose and skins.
@@ -315,7 +320,12 @@ pub fn recompute_normals(positions: &[Vec3], triangles: &[[u32; 3]], out: &mut [
 }
 
 /// [`recompute_normals`] with a SIMD accumulation buffer (no allocation).
-fn recompute_normals_a(positions: &[Vec3], triangles: &[[u32; 3]], acc: &mut [Vec3A], out: &mut [Vec3]) {
+fn recompute_normals_a(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    acc: &mut [Vec3A],
+    out: &mut [Vec3],
+) {
     acc.iter_mut().for_each(|n| *n = Vec3A::ZERO);
     for t in triangles {
         let [a, b, c] = t.map(|i| Vec3A::from(positions[i as usize]));
