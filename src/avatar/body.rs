@@ -73,7 +73,13 @@ pub fn build_parametric(
             let got = mesh.positions.len() as f32;
             step *= (got / target_vertices as f32).sqrt().clamp(0.33, 3.0);
         } else {
-            fit_girths(&mut mesh, &targets, axis, &rest)?;
+            // Vertices above and below a landmark get slightly different factors, so the
+            // section moves a little: repeat until every girth is within 0.1%.
+            for _ in 0..6 {
+                if fit_girths(&mut mesh, &targets, axis, &rest)? < 1e-3 {
+                    break;
+                }
+            }
             result = Some((mesh, labels));
         }
     }
@@ -633,18 +639,22 @@ fn fit_height(mesh: &mut TriMesh, height: f32) {
     mesh.positions.iter_mut().for_each(|p| p.y = (p.y - lo) * s);
 }
 
-/// Scales each horizontal plane about the torso centroid so the landmark girths are exact.
+/// Scales each horizontal plane about the torso centroid so the landmark girths are exact;
+/// returns the largest relative girth error found before scaling.
 fn fit_girths(
     mesh: &mut TriMesh,
     targets: &[(f32, f32); 4],
     axis: Vec2,
     rest: &[Vec3; JOINT_COUNT],
-) -> Result<()> {
+) -> Result<f32> {
     let mut knots: Vec<(f32, f32, Vec2)> = Vec::new();
+    let mut worst = 0.0f32;
     for &(y, want) in targets {
         let l = body_loop(mesh, y, axis)
             .ok_or_else(|| AvatarError::Build(format!("no cross-section at y = {y:.3} m")))?;
-        knots.push((y, want / perimeter(&l), centroid(&l)));
+        let s = want / perimeter(&l);
+        worst = worst.max((s - 1.0).abs());
+        knots.push((y, s, centroid(&l)));
     }
     let knee = rest[Joint::KneeLeft.index()].y;
     let head = rest[Joint::Head.index()].y;
@@ -668,7 +678,7 @@ fn fit_girths(
         p.x = c.x + s * (p.x - c.x);
         p.z = c.y + s * (p.z - c.y);
     }
-    Ok(())
+    Ok(worst)
 }
 
 #[cfg(test)]
