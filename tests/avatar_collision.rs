@@ -99,3 +99,25 @@ fn asking_for_no_part_is_an_error() {
     let a = build_parametric(&Measurements::preset(Preset::Child), RestPose::A, 2000).unwrap();
     assert!(CollisionBody::build(&a, &[], 500).is_err());
 }
+
+#[test]
+fn updating_from_the_pose_alone_gives_the_same_collision_mesh_as_full_skinning() {
+    let m = Measurements::preset(Preset::Standard);
+    let rest = m.rest_joints(RestPose::A);
+    let a = build_parametric(&m, RestPose::A, 2500).unwrap();
+    let parts = [BodyPart::Torso, BodyPart::LeftArm, BodyPart::RightArm];
+    let mut full = CollisionBody::build(&a, &parts, 500).unwrap();
+    let mut lean = full.clone();
+    let mut s = Skinner::new(&a).unwrap();
+    let mut pose = JointPose::rest(&rest);
+    pose.world_rotations[Joint::SpineMid.index()] = Quat::from_axis_angle(Vec3::Y, 0.4);
+    pose.world_positions[0] += Vec3::X * 0.3;
+    s.pose_kinect(&pose);
+    lean.update_from_pose(&s);
+    s.skin();
+    full.update(&s);
+    for (p, q) in full.mesh.positions.iter().zip(&lean.mesh.positions) {
+        assert!(p.distance(*q) < 1e-6);
+    }
+    assert_eq!(full.capsules, lean.capsules);
+}

@@ -188,6 +188,18 @@ impl CollisionBody {
         self.update_from(&skinner.positions, skinner);
     }
 
+    /// Follows the skinner's last pose (`Skinner::pose_kinect`) without needing the whole
+    /// body skinned: only the collision vertices are skinned. No allocation.
+    pub fn update_from_pose(&mut self, skinner: &Skinner) {
+        skinner.skin_vertices(&self.source, &mut self.mesh.positions);
+        recompute_normals(
+            &self.mesh.positions,
+            &self.mesh.triangles,
+            &mut self.normals,
+        );
+        self.update_capsules(skinner);
+    }
+
     /// Like [`CollisionBody::update`] but with skinned positions from elsewhere (e.g. a GPU).
     pub fn update_from(&mut self, skinned_positions: &[Vec3], skinner: &Skinner) {
         for (dst, &v) in self.mesh.positions.iter_mut().zip(&self.source) {
@@ -198,6 +210,11 @@ impl CollisionBody {
             &self.mesh.triangles,
             &mut self.normals,
         );
+        self.update_capsules(skinner);
+    }
+
+    /// Moves the capsules with the skinner's last pose (bone transforms and thickness).
+    pub fn update_capsules(&mut self, skinner: &Skinner) {
         let mats = skinner.bone_transforms();
         for ((dst, rest), &b) in self
             .capsules

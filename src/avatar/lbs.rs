@@ -299,6 +299,26 @@ impl Skinner {
         );
     }
 
+    /// Skins only the vertices `ids` with the last pose into `out` (e.g. the collision
+    /// body's vertices when the full body is skinned elsewhere, on the GPU).
+    pub fn skin_vertices(&self, ids: &[u32], out: &mut [Vec3]) {
+        for (o, &v) in out.iter_mut().zip(ids) {
+            let (r, j, w) = (
+                self.rest[v as usize],
+                self.joints[v as usize],
+                self.weights[v as usize],
+            );
+            let mut p = Vec3A::ZERO;
+            for k in 0..4 {
+                if w[k] == 0.0 {
+                    break;
+                }
+                p += self.mats[j[k] as usize].transform_point3a(r) * w[k];
+            }
+            *o = Vec3::from(p);
+        }
+    }
+
     /// Poses from a Kinect joint pose and skins.
     pub fn skin_kinect(&mut self, pose: &JointPose) {
         self.pose_kinect(pose);

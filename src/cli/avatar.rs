@@ -221,7 +221,7 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
     let mut sk = Skinner::new(&av)?;
     let mut col = CollisionBody::build(&av, &parts_for_upper_body(), 1500)?;
     let poses: Vec<JointPose> = (0..64).map(|f| swing_pose(&rest, f)).collect();
-    let (mut skin_ms, mut col_ms) = (Vec::new(), Vec::new());
+    let (mut skin_ms, mut col_ms, mut lean_ms) = (Vec::new(), Vec::new(), Vec::new());
     for run in 0..a.runs {
         let t = Instant::now();
         for f in 0..a.frames {
@@ -233,6 +233,13 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
             col.update(&sk);
         }
         col_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
+        // Collision body straight from the pose (only its own vertices skinned).
+        let t = Instant::now();
+        for f in 0..a.frames {
+            sk.pose_kinect(&poses[f % poses.len()]);
+            col.update_from_pose(&sk);
+        }
+        lean_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
         eprintln!(
             "run {}: skin {:.4} ms/frame, collision {:.4} ms/frame",
             run + 1,
@@ -244,7 +251,11 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
         sk.positions.iter().all(|p| p.is_finite()),
         "skinning produced a non-finite vertex"
     );
-    let (s, c) = (median(skin_ms.clone()), median(col_ms.clone()));
+    let (s, c, l) = (
+        median(skin_ms.clone()),
+        median(col_ms.clone()),
+        median(lean_ms.clone()),
+    );
     if a.json {
         println!(
             "{}",
@@ -258,6 +269,7 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
                 "skin_target_ms": 0.3,
                 "collision_ms_per_frame": c,
                 "collision_ms_runs": col_ms,
+                "collision_from_pose_ms_per_frame": l,
                 "collision_target_ms": 0.2,
                 "collision_vertices": col.mesh.positions.len(),
                 "collision_capsules": col.capsules.len(),
@@ -265,12 +277,13 @@ pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "skinning {} vertices: {:.4} ms/frame (target 0.3); collision body ({} vertices, {} capsules): {:.4} ms/frame (target 0.2); medians of {} runs x {} frames",
+            "skinning {} vertices: {:.4} ms/frame (target 0.3); collision body ({} vertices, {} capsules): {:.4} ms/frame (target 0.2), {:.4} ms/frame straight from the pose; medians of {} runs x {} frames",
             av.mesh.positions.len(),
             s,
             col.mesh.positions.len(),
             col.capsules.len(),
             c,
+            l,
             a.runs,
             a.frames
         );
