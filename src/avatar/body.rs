@@ -90,7 +90,7 @@ pub fn build_parametric(
             "the extracted surface is not closed: {c:?}"
         )));
     }
-    let rig = Rig::kinect(&rest);
+    let rig = Rig::from_kinect_rest(&rest);
     // Labels are Kinect joints; bones of the Kinect rig are sorted parents-first.
     let bone_labels: Vec<u16> = labels
         .iter()

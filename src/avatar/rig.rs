@@ -151,7 +151,7 @@ impl Rig {
 
     /// The parametric body's rig: one bone per Kinect joint, at `rest` (bone order = parents
     /// first; use [`Rig::kinect`] to find a joint's bone).
-    pub fn kinect(rest: &[Vec3; JOINT_COUNT]) -> Rig {
+    pub fn from_kinect_rest(rest: &[Vec3; JOINT_COUNT]) -> Rig {
         let bones = Joint::ALL
             .iter()
             .map(|&j| {
@@ -350,7 +350,7 @@ mod tests {
     #[test]
     fn the_kinect_rig_sorts_parents_first_and_maps_every_joint_to_its_own_bone() {
         let rest = Measurements::preset(Preset::Standard).rest_joints(RestPose::A);
-        let rig = Rig::kinect(&rest);
+        let rig = Rig::from_kinect_rest(&rest);
         for (i, b) in rig.bones.iter().enumerate() {
             if let Some(p) = b.parent {
                 assert!(p < i);
