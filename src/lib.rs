@@ -8,6 +8,7 @@
 //!
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
+pub mod avatar;
 pub mod capture;
 pub mod clean;
 pub mod cli;

@@ -73,6 +73,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::pose::bench_pose,
     ),
     (
+        "bench avatar",
+        "scaled-LBS skinning and collision-body update speed",
+        tryon::cli::avatar::bench_avatar,
+    ),
+    (
         "bench latency",
         "per-hop latency of the three processes",
         tryon::cli::demo::bench_latency,
