@@ -11,5 +11,6 @@
 pub mod cli;
 pub mod geometry;
 pub mod measurements;
+pub mod render;
 pub mod skeleton;
 pub mod stress_map;

@@ -68,6 +68,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::simulate::bench_sim,
     ),
     (
+        "bench render",
+        "headless frame time of the renderer at 1280x720",
+        tryon::cli::render::bench_render,
+    ),
+    (
         "bench latency",
         "per-hop latency of the three processes",
         tryon::cli::demo::bench_latency,
