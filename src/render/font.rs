@@ -84,6 +84,39 @@ pub fn text_width(text: &str, scale: u32) -> u32 {
     (text.chars().count() as u32 * ADVANCE).saturating_sub(1) * scale
 }
 
+/// Splits `text` at spaces into lines of at most `max_chars` (longer words are cut).
+pub fn wrap(text: &str, max_chars: usize) -> Vec<String> {
+    let max_chars = max_chars.max(1);
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        let mut word = word.to_string();
+        while word.chars().count() > max_chars {
+            let rest = word.split_off(
+                word.char_indices()
+                    .nth(max_chars)
+                    .map_or(word.len(), |(i, _)| i),
+            );
+            if !line.is_empty() {
+                lines.push(std::mem::take(&mut line));
+            }
+            lines.push(std::mem::replace(&mut word, rest));
+        }
+        let n = line.chars().count();
+        if n > 0 && n + 1 + word.chars().count() > max_chars {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&word);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
 /// The lit font pixels of `text` with its top-left corner at (x, y), as pixel rectangles
 /// (x, y, w, h). Both the GPU overlay and [`stamp_text`] draw these.
 pub fn text_rects(text: &str, x: i32, y: i32, scale: u32) -> Vec<[i32; 4]> {
@@ -129,6 +162,20 @@ mod tests {
             assert!(glyph(c).iter().all(|r| *r < 32), "{c:?}");
         }
         assert_ne!(glyph('a'), [0; 7], "lower case is drawn as upper case");
+    }
+
+    #[test]
+    fn wrapped_lines_fit_and_keep_every_word() {
+        let l = wrap(
+            "Clothing models obtained from the UC Berkeley Garment Library",
+            30,
+        );
+        assert!(l.iter().all(|s| s.len() <= 30), "{l:?}");
+        assert_eq!(
+            l.join(" "),
+            "Clothing models obtained from the UC Berkeley Garment Library"
+        );
+        assert_eq!(wrap("abcdefgh", 3), ["abc", "def", "gh"]);
     }
 
     #[test]

@@ -82,6 +82,7 @@ pub struct Renderer {
     /// Exponential smoothing of the framing per rendered frame (0 = snap each frame).
     pub framing_smoothing: f32,
     framed: Option<(Vec3, f32)>,
+    last_view: Option<View>,
     skipped_triangles: usize,
 }
 
@@ -310,6 +311,7 @@ impl Renderer {
             options: RenderOptions::default(),
             framing_smoothing: 0.0,
             framed: None,
+            last_view: None,
             skipped_triangles: 0,
         })
     }
@@ -379,7 +381,14 @@ impl Renderer {
             (None, None) => (Vec3::new(0.0, 1.0, 0.0), 1.0),
         };
         self.framed = Some((c, r));
-        self.camera.frame(c, r, aspect)
+        let v = self.camera.frame(c, r, aspect);
+        self.last_view = Some(v);
+        v
+    }
+
+    /// World → clip matrix of the last rendered frame (to find where a point was drawn).
+    pub fn last_view_proj(&self) -> Option<glam::Mat4> {
+        self.last_view.map(|v| v.view_proj)
     }
 
     /// Draws the current frame. Off-screen: returns the image. Window: presents it and
@@ -408,8 +417,16 @@ impl Renderer {
             );
         }
         if let Some(ack) = &self.frame.acknowledgment {
-            let y = self.height as i32 - (7 + 5) * scale as i32;
-            overlay.text(ack, 6 * scale as i32, y, scale, [0.85, 0.85, 0.85]);
+            // Wrapped to the width, so the whole line is on every image, bottom up.
+            let fit =
+                (self.width.saturating_sub(12 * scale) / (super::font::ADVANCE * scale)).max(8);
+            let lines = super::font::wrap(ack, fit as usize);
+            let line_h = 10 * scale as i32;
+            let mut y = self.height as i32 - 4 * scale as i32 - line_h * lines.len() as i32;
+            for l in &lines {
+                overlay.text(l, 6 * scale as i32, y, scale, [0.85, 0.85, 0.85]);
+                y += line_h;
+            }
         }
         let overlay_count = overlay.vertices.len() as u32;
         verts.extend(overlay.vertices);
