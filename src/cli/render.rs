@@ -191,6 +191,7 @@ pub fn render(argv: Vec<String>) -> anyhow::Result<()> {
     eprintln!("adapter: {}", r.adapter_name());
     r.options.stress_map = !a.no_stress;
     r.options.skeleton = a.skeleton;
+    r.hold_framing = true;
     let summary = render_sequence(&mut r, &mut src, &out)?;
     if a.json {
         println!("{}", serde_json::to_string(&summary)?);
@@ -229,14 +230,18 @@ pub fn render_sequence(
     let mut last = Instant::now();
     while let Some(mut frame) = src.next_frame()? {
         let k = images.len();
-        let fps = 1.0 / last.elapsed().as_secs_f64().max(1e-6);
+        let fps = if k == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.1}", 1.0 / last.elapsed().as_secs_f64().max(1e-6))
+        };
         last = Instant::now();
         let latency = frame
             .captured_unix_ns
             .map(|t| format!("{:.1} MS", unix_ns().saturating_sub(t) as f64 / 1e6))
             .unwrap_or_else(|| "-".into());
         if frame.overlay.is_empty() {
-            frame.overlay = format!("FRAME {k}  {fps:.1} FPS  LATENCY {latency}");
+            frame.overlay = format!("FRAME {k}  {fps} FPS  LATENCY {latency}");
         }
         let t0 = Instant::now();
         r.update(&frame);
@@ -285,6 +290,9 @@ struct BenchArgs {
     /// Timed frames (after 3 warm-up frames).
     #[arg(long, default_value_t = 15)]
     frames: usize,
+    /// Samples per pixel: 4 (multisampled, as rendered by default) or 1.
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
     #[arg(long)]
     json: bool,
 }
@@ -295,7 +303,7 @@ pub fn bench_render(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchArgs = super::parse(argv)?;
     anyhow::ensure!(a.frames > 0, "--frames must be at least 1");
     let m = Measurements::preset(Preset::Standard);
-    let mut r = Renderer::new_headless(a.width, a.height)?;
+    let mut r = Renderer::new_headless_with_samples(a.width, a.height, a.samples)?;
     eprintln!(
         "adapter: {} ({} samples per pixel)",
         r.adapter_name(),

@@ -81,6 +81,8 @@ pub struct Renderer {
     pub options: RenderOptions,
     /// Exponential smoothing of the framing per rendered frame (0 = snap each frame).
     pub framing_smoothing: f32,
+    /// Keep the framing of earlier frames and only widen it (sequences: a steady camera).
+    pub hold_framing: bool,
     framed: Option<(Vec3, f32)>,
     last_view: Option<View>,
     skipped_triangles: usize,
@@ -108,6 +110,15 @@ pub fn probe_adapter() -> Result<wgpu::AdapterInfo> {
 impl Renderer {
     /// An off-screen renderer of `width`×`height` sRGB frames.
     pub fn new_headless(width: u32, height: u32) -> Result<Renderer> {
+        Self::new_headless_with_samples(width, height, 4)
+    }
+
+    /// Off-screen with at most `max_samples` samples per pixel (1 = no multisampling).
+    pub fn new_headless_with_samples(
+        width: u32,
+        height: u32,
+        max_samples: u32,
+    ) -> Result<Renderer> {
         check_size(width, height)?;
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -124,8 +135,8 @@ impl Renderer {
             &adapter,
             Target::Offscreen { color },
             OFFSCREEN,
-            width,
-            height,
+            (width, height),
+            max_samples,
         )
     }
 
@@ -175,8 +186,8 @@ impl Renderer {
             &adapter,
             Target::Surface { surface, config },
             format,
-            width,
-            height,
+            (width, height),
+            4,
         )
     }
 
@@ -186,11 +197,11 @@ impl Renderer {
         adapter: &wgpu::Adapter,
         target: Target,
         format: wgpu::TextureFormat,
-        width: u32,
-        height: u32,
+        (width, height): (u32, u32),
+        max_samples: u32,
     ) -> Result<Renderer> {
         let flags = adapter.get_texture_format_features(format).flags;
-        let samples = if flags.sample_count_supported(4) {
+        let samples = if max_samples >= 4 && flags.sample_count_supported(4) {
             4
         } else {
             1
@@ -310,6 +321,7 @@ impl Renderer {
             camera: Camera::default(),
             options: RenderOptions::default(),
             framing_smoothing: 0.0,
+            hold_framing: false,
             framed: None,
             last_view: None,
             skipped_triangles: 0,
@@ -372,6 +384,18 @@ impl Renderer {
         let aspect = self.width as f32 / self.height as f32;
         let target = mesh::frame_bounds(&self.frame).map(|b| (b.center(), b.radius()));
         let (c, r) = match (self.framed, target) {
+            (Some((c0, r0)), Some((c, r))) if self.hold_framing => {
+                // The smallest sphere holding both: the view only ever widens.
+                let d = c.distance(c0);
+                if r0 >= d + r {
+                    (c0, r0)
+                } else if r >= d + r0 {
+                    (c, r)
+                } else {
+                    let big = 0.5 * (d + r0 + r);
+                    (c0 + (c - c0) / d * (big - r0), big)
+                }
+            }
             (Some((c0, r0)), Some((c, r))) if self.framing_smoothing > 0.0 => {
                 let k = 1.0 - self.framing_smoothing.clamp(0.0, 0.999);
                 (c0.lerp(c, k), r0 + (r - r0) * k)

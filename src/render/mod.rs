@@ -250,11 +250,12 @@ pub fn contact_sheet(images: &[Image]) -> Result<Image> {
             sheet.rgba[dst..dst + (t.width * 4) as usize]
                 .copy_from_slice(&t.rgba[src..src + (t.width * 4) as usize]);
         }
+        let label = format!("#{k}");
         font::stamp_text(
             &mut sheet,
-            &format!("#{k}"),
-            ox as i32 + 4,
-            oy as i32 + 4,
+            &label,
+            (ox + tw) as i32 - font::text_width(&label, 1) as i32 - 5,
+            (oy + th) as i32 - 11,
             1,
             [255, 255, 255],
         );

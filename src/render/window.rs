@@ -84,6 +84,7 @@ impl App {
         r.options.stress_map = self.opts.stress_map;
         r.options.skeleton = self.opts.skeleton;
         r.framing_smoothing = 0.9;
+        r.hold_framing = true;
         self.window = Some(window);
         self.renderer = Some(r);
         Ok(())
