@@ -123,7 +123,7 @@ fn strain_values_come_out_of_the_renderer_in_the_documented_colours() {
         ..Default::default()
     };
     let check = |img: &Image, vp: glam::Mat4, want: &dyn Fn(usize) -> [f32; 3]| {
-        for k in 0..cases.len() {
+        for (k, (eta, _)) in cases.iter().enumerate() {
             let c = vp.project_point3(Vec3::new(k as f32 * 1.2 + 0.5, 0.5, 0.0));
             let p = Vec2::new(
                 (c.x + 1.0) * 0.5 * img.width as f32,
@@ -135,8 +135,7 @@ fn strain_values_come_out_of_the_renderer_in_the_documented_colours() {
             for ch in 0..3 {
                 assert!(
                     (got[ch] - w[ch]).abs() < 0.02,
-                    "case {k} ({:?}): pixel {px:?} = linear {got:?}, documented {w:?}",
-                    cases[k].0
+                    "case {k} ({eta:?}): pixel {px:?} = linear {got:?}, documented {w:?}"
                 );
             }
         }

@@ -347,10 +347,10 @@ impl SkinnedMesh {
         };
         let mut pos = Vec::with_capacity(n);
         let mut nor = Vec::with_capacity(n);
-        for v in 0..n {
+        for (v, (joints, weights)) in self.joints.iter().zip(&self.weights).enumerate() {
             let mut m = Mat4::ZERO;
-            for k in 0..4 {
-                let (b, w) = (self.joints[v][k] as usize, self.weights[v][k]);
+            for (&b, &w) in joints.iter().zip(weights) {
+                let b = b as usize;
                 if w == 0.0 {
                     continue;
                 }
