@@ -1,0 +1,78 @@
+//! The render commands end to end, through their library entry points.
+
+use tryon::cli::render::{render_sequence, snapshot, PreviewSource};
+use tryon::measurements::{Measurements, Preset};
+use tryon::render::{self, Renderer};
+
+fn adapter_here() -> bool {
+    match render::gpu::probe_adapter() {
+        Ok(a) => {
+            eprintln!("adapter: {}", a.name);
+            true
+        }
+        Err(e) => {
+            eprintln!("skipping: {e}");
+            false
+        }
+    }
+}
+
+fn argv(words: &[&str]) -> Vec<String> {
+    words.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn a_snapshot_of_the_default_scene_is_a_real_picture() {
+    if !adapter_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.png");
+    let o = out.to_str().unwrap();
+    snapshot(argv(&[
+        "tryon snapshot",
+        "--out",
+        o,
+        "--width",
+        "400",
+        "--height",
+        "300",
+    ]))
+    .unwrap();
+    let img = render::read_png(&out).unwrap();
+    assert_eq!((img.width, img.height), (400, 300));
+    render::check_picture(&img).unwrap();
+    let e = snapshot(argv(&["tryon snapshot", "--scene", "nope", "--out", o])).unwrap_err();
+    assert!(e.to_string().contains("scene `nope`"), "{e}");
+}
+
+#[test]
+fn a_headless_sequence_writes_every_frame_and_a_contact_sheet() {
+    let mut r = match Renderer::new_headless(160, 120) {
+        Ok(r) => r,
+        Err(render::Error::NoAdapter(why)) => return eprintln!("skipping: {why}"),
+        Err(e) => panic!("{e}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut src = PreviewSource {
+        measurements: Measurements::preset(Preset::Slim),
+        next: 0,
+        frames: Some(3),
+    };
+    let s = render_sequence(&mut r, &mut src, dir.path()).unwrap();
+    assert_eq!(s.frames, 3);
+    for k in 0..3 {
+        let f = render::read_png(&dir.path().join(format!("frame_{k:04}.png"))).unwrap();
+        render::check_picture(&f).unwrap();
+    }
+    let sheet = render::read_png(&s.contact_sheet).unwrap();
+    assert!(sheet.width > 2 * 160 && sheet.height > 2 * 120);
+    // Frames of a moving body differ below the text line.
+    let a = render::read_png(&dir.path().join("frame_0000.png")).unwrap();
+    let b = render::read_png(&dir.path().join("frame_0002.png")).unwrap();
+    let moved = (20..120)
+        .flat_map(|y| (0..160).map(move |x| (x, y)))
+        .filter(|&(x, y)| a.pixel(x, y) != b.pixel(x, y))
+        .count();
+    assert!(moved > 30, "only {moved} pixels changed");
+}
