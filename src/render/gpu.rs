@@ -42,6 +42,8 @@ struct Globals {
 enum Target {
     Offscreen {
         color: wgpu::Texture,
+        /// Kept between frames: allocating it per frame costs as much as a small draw.
+        readback: wgpu::Buffer,
     },
     Surface {
         surface: wgpu::Surface<'static>,
@@ -129,11 +131,12 @@ impl Renderer {
         .map_err(|e| Error::NoAdapter(e.to_string()))?;
         let (device, queue) = open_device(&adapter)?;
         let color = device.create_texture(&color_desc(width, height));
+        let readback = readback_buffer(&device, width, height);
         Self::build(
             device,
             queue,
             &adapter,
-            Target::Offscreen { color },
+            Target::Offscreen { color, readback },
             OFFSCREEN,
             (width, height),
             max_samples,
@@ -354,8 +357,9 @@ impl Renderer {
             return Ok(());
         }
         match &mut self.target {
-            Target::Offscreen { color } => {
-                *color = self.device.create_texture(&color_desc(width, height))
+            Target::Offscreen { color, readback } => {
+                *color = self.device.create_texture(&color_desc(width, height));
+                *readback = readback_buffer(&self.device, width, height);
             }
             Target::Surface { surface, config } => {
                 config.width = width;
@@ -476,7 +480,7 @@ impl Renderer {
             },
         };
         let out_view = match (&self.target, &surface_tex) {
-            (Target::Offscreen { color }, _) => color.create_view(&Default::default()),
+            (Target::Offscreen { color, .. }, _) => color.create_view(&Default::default()),
             (_, Some(t)) => t.texture.create_view(&Default::default()),
             _ => unreachable!("a surface target always has a texture here"),
         };
@@ -527,8 +531,8 @@ impl Renderer {
             }
         }
         match (&self.target, surface_tex) {
-            (Target::Offscreen { color }, _) => {
-                let img = self.read_back(enc, color)?;
+            (Target::Offscreen { color, readback }, _) => {
+                let img = self.read_back(enc, color, readback)?;
                 Ok(Some(img))
             }
             (_, Some(t)) => {
@@ -562,16 +566,14 @@ impl Renderer {
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
     }
 
-    fn read_back(&self, mut enc: wgpu::CommandEncoder, color: &wgpu::Texture) -> Result<Image> {
+    fn read_back(
+        &self,
+        mut enc: wgpu::CommandEncoder,
+        color: &wgpu::Texture,
+        buf: &wgpu::Buffer,
+    ) -> Result<Image> {
         let (w, h) = (self.width, self.height);
-        let row = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: row as u64 * h as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
+        let row = padded_row(w);
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: color,
@@ -633,6 +635,20 @@ fn open_device(adapter: &wgpu::Adapter) -> Result<(wgpu::Device, wgpu::Queue)> {
     .map_err(|e| Error::Device {
         adapter: adapter.get_info().name,
         reason: e.to_string(),
+    })
+}
+
+/// Bytes per row of the read-back copy (rows are padded to wgpu's copy alignment).
+fn padded_row(width: u32) -> u32 {
+    (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
+fn readback_buffer(device: &wgpu::Device, width: u32, height: u32) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: padded_row(width) as u64 * height as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
     })
 }
 
