@@ -11,13 +11,7 @@ use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-/// Where frames to draw come from.
-pub trait FrameSource {
-    /// The next frame, or `None` when the source is exhausted.
-    fn next_frame(&mut self) -> anyhow::Result<Option<RenderFrame>>;
-    /// Starts again from the first frame (the window's reset key).
-    fn rewind(&mut self) {}
-}
+pub use crate::render::FrameSource;
 
 fn unix_ns() -> u64 {
     SystemTime::now()

@@ -98,6 +98,15 @@ pub struct RenderFrame {
     pub captured_unix_ns: Option<u64>,
 }
 
+/// Where frames to draw come from: the stand-in sequence
+/// (`cli::render::PreviewSource`), a replay, or the transport's subscriber.
+pub trait FrameSource {
+    /// The next frame, or `None` when the source is exhausted.
+    fn next_frame(&mut self) -> anyhow::Result<Option<RenderFrame>>;
+    /// Starts again from the first frame (the window's reset key).
+    fn rewind(&mut self) {}
+}
+
 /// The acknowledgment an image needs for a garment loaded from `path`: the Berkeley line
 /// for files of the UC Berkeley Garment Library, nothing otherwise.
 pub fn acknowledgment_for(path: &Path) -> Option<String> {

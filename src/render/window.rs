@@ -2,8 +2,7 @@
 //! into a surface. Keys: S stress map on/off, K skeleton, P or Space pause, R reset camera
 //! (and rewind), Left/Right orbit, Q or Escape quit.
 
-use super::{Error, Renderer, Result};
-use crate::cli::render::FrameSource;
+use super::{Error, FrameSource, Renderer, Result};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use winit::application::ApplicationHandler;
