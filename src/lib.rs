@@ -17,6 +17,7 @@ pub mod import;
 pub mod measurements;
 pub mod pose;
 pub mod recording;
+pub mod render;
 pub mod skeleton;
 pub mod stress_map;
 pub mod synth;

@@ -78,6 +78,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::avatar::bench_avatar,
     ),
     (
+        "bench render",
+        "headless frame time of the renderer at 1280x720",
+        tryon::cli::render::bench_render,
+    ),
+    (
         "bench latency",
         "per-hop latency of the three processes",
         tryon::cli::demo::bench_latency,

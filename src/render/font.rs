@@ -1,0 +1,190 @@
+//! A built-in 5×7 bitmap font (upper case, digits, punctuation; lower case is drawn as
+//! upper case) for the on-screen line, the acknowledgment line and contact-sheet labels.
+//! The same glyph table feeds the GPU overlay and CPU stamping onto images, so a PNG and
+//! the window show the same text.
+
+use super::Image;
+
+/// Glyph cell: 5 columns × 7 rows of pixels, plus one column of spacing.
+pub const GLYPH_W: u32 = 5;
+pub const GLYPH_H: u32 = 7;
+pub const ADVANCE: u32 = GLYPH_W + 1;
+
+/// Rows of a glyph, top first; bit 4 is the leftmost column. Unknown characters give '?'.
+pub fn glyph(c: char) -> [u8; 7] {
+    let c = c.to_ascii_uppercase();
+    match c {
+        ' ' => [0; 7],
+        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
+        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
+        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
+        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
+        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
+        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
+        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
+        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
+        'A' => [0x0E, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'B' => [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E],
+        'C' => [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E],
+        'D' => [0x1C, 0x12, 0x11, 0x11, 0x11, 0x12, 0x1C],
+        'E' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F],
+        'F' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10],
+        'G' => [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F],
+        'H' => [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'I' => [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        'J' => [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0C],
+        'K' => [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11],
+        'L' => [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F],
+        'M' => [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11],
+        'N' => [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11],
+        'O' => [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'P' => [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10],
+        'Q' => [0x0E, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0D],
+        'R' => [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11],
+        'S' => [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E],
+        'T' => [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04],
+        'U' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'V' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04],
+        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A],
+        'X' => [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11],
+        'Y' => [0x11, 0x11, 0x11, 0x0A, 0x04, 0x04, 0x04],
+        'Z' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F],
+        '!' => [0x04, 0x04, 0x04, 0x04, 0x04, 0x00, 0x04],
+        '"' => [0x0A, 0x0A, 0x0A, 0x00, 0x00, 0x00, 0x00],
+        '#' => [0x0A, 0x0A, 0x1F, 0x0A, 0x1F, 0x0A, 0x0A],
+        '%' => [0x18, 0x19, 0x02, 0x04, 0x08, 0x13, 0x03],
+        '\'' => [0x04, 0x04, 0x08, 0x00, 0x00, 0x00, 0x00],
+        '(' => [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02],
+        ')' => [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08],
+        '*' => [0x00, 0x04, 0x15, 0x0E, 0x15, 0x04, 0x00],
+        '+' => [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00],
+        ',' => [0x00, 0x00, 0x00, 0x00, 0x0C, 0x04, 0x08],
+        '-' => [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00],
+        '.' => [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C],
+        '/' => [0x00, 0x01, 0x02, 0x04, 0x08, 0x10, 0x00],
+        ':' => [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x0C, 0x00],
+        ';' => [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x04, 0x08],
+        '<' => [0x02, 0x04, 0x08, 0x10, 0x08, 0x04, 0x02],
+        '=' => [0x00, 0x00, 0x1F, 0x00, 0x1F, 0x00, 0x00],
+        '>' => [0x08, 0x04, 0x02, 0x01, 0x02, 0x04, 0x08],
+        '?' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04],
+        '@' => [0x0E, 0x11, 0x01, 0x0D, 0x15, 0x15, 0x0E],
+        '[' => [0x0E, 0x08, 0x08, 0x08, 0x08, 0x08, 0x0E],
+        ']' => [0x0E, 0x02, 0x02, 0x02, 0x02, 0x02, 0x0E],
+        '_' => [0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x1F],
+        '|' => [0x04; 7],
+        _ => glyph('?'),
+    }
+}
+
+/// Width in pixels of `text` drawn at `scale` (pixels per font pixel).
+pub fn text_width(text: &str, scale: u32) -> u32 {
+    (text.chars().count() as u32 * ADVANCE).saturating_sub(1) * scale
+}
+
+/// Splits `text` at spaces into lines of at most `max_chars` (longer words are cut).
+pub fn wrap(text: &str, max_chars: usize) -> Vec<String> {
+    let max_chars = max_chars.max(1);
+    let mut lines = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        let mut word = word.to_string();
+        while word.chars().count() > max_chars {
+            let rest = word.split_off(
+                word.char_indices()
+                    .nth(max_chars)
+                    .map_or(word.len(), |(i, _)| i),
+            );
+            if !line.is_empty() {
+                lines.push(std::mem::take(&mut line));
+            }
+            lines.push(std::mem::replace(&mut word, rest));
+        }
+        let n = line.chars().count();
+        if n > 0 && n + 1 + word.chars().count() > max_chars {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&word);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+/// The lit font pixels of `text` with its top-left corner at (x, y), as pixel rectangles
+/// (x, y, w, h). Both the GPU overlay and [`stamp_text`] draw these.
+pub fn text_rects(text: &str, x: i32, y: i32, scale: u32) -> Vec<[i32; 4]> {
+    let s = scale.max(1) as i32;
+    let mut out = Vec::new();
+    for (k, c) in text.chars().enumerate() {
+        let gx = x + k as i32 * ADVANCE as i32 * s;
+        for (row, bits) in glyph(c).iter().enumerate() {
+            for col in 0..GLYPH_W as i32 {
+                if bits & (0x10 >> col) != 0 {
+                    out.push([gx + col * s, y + row as i32 * s, s, s]);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Draws `text` onto an image (sRGB bytes), clipped to the image, with a dark one-pixel
+/// shadow so it stays readable on any background.
+pub fn stamp_text(img: &mut Image, text: &str, x: i32, y: i32, scale: u32, rgb: [u8; 3]) {
+    let s = scale.max(1) as i32;
+    for (dx, colour) in [(s, [0u8, 0, 0]), (0, rgb)] {
+        for [rx, ry, rw, rh] in text_rects(text, x + dx, y + dx, scale) {
+            for py in ry.max(0)..(ry + rh).min(img.height as i32) {
+                for px in rx.max(0)..(rx + rw).min(img.width as i32) {
+                    let i = (py as usize * img.width as usize + px as usize) * 4;
+                    img.rgba[i..i + 3].copy_from_slice(&colour);
+                    img.rgba[i + 3] = 255;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_printable_ascii_character_has_a_glyph_that_fits_five_columns() {
+        for c in (32u8..127).map(char::from) {
+            assert!(glyph(c).iter().all(|r| *r < 32), "{c:?}");
+        }
+        assert_ne!(glyph('a'), [0; 7], "lower case is drawn as upper case");
+    }
+
+    #[test]
+    fn wrapped_lines_fit_and_keep_every_word() {
+        let l = wrap(
+            "Clothing models obtained from the UC Berkeley Garment Library",
+            30,
+        );
+        assert!(l.iter().all(|s| s.len() <= 30), "{l:?}");
+        assert_eq!(
+            l.join(" "),
+            "Clothing models obtained from the UC Berkeley Garment Library"
+        );
+        assert_eq!(wrap("abcdefgh", 3), ["abc", "def", "gh"]);
+    }
+
+    #[test]
+    fn stamped_text_changes_pixels_inside_its_box_only() {
+        let mut img = Image::filled(64, 16, [10, 10, 10, 255]);
+        stamp_text(&mut img, "FPS 30", 2, 2, 1, [255, 255, 255]);
+        let lit = img.rgba.chunks(4).filter(|p| p[0] == 255).count();
+        assert!(lit > 20);
+        assert_eq!(img.pixel(63, 15), [10, 10, 10, 255]);
+        assert!(text_width("FPS 30", 1) < 62);
+    }
+}
