@@ -11,5 +11,8 @@
 pub mod cli;
 pub mod geometry;
 pub mod measurements;
+pub mod payload;
+pub mod process;
 pub mod skeleton;
 pub mod stress_map;
+pub mod transport;

@@ -1,0 +1,194 @@
+//! The three process loops — capture, sim, render — generic over the transport and over
+//! the stage traits below, which the real modules implement:
+//!
+//! * [`PoseSource`] (capture): the next cleaned pose frame of a recording or live sensor.
+//! * [`SimStages`] (sim): retarget + skin + cloth step + strain for one pose.
+//! * [`FrameSink`] (render): draw (or write) one body + garment frame.
+//!
+//! A loop = receive → check → stage → stamp → publish. Each stage's time is stamped into
+//! the `FrameHeader`, so `latency` can report every hop from the frames themselves.
+//!
+//! # Rates
+//! The sim never builds a backlog: by default it takes the newest pose (`receive_latest`
+//! drains older ones), runs one step for it and publishes at once — the lowest latency.
+//! `dt` comes from the capture timestamps of consecutive poses it stepped (clamped to
+//! `[1/240, 1/10]` s), so a skipped pose makes a longer step, not a slower cloth; the
+//! cloth stage splits a step into its own substeps. With `SimOptions::rate_hz` the sim
+//! runs at a fixed rate instead (e.g. a 60 Hz display over a 30 Hz sensor) and feeds the
+//! cloth a pose interpolated between the last two received poses (`rate::PoseInterpolator`),
+//! which is smooth but one sensor period (33 ms) behind the newest pose.
+//! `SimOptions::every_pose` makes the sim step every pose in order (deep queue, nothing
+//! skipped) for deterministic replays and tests. Render always shows the newest frame.
+
+pub mod capture;
+pub mod latency;
+pub mod plot;
+pub mod rate;
+pub mod render;
+pub mod sim;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use crate::payload::{BodyPayload, FrameHeader, GarmentView, PayloadError, PosePayload};
+use crate::transport::TransportError;
+
+/// What a stage implementation returns when it cannot go on.
+pub type StageError = Box<dyn std::error::Error + Send + Sync>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error("{stage} stage: {message}")]
+    Stage {
+        stage: &'static str,
+        message: String,
+    },
+    #[error("{0}")]
+    Setup(String),
+}
+
+pub type Result<T> = std::result::Result<T, ProcessError>;
+
+pub(crate) fn stage_err(stage: &'static str, e: StageError) -> ProcessError {
+    ProcessError::Stage {
+        stage,
+        message: e.to_string(),
+    }
+}
+
+/// One cleaned pose frame as a source yields it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseFrameData {
+    /// Timestamp on the recording / sensor timeline, nanoseconds.
+    pub time_ns: u64,
+    /// Tracked bodies (1..=6); the sim follows the one with most tracked joints.
+    pub bodies: Vec<PosePayload>,
+}
+
+/// What `PoseSource::poll` found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SourcePoll {
+    Frame(PoseFrameData),
+    /// No frame yet (a live source); the loop checks Ctrl-C and polls again.
+    Pending,
+    /// The recording is over.
+    End,
+}
+
+/// The capture stage: a recording replay or a live sensor, with cleaning applied.
+pub trait PoseSource {
+    fn poll(&mut self) -> std::result::Result<SourcePoll, StageError>;
+}
+
+/// The garment's fixed topology, known at start-up; it sizes the shared-memory slices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GarmentLayout {
+    pub vertex_count: usize,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// What one sim step produced, borrowed from the stages' own state.
+#[derive(Debug, Clone, Copy)]
+pub struct StepOutput<'a> {
+    /// The retargeted avatar's joint transforms.
+    pub body: BodyPayload,
+    /// Garment vertex positions (`GarmentLayout::vertex_count` of them).
+    pub positions: &'a [glam::Vec3],
+    /// Per-triangle principal strains (η1, η2), one per `GarmentLayout::triangles`.
+    pub strain: &'a [glam::Vec2],
+}
+
+/// The sim stages: retarget → skin the collision body → cloth step → strain.
+pub trait SimStages {
+    /// The garment's topology (called once at start-up).
+    fn layout(&self) -> GarmentLayout;
+    /// Advances the simulation by `dt` seconds towards `pose` (already checked: finite,
+    /// unit quaternions). Never fails: a stage guards its inputs and counts what it clamped.
+    fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_>;
+}
+
+/// One frame handed to the renderer.
+#[derive(Debug, Clone, Copy)]
+pub struct RenderFrame<'a> {
+    pub header: &'a FrameHeader,
+    /// The avatar of the same sim step (`None` until the first body message arrived).
+    pub body: Option<&'a BodyPayload>,
+    pub garment: GarmentView<'a>,
+    pub triangles: &'a [[u32; 3]],
+}
+
+/// The render stage: a window or a headless frame writer.
+pub trait FrameSink {
+    /// Draws one frame; `Ok(false)` ends the loop (window closed).
+    fn show(&mut self, frame: &RenderFrame<'_>) -> std::result::Result<bool, StageError>;
+}
+
+/// A flag set by Ctrl-C / SIGTERM. Installs the handler once per process; later calls
+/// return the same flag.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        if let Err(e) = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)) {
+            eprintln!("warning: could not install the Ctrl-C handler: {e}");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// Counts rejected messages and prints the first few (then every 100th), so a flood of bad
+/// input is visible but cannot fill the terminal.
+#[derive(Debug, Default, Clone, serde::Serialize)]
+pub struct Rejections {
+    pub count: u64,
+    /// The first messages, verbatim.
+    pub first: Vec<String>,
+}
+
+impl Rejections {
+    pub fn reject(&mut self, who: &str, e: &PayloadError) {
+        self.count += 1;
+        let msg = e.to_string();
+        if self.count <= 5 || self.count.is_multiple_of(100) {
+            eprintln!("{who}: rejected message ({} so far): {msg}", self.count);
+        }
+        if self.first.len() < 5 {
+            self.first.push(msg);
+        }
+    }
+}
+
+/// Counts frames lost between two stages from gaps in the sequence numbers.
+#[derive(Debug, Default, Clone, Copy, serde::Serialize)]
+pub struct SequenceGaps {
+    last: Option<u64>,
+    /// Frames that never reached this stage (skipped as stale or overwritten).
+    pub skipped: u64,
+    /// Times the sequence went backwards (an upstream process restarted).
+    pub restarts: u64,
+}
+
+impl SequenceGaps {
+    pub fn see(&mut self, seq: u64) {
+        match self.last {
+            Some(l) if seq > l => self.skipped += seq - l - 1,
+            Some(l) if seq <= l => self.restarts += 1,
+            _ => {}
+        }
+        self.last = Some(seq);
+    }
+}
+
+/// The body the sim follows: the one with most tracked joints (first on ties).
+pub fn primary_body(bodies: &[PosePayload]) -> Option<&PosePayload> {
+    let tracked = |b: &PosePayload| b.tracking.iter().filter(|&&t| t > 0).count();
+    bodies
+        .iter()
+        .enumerate()
+        .max_by_key(|(i, b)| (tracked(b), usize::MAX - i))
+        .map(|(_, b)| b)
+}

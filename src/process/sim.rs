@@ -1,0 +1,189 @@
+//! sim loop: receive the newest pose → check → step the stages → publish body + garment.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use super::rate::PoseInterpolator;
+use super::{primary_body, Rejections, Result, SequenceGaps, SimStages};
+use crate::payload::{
+    garment_slice_len, monotonic_ns, topology_id, validate_pose, FrameHeader, PosePayload,
+    FLAG_END_OF_STREAM,
+};
+use crate::transport::wait::Poller;
+use crate::transport::{Publish, Subscribe, Transport, BODY, GARMENT, POSE, TOPOLOGY};
+
+/// Step bounds (s): a paused stream must not make one huge step, a burst no zero step.
+pub const MIN_DT: f32 = 1.0 / 240.0;
+pub const MAX_DT: f32 = 0.1;
+/// `dt` of the first step (no previous pose): one sensor frame at 30 Hz.
+pub const FIRST_DT: f32 = 1.0 / 30.0;
+
+#[derive(Debug, Clone, Default)]
+pub struct SimOptions {
+    /// Step every pose in order instead of the newest (deterministic replays, tests).
+    pub every_pose: bool,
+    /// Fixed sim/display rate with pose interpolation; None = one step per new pose.
+    pub rate_hz: Option<f64>,
+    /// Stop after this many steps.
+    pub max_frames: Option<u64>,
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct SimReport {
+    pub poses_received: u64,
+    pub poses_drained_unread: u64,
+    pub gaps: SequenceGaps,
+    pub rejected: Rejections,
+    pub frames_published: u64,
+    pub step_ms_mean: f64,
+    pub step_ms_max: f64,
+    pub end_of_stream: bool,
+    pub stopped_by_signal: bool,
+}
+
+/// Runs the sim loop until end of stream, `max_frames`, or `stop`.
+pub fn run_sim<T: Transport>(
+    transport: &T,
+    stages: &mut dyn SimStages,
+    opts: &SimOptions,
+    stop: &AtomicBool,
+) -> Result<SimReport> {
+    let layout = stages.layout();
+    let (nv, nt) = (layout.vertex_count, layout.triangles.len());
+    let topo = topology_id(nv, &layout.triangles);
+    let mut poses = transport.subscriber(POSE, opts.every_pose)?;
+    let mut body_pub = transport.publisher(BODY, 1)?;
+    let mut garment_pub = transport.publisher(GARMENT, garment_slice_len(nv, nt))?;
+    let mut topo_pub = transport.publisher(TOPOLOGY, 3 * nt)?;
+    let topo_header = FrameHeader {
+        vertex_count: nv as u32,
+        triangle_count: nt as u32,
+        topology_id: topo,
+        ..FrameHeader::default()
+    };
+    topo_pub.send(&topo_header, &[layout.triangles.as_flattened()])?;
+
+    let mut report = SimReport::default();
+    let mut scratch: Vec<f32> = Vec::with_capacity(garment_slice_len(nv, nt));
+    let mut poller = Poller::default();
+    let mut interp = PoseInterpolator::default();
+    let mut last_capture_ns: Option<u64> = None;
+    let mut next_tick = Instant::now();
+    let mut waiting_said = false;
+    let mut step_total = 0.0f64;
+
+    while !stop.load(Ordering::Relaxed) {
+        if opts
+            .max_frames
+            .is_some_and(|m| report.frames_published >= m)
+        {
+            break;
+        }
+        topo_pub.update_connections()?;
+        // Take the newest pose (or the next, in every_pose mode) and check it.
+        let take = |h: &FrameHeader, b: &[PosePayload]| {
+            let mut h = *h;
+            h.stamps.sim_received_ns = monotonic_ns();
+            validate_pose(&h, b).map(|()| (h, primary_body(b).copied()))
+        };
+        let got = if opts.every_pose {
+            poses.receive_next(take)?.map(|v| (v, 0))
+        } else {
+            poses.receive_latest(take)?.map(|l| (l.value, l.drained))
+        };
+        let fresh = match got {
+            None => None,
+            Some((Err(e), _)) => {
+                report.rejected.reject("sim", &e);
+                None
+            }
+            Some((Ok((h, body)), drained)) => {
+                poller.arrived();
+                report.poses_received += 1;
+                report.poses_drained_unread += drained as u64;
+                report.gaps.see(h.sequence);
+                if h.is_end_of_stream() {
+                    report.end_of_stream = true;
+                    let eos = FrameHeader {
+                        flags: FLAG_END_OF_STREAM,
+                        ..h
+                    };
+                    body_pub.send(&eos, &[])?;
+                    garment_pub.send(&eos, &[])?;
+                    break;
+                }
+                body.map(|b| (h, b))
+            }
+        };
+
+        // Decide what to step: the fresh pose, or (fixed rate) an interpolated one.
+        let (header, pose, dt) = match (opts.rate_hz, fresh) {
+            (None, None) => {
+                if poses.publisher_count() == 0 && !waiting_said {
+                    eprintln!("sim: waiting for capture (session {})", transport.session());
+                    waiting_said = true;
+                }
+                poller.idle();
+                continue;
+            }
+            (None, Some((h, pose))) => {
+                let dt = match last_capture_ns {
+                    Some(prev) => {
+                        (h.capture_time_ns.saturating_sub(prev) as f32 * 1e-9).clamp(MIN_DT, MAX_DT)
+                    }
+                    None => FIRST_DT,
+                };
+                last_capture_ns = Some(h.capture_time_ns);
+                (h, pose, dt)
+            }
+            (Some(hz), fresh) => {
+                if let Some((h, pose)) = fresh {
+                    interp.push(h, pose);
+                }
+                let period = Duration::from_secs_f64(1.0 / hz.max(1.0));
+                let now = Instant::now();
+                if now < next_tick || interp.latest().is_none() {
+                    std::thread::sleep(
+                        (next_tick.saturating_duration_since(now)).min(Duration::from_micros(500)),
+                    );
+                    continue;
+                }
+                next_tick = (next_tick + period).max(now);
+                let Some((h, pose)) = interp.sample(now) else {
+                    continue;
+                };
+                (h, pose, period.as_secs_f32())
+            }
+        };
+
+        let t0 = Instant::now();
+        let out = stages.step(&pose, dt);
+        let step_s = t0.elapsed().as_secs_f64();
+        step_total += step_s;
+        report.step_ms_max = report.step_ms_max.max(step_s * 1e3);
+        let mut h = header;
+        h.stamps.sim_done_ns = monotonic_ns();
+        h.body_count = 1;
+        h.vertex_count = nv as u32;
+        h.triangle_count = nt as u32;
+        h.topology_id = topo;
+        scratch.clear();
+        scratch.extend(out.positions.iter().take(nv).flat_map(|p| p.to_array()));
+        scratch.extend(out.strain.iter().take(nt).flat_map(|s| s.to_array()));
+        // A stage that returned short slices is a bug; pad so the frame stays well-formed
+        // and the renderer's checks (finite, counts) still pass or reject it visibly.
+        scratch.resize(garment_slice_len(nv, nt), f32::NAN);
+        h.stamps.sim_published_ns = monotonic_ns();
+        body_pub.send(&h, &[std::slice::from_ref(&out.body)])?;
+        garment_pub.send(&h, &[&scratch])?;
+        report.frames_published += 1;
+        if report.frames_published.is_multiple_of(300) {
+            eprintln!("sim: {} frames published", report.frames_published);
+        }
+    }
+    report.stopped_by_signal = stop.load(Ordering::Relaxed);
+    if report.frames_published > 0 {
+        report.step_ms_mean = step_total * 1e3 / report.frames_published as f64;
+    }
+    Ok(report)
+}

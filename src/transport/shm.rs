@@ -1,0 +1,263 @@
+//! iceoryx2 shared-memory transport: zero-copy publish-subscribe between processes.
+//!
+//! Every service is `tryon/<session>/<topic>` with `FrameHeader` as user header and a slice
+//! payload sized at start-up (`initial_max_slice_len`). Safe overflow is on: a slow
+//! subscriber loses its oldest samples, the publisher never blocks. Any process may start
+//! first (`open_or_create`); resources left by killed processes are removed when a node is
+//! created (`try_cleanup_dead_nodes`), so a killed process never blocks the next start.
+
+use std::mem::MaybeUninit;
+
+use iceoryx2::node::NodeState;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PsFactory;
+
+use super::{
+    Element, Latest, Publish, Result, Subscribe, Topic, Transport, TransportError, MAX_PUBLISHERS,
+    MAX_SUBSCRIBERS, QUEUE_DEPTH,
+};
+use crate::payload::FrameHeader;
+
+type Factory<E> = PsFactory<ipc::Service, [E], FrameHeader>;
+
+/// One iceoryx2 node (one per process) and the session its services belong to.
+pub struct ShmTransport {
+    node: Node<ipc::Service>,
+    session: String,
+    /// Dead nodes whose resources were removed when this node started.
+    pub cleaned_dead_nodes: u64,
+}
+
+impl std::fmt::Debug for ShmTransport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ShmTransport")
+            .field("session", &self.session)
+            .field("node", &self.node.name().as_str())
+            .finish()
+    }
+}
+
+impl ShmTransport {
+    /// Creates this process's node, e.g. `ShmTransport::new("demo", "sim")`. Signal
+    /// handling is left to the caller (ctrlc), iceoryx2 installs none.
+    pub fn new(session: &str, node_name: &str) -> Result<Self> {
+        super::check_session(session)?;
+        // Quiet the "no config file" notice and the info lines; real failures still print.
+        iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
+        let full = format!("tryon-{session}-{node_name}");
+        let node_err = |message: String| TransportError::Node {
+            node: full.clone(),
+            message,
+        };
+        let name = NodeName::new(&full).map_err(|e| node_err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        let cleaned = node.try_cleanup_dead_nodes();
+        Ok(Self {
+            node,
+            session: session.to_string(),
+            cleaned_dead_nodes: cleaned.cleanups,
+        })
+    }
+
+    fn factory<E: Element>(&self, topic: Topic<E>) -> Result<(String, Factory<E>)> {
+        let service = super::service_name(&self.session, topic.name);
+        let err = |message: String| TransportError::Service {
+            service: service.clone(),
+            message,
+        };
+        let name: ServiceName = service
+            .as_str()
+            .try_into()
+            .map_err(|e| err(format!("{e:?}")))?;
+        // Another process may be creating the same service right now: retry briefly.
+        let mut last = String::new();
+        for _ in 0..50 {
+            match self
+                .node
+                .service_builder(&name)
+                .publish_subscribe::<[E]>()
+                .user_header::<FrameHeader>()
+                .enable_safe_overflow(true)
+                .history_size(topic.history)
+                .subscriber_max_buffer_size(topic.lossless_depth.max(QUEUE_DEPTH))
+                .subscriber_max_borrowed_samples(2)
+                .max_subscribers(MAX_SUBSCRIBERS)
+                .max_publishers(MAX_PUBLISHERS)
+                .max_nodes(16)
+                .open_or_create()
+            {
+                Ok(f) => return Ok((service, f)),
+                Err(e) => last = format!("{e:?}"),
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        Err(err(last))
+    }
+}
+
+/// Counts nodes of any session whose process died (the next node creation removes them).
+pub fn dead_node_count() -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(_) = state {
+            dead += 1;
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+pub struct ShmPublisher<E: Element> {
+    service: String,
+    factory: Factory<E>,
+    port: Publisher<ipc::Service, [E], FrameHeader>,
+    max_len: usize,
+}
+
+pub struct ShmSubscriber<E: Element> {
+    service: String,
+    factory: Factory<E>,
+    port: Subscriber<ipc::Service, [E], FrameHeader>,
+}
+
+impl Transport for ShmTransport {
+    type Pub<E: Element> = ShmPublisher<E>;
+    type Sub<E: Element> = ShmSubscriber<E>;
+
+    fn session(&self) -> &str {
+        &self.session
+    }
+
+    fn publisher<E: Element>(&self, topic: Topic<E>, max_len: usize) -> Result<ShmPublisher<E>> {
+        let (service, factory) = self.factory(topic)?;
+        let port = factory
+            .publisher_builder()
+            .initial_max_slice_len(max_len.max(1))
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| TransportError::Service {
+                service: service.clone(),
+                message: format!("publisher: {e:?}"),
+            })?;
+        Ok(ShmPublisher {
+            service,
+            factory,
+            port,
+            max_len: max_len.max(1),
+        })
+    }
+
+    fn subscriber<E: Element>(&self, topic: Topic<E>, lossless: bool) -> Result<ShmSubscriber<E>> {
+        let (service, factory) = self.factory(topic)?;
+        let depth = if lossless {
+            topic.lossless_depth
+        } else {
+            QUEUE_DEPTH
+        };
+        let port = factory
+            .subscriber_builder()
+            .buffer_size(depth.max(topic.history).max(1))
+            .history_request(topic.history)
+            .create()
+            .map_err(|e| TransportError::Service {
+                service: service.clone(),
+                message: format!("subscriber: {e:?}"),
+            })?;
+        Ok(ShmSubscriber {
+            service,
+            factory,
+            port,
+        })
+    }
+}
+
+impl<E: Element> Publish<E> for ShmPublisher<E> {
+    fn send(&mut self, header: &FrameHeader, parts: &[&[E]]) -> Result<()> {
+        let len: usize = parts.iter().map(|p| p.len()).sum();
+        if len > self.max_len {
+            return Err(TransportError::TooLarge {
+                service: self.service.clone(),
+                len,
+                max: self.max_len,
+            });
+        }
+        let send_err = |message: String| TransportError::Send {
+            service: self.service.clone(),
+            message,
+        };
+        let mut sample = self
+            .port
+            .loan_slice_uninit(len)
+            .map_err(|e| send_err(format!("loan of {len} elements: {e:?}")))?;
+        let mut h = *header;
+        h.element_count = len as u32;
+        *sample.user_header_mut() = h;
+        let dst: &mut [MaybeUninit<E>] = sample.payload_mut();
+        let mut at = 0;
+        for part in parts {
+            for (d, s) in dst[at..at + part.len()].iter_mut().zip(part.iter()) {
+                d.write(*s);
+            }
+            at += part.len();
+        }
+        // SAFETY: the loop above wrote all `len` elements (`at == len`).
+        let sample = unsafe { sample.assume_init() };
+        sample.send().map_err(|e| send_err(format!("{e:?}")))?;
+        Ok(())
+    }
+
+    fn update_connections(&mut self) -> Result<()> {
+        self.port
+            .update_connections()
+            .map_err(|e| TransportError::Send {
+                service: self.service.clone(),
+                message: format!("update connections: {e:?}"),
+            })
+    }
+
+    fn subscriber_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+}
+
+impl<E: Element> ShmSubscriber<E> {
+    fn recv(&self) -> Result<Option<iceoryx2::sample::Sample<ipc::Service, [E], FrameHeader>>> {
+        self.port.receive().map_err(|e| TransportError::Receive {
+            service: self.service.clone(),
+            message: format!("{e:?}"),
+        })
+    }
+}
+
+impl<E: Element> Subscribe<E> for ShmSubscriber<E> {
+    fn receive_latest<R>(
+        &mut self,
+        f: impl FnOnce(&FrameHeader, &[E]) -> R,
+    ) -> Result<Option<Latest<R>>> {
+        let Some(mut newest) = self.recv()? else {
+            return Ok(None);
+        };
+        let mut drained = 0;
+        while let Some(s) = self.recv()? {
+            newest = s; // the older sample goes back to the publisher here
+            drained += 1;
+        }
+        let value = f(newest.user_header(), newest.payload());
+        Ok(Some(Latest { value, drained }))
+    }
+
+    fn receive_next<R>(&mut self, f: impl FnOnce(&FrameHeader, &[E]) -> R) -> Result<Option<R>> {
+        Ok(self.recv()?.map(|s| f(s.user_header(), s.payload())))
+    }
+
+    fn publisher_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
+    }
+}

@@ -1,0 +1,79 @@
+//! How a consumer waits for the next message without a wake-up syscall on the hot path.
+//!
+//! A notification (futex, socket) costs tens of microseconds to wake a sleeping process,
+//! more than the whole zero-copy hop. Frames arrive at a steady rate (30 Hz sensor, or as
+//! fast as the sim runs), so the poller learns the inter-arrival period and sleeps until
+//! shortly before the next frame is due, then spins (yielding the core to anyone else
+//! runnable) until it arrives. A stream that stalls falls back to 1 ms sleeps.
+
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Clone)]
+pub struct Poller {
+    last_arrival: Option<Instant>,
+    /// Smoothed inter-arrival period (seconds); 0 until two arrivals were seen.
+    period_s: f64,
+    /// Spin this long before the expected arrival.
+    guard: Duration,
+    /// Always spin, never sleep (benchmarks of the transport itself).
+    pub spin_only: bool,
+}
+
+impl Default for Poller {
+    fn default() -> Self {
+        Self {
+            last_arrival: None,
+            period_s: 0.0,
+            guard: Duration::from_millis(2),
+            spin_only: false,
+        }
+    }
+}
+
+impl Poller {
+    pub fn spinning() -> Self {
+        Self {
+            spin_only: true,
+            ..Self::default()
+        }
+    }
+
+    /// Call when a message arrived.
+    pub fn arrived(&mut self) {
+        let now = Instant::now();
+        if let Some(last) = self.last_arrival {
+            let dt = (now - last).as_secs_f64();
+            self.period_s = if self.period_s == 0.0 {
+                dt
+            } else {
+                0.8 * self.period_s + 0.2 * dt
+            };
+        }
+        self.last_arrival = Some(now);
+    }
+
+    /// Call when a poll found nothing: sleeps or spins, as the learned period says.
+    pub fn idle(&mut self) {
+        if self.spin_only {
+            std::hint::spin_loop();
+            std::thread::yield_now();
+            return;
+        }
+        let Some(last) = self.last_arrival else {
+            std::thread::sleep(Duration::from_millis(1));
+            return;
+        };
+        let since = last.elapsed();
+        let period = Duration::from_secs_f64(self.period_s);
+        let guard = self.guard.max(period / 10);
+        if period > guard && since + guard < period {
+            // Early: sleep in steps of at most 1 ms, so a frame that comes early waits little.
+            let left = period - guard - since;
+            std::thread::sleep(left.min(Duration::from_millis(1)));
+        } else if since < 3 * period + guard {
+            std::thread::yield_now(); // due now: spin
+        } else {
+            std::thread::sleep(Duration::from_millis(1)); // stalled
+        }
+    }
+}
