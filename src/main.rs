@@ -73,6 +73,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::demo::bench_latency,
     ),
     (
+        "bench ipc",
+        "IPC hop of a 2,000-vertex garment frame between two processes",
+        tryon::cli::demo::bench_ipc,
+    ),
+    (
         "bench accuracy",
         "error against run time sweep",
         tryon::cli::bench::accuracy,

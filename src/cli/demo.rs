@@ -1,13 +1,705 @@
-//! `tryon` subcommands of this group.
+//! `tryon demo`, `tryon sim`, `tryon bench latency`, `tryon bench ipc`: the process
+//! orchestration over iceoryx2 (or threads with `--in-process`).
+//!
+//! Plug-in points for the real stages (the only functions that change when they land):
+//! [`build_pose_source`], [`build_sim_stages`], [`build_frame_sink`]. `tryon capture` and
+//! `tryon render` (in `cli::pose` / `cli::render`) flatten [`ProcessArgs`] into their flags
+//! and call [`run_capture_process`] / [`run_render_process`].
 
-pub fn demo(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("demo")
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Parser;
+
+use crate::payload::{garment_slice_len, monotonic_ns, FrameHeader, FLAG_END_OF_STREAM};
+use crate::process::capture::{run_capture, CaptureOptions, Pace};
+use crate::process::latency::{percentiles, LatencyCollector, LatencyReport};
+use crate::process::render::{run_render, RenderOptions};
+use crate::process::sim::{run_sim, SimOptions};
+use crate::process::{stop_flag, FrameSink, PoseSource, SimStages};
+use crate::transport::shm::ShmTransport;
+use crate::transport::wait::Poller;
+use crate::transport::{Publish, Subscribe, Topic, Transport};
+
+// ---------------------------------------------------------------------------------------
+// Plug-in points: the lead replaces these bodies with the real stages.
+
+/// The capture stage: replay of `recording` (default: the synthetic recording in
+/// `recordings/`), cleaned. Used by `tryon demo --in-process`; `tryon capture` builds its own.
+pub fn build_pose_source(_recording: Option<&Path>) -> anyhow::Result<Box<dyn PoseSource + Send>> {
+    bail!("the capture stage (MCAP replay + cleaning) is not available in this build yet")
 }
 
-pub fn sim(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("sim")
+/// The sim stages for a scene (name or TOML file) and body measurements.
+pub fn build_sim_stages(
+    _scene: &str,
+    _measurements: Option<&str>,
+) -> anyhow::Result<Box<dyn SimStages + Send>> {
+    bail!("the sim stages (retarget, avatar skinning, cloth) are not available in this build yet")
 }
 
-pub fn bench_latency(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("bench_latency")
+/// The render stage: a window, or PNG frames into `out` when headless.
+pub fn build_frame_sink(_headless: bool, _out: &Path) -> anyhow::Result<Box<dyn FrameSink>> {
+    bail!("the render stage is not available in this build yet")
+}
+
+// ---------------------------------------------------------------------------------------
+
+/// Flags every process of the pipeline takes (flattened into capture / sim / render).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ProcessArgs {
+    /// Session name, part of every shared-memory service name: two demos with different
+    /// sessions on one machine do not see each other.
+    #[arg(long, default_value = "tryon")]
+    pub session: String,
+    /// Write this process's report as JSON to this file when it ends.
+    #[arg(long)]
+    pub report_out: Option<PathBuf>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub frames: Option<u64>,
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let text = serde_json::to_string_pretty(v)?;
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// `tryon capture` body: publish `source` on the session until it ends or Ctrl-C.
+pub fn run_capture_process(
+    p: &ProcessArgs,
+    source: &mut dyn PoseSource,
+    pace: Pace,
+) -> anyhow::Result<()> {
+    let transport = ShmTransport::new(&p.session, &format!("capture-{}", std::process::id()))?;
+    let opts = CaptureOptions {
+        pace,
+        max_frames: p.frames,
+        ..CaptureOptions::default()
+    };
+    let report = run_capture(&transport, source, &opts, &stop_flag())?;
+    eprintln!("capture: {} frames published", report.frames_published);
+    if let Some(path) = &p.report_out {
+        write_json(path, &serde_json::to_value(&report)?)?;
+    }
+    Ok(())
+}
+
+/// `tryon render` body: show frames of the session until end of stream or Ctrl-C; the
+/// report (with the latency of every hop) goes to `--report-out`, its histogram beside it.
+pub fn run_render_process(
+    p: &ProcessArgs,
+    sink: &mut dyn FrameSink,
+    every_frame: bool,
+) -> anyhow::Result<()> {
+    let transport = ShmTransport::new(&p.session, &format!("render-{}", std::process::id()))?;
+    let opts = RenderOptions {
+        every_frame,
+        max_frames: p.frames,
+    };
+    let mut latency = LatencyCollector::default();
+    let report = run_render(&transport, sink, &opts, &stop_flag(), &mut latency)?;
+    eprintln!("render: {} frames shown", report.frames_shown);
+    if let Some(path) = &p.report_out {
+        let lat = latency.report();
+        let png = path.with_extension("png");
+        crate::process::plot::write_histogram(&latency, &png)
+            .with_context(|| format!("writing {}", png.display()))?;
+        let v = serde_json::json!({
+            "render": report,
+            "latency": lat,
+            "histogram": png,
+            "cleaned_dead_nodes": transport.cleaned_dead_nodes,
+        });
+        write_json(path, &v)?;
+    }
+    Ok(())
+}
+
+#[derive(Parser, Debug)]
+#[command(about = "retarget, skin, step the cloth, publish body and garment frames")]
+struct SimArgs {
+    #[command(flatten)]
+    p: ProcessArgs,
+    /// Scene: a built-in name or a TOML file.
+    #[arg(long, default_value = "tshirt")]
+    scene: String,
+    /// Body measurements (a preset name or key=value list).
+    #[arg(long)]
+    measurements: Option<String>,
+    /// Step every pose in order (deterministic replay) instead of always the newest.
+    #[arg(long)]
+    every_pose: bool,
+    /// Run the sim at this fixed rate, interpolating between the last two poses.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Start stepping without waiting for a renderer.
+    #[arg(long)]
+    no_wait_for_render: bool,
+}
+
+/// `tryon sim`
+pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: SimArgs = crate::cli::parse(argv)?;
+    crate::transport::check_session(&a.p.session)?;
+    let mut stages = build_sim_stages(&a.scene, a.measurements.as_deref())?;
+    let transport = ShmTransport::new(&a.p.session, &format!("sim-{}", std::process::id()))?;
+    let opts = SimOptions {
+        wait_for_render: !a.no_wait_for_render,
+        every_pose: a.every_pose,
+        rate_hz: a.rate,
+        max_frames: a.p.frames,
+    };
+    let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
+    eprintln!(
+        "sim: {} frames, step mean {:.2} ms, {} poses rejected",
+        report.frames_published, report.step_ms_mean, report.rejected.count
+    );
+    if let Some(path) = &a.p.report_out {
+        write_json(path, &serde_json::to_value(&report)?)?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// Child processes
+
+/// A child `tryon` process whose stderr is forwarded with a `[name]` prefix.
+struct Stage {
+    name: &'static str,
+    child: Child,
+    tail: Arc<Mutex<Vec<String>>>,
+}
+
+impl Stage {
+    fn spawn(name: &'static str, args: &[String]) -> anyhow::Result<Stage> {
+        let exe = std::env::current_exe().context("locating the tryon executable")?;
+        let mut child = Command::new(&exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("starting `tryon {}`", args.join(" ")))?;
+        let tail = Arc::new(Mutex::new(Vec::new()));
+        let (t, err) = (tail.clone(), child.stderr.take().expect("piped"));
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(|l| l.ok()) {
+                eprintln!("[{name}] {line}");
+                let mut t = t.lock().unwrap_or_else(|p| p.into_inner());
+                t.push(line);
+                if t.len() > 20 {
+                    t.remove(0);
+                }
+            }
+        });
+        Ok(Stage { name, child, tail })
+    }
+
+    fn last_line(&self) -> String {
+        let t = self.tail.lock().unwrap_or_else(|p| p.into_inner());
+        t.iter()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .cloned()
+            .unwrap_or_default()
+    }
+
+    fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) on the pid of a child we started and have not reaped yet.
+        unsafe { libc::kill(self.child.id() as i32, sig) };
+    }
+}
+
+/// Runs the stages until they all exit. Ctrl-C, a failed stage, or `deadline` stops the
+/// others (SIGINT, then SIGKILL after 3 s). The first failure is the error.
+fn supervise(stages: &mut [Stage], deadline: Duration) -> anyhow::Result<()> {
+    let stop = stop_flag();
+    let start = Instant::now();
+    let mut done = vec![None; stages.len()];
+    let mut stopping: Option<Instant> = None;
+    let mut failure: Option<String> = None;
+    let mut capture_done_since: Option<Instant> = None;
+    loop {
+        for (i, s) in stages.iter_mut().enumerate() {
+            if done[i].is_none() {
+                if let Some(st) = s.child.try_wait()? {
+                    done[i] = Some(st);
+                    if !st.success() && failure.is_none() && stopping.is_none() {
+                        failure = Some(format!(
+                            "`tryon {}` exited with {st}: {}",
+                            s.name,
+                            s.last_line()
+                        ));
+                    }
+                }
+            }
+        }
+        if done.iter().all(|d| d.is_some()) {
+            break;
+        }
+        // Capture ended: sim and render end on its end-of-stream message; if that was
+        // lost (a stage restarted at the wrong moment) they are stopped after 15 s.
+        let capture_done = matches!(done[0], Some(st) if st.success());
+        let capture_done_at = *capture_done_since.get_or_insert_with(Instant::now);
+        if !capture_done {
+            capture_done_since = None;
+        }
+        let overdue = capture_done && capture_done_at.elapsed() > Duration::from_secs(15);
+        let should_stop = stop.load(Ordering::Relaxed)
+            || failure.is_some()
+            || start.elapsed() > deadline
+            || overdue;
+        match stopping {
+            None if should_stop => {
+                for (s, d) in stages.iter().zip(&done) {
+                    if d.is_none() {
+                        s.signal(libc::SIGINT);
+                    }
+                }
+                stopping = Some(Instant::now());
+            }
+            Some(t) if t.elapsed() > Duration::from_secs(3) => {
+                for (s, d) in stages.iter_mut().zip(&done) {
+                    if d.is_none() {
+                        let _ = s.child.kill();
+                    }
+                }
+            }
+            _ => {}
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if let Some(f) = failure {
+        bail!(f);
+    }
+    if start.elapsed() > deadline {
+        bail!(
+            "the pipeline did not finish within {} s",
+            deadline.as_secs()
+        );
+    }
+    Ok(())
+}
+
+fn read_json(path: &Path) -> anyhow::Result<serde_json::Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Inputs of one pipeline run.
+#[derive(clap::Args, Debug, Clone)]
+struct Inputs {
+    /// Pose recording to replay (default: the synthetic recording in recordings/).
+    #[arg(long)]
+    recording: Option<PathBuf>,
+    /// Scene: a built-in name or a TOML file.
+    #[arg(long, default_value = "tshirt")]
+    scene: String,
+    /// Body measurements (a preset name or key=value list).
+    #[arg(long)]
+    measurements: Option<String>,
+}
+
+/// Starts capture, sim and render as processes of this executable on `session`, waits for
+/// them, and returns their reports `{capture, sim, render}` (render's holds the latency).
+fn run_three_processes(
+    session: &str,
+    inputs: &Inputs,
+    out: &Path,
+    fast: bool,
+    headless: bool,
+    frames: Option<u64>,
+    extra_sim: &[String],
+) -> anyhow::Result<serde_json::Value> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let common = |name: &str| {
+        let mut v = vec![
+            name.to_string(),
+            "--session".into(),
+            session.to_string(),
+            "--report-out".into(),
+            out.join(format!("{name}.json")).display().to_string(),
+        ];
+        if let Some(n) = frames {
+            v.extend(["--frames".into(), n.to_string()]);
+        }
+        v
+    };
+    let mut capture = common("capture");
+    if let Some(r) = &inputs.recording {
+        capture.extend(["--recording".into(), r.display().to_string()]);
+    }
+    if fast {
+        capture.extend(["--pace".into(), "fast".into()]);
+    }
+    let mut sim = common("sim");
+    sim.extend(["--scene".into(), inputs.scene.clone()]);
+    if let Some(m) = &inputs.measurements {
+        sim.extend(["--measurements".into(), m.clone()]);
+    }
+    sim.extend(extra_sim.iter().cloned());
+    let mut render = common("render");
+    render.push(if headless { "--headless" } else { "--window" }.into());
+    render.extend(["--out".into(), out.join("frames").display().to_string()]);
+    // Render first, capture last: any order works, this one just prints fewer "waiting" lines.
+    let mut stages = vec![
+        Stage::spawn("capture", &capture)?,
+        Stage::spawn("sim", &sim)?,
+        Stage::spawn("render", &render)?,
+    ];
+    supervise(&mut stages, Duration::from_secs(3600))?;
+    let mut v = serde_json::Map::new();
+    for name in ["capture", "sim", "render"] {
+        v.insert(name.into(), read_json(&out.join(format!("{name}.json")))?);
+    }
+    Ok(serde_json::Value::Object(v))
+}
+
+fn display_present() -> bool {
+    std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some()
+}
+
+#[derive(Parser, Debug)]
+#[command(about = "capture + sim + render on built-in defaults, writes frames and report.json")]
+struct DemoArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+    /// Output folder (frames/, report.json).
+    #[arg(long, default_value = "demo-out")]
+    out: PathBuf,
+    /// Render in a window (default when a display is present).
+    #[arg(long, conflicts_with = "headless")]
+    window: bool,
+    /// Render off-screen to PNG frames (default without a display).
+    #[arg(long)]
+    headless: bool,
+    /// Run the three stages on threads of this process instead of three processes.
+    #[arg(long)]
+    in_process: bool,
+    /// Session name (default: demo-<pid>, so two demos never mix).
+    #[arg(long)]
+    session: Option<String>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Write what the sim produced to this MCAP file.
+    #[arg(long)]
+    record_out: Option<PathBuf>,
+}
+
+/// `tryon demo`
+pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: DemoArgs = crate::cli::parse(argv)?;
+    let session = a
+        .session
+        .clone()
+        .unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    crate::transport::check_session(&session)?;
+    let headless = a.headless || (!a.window && !display_present());
+    let started = Instant::now();
+    eprintln!(
+        "demo: session {session}, {} render, output in {}",
+        if headless { "headless" } else { "window" },
+        a.out.display()
+    );
+    let stages = if a.in_process {
+        let mut source = build_pose_source(a.inputs.recording.as_deref())?;
+        let mut stages = build_sim_stages(&a.inputs.scene, a.inputs.measurements.as_deref())?;
+        let mut sink = build_frame_sink(headless, &a.out.join("frames"))?;
+        let mut opts = crate::process::PipelineOptions::default();
+        opts.capture.max_frames = a.frames;
+        opts.sim.wait_for_render = true;
+        let r = crate::process::run_pipeline_in_process(
+            &session,
+            source.as_mut(),
+            stages.as_mut(),
+            sink.as_mut(),
+            &opts,
+            &stop_flag(),
+        )?;
+        serde_json::json!({
+            "capture": r.capture, "sim": r.sim,
+            "render": {"render": r.render, "latency": r.latency.report()},
+        })
+    } else {
+        let mut extra = Vec::new();
+        if let Some(f) = &a.record_out {
+            extra.extend(["--record-out".into(), f.display().to_string()]);
+        }
+        run_three_processes(
+            &session, &a.inputs, &a.out, false, headless, a.frames, &extra,
+        )?
+    };
+    let report = serde_json::json!({
+        "session": session,
+        "mode": if a.in_process { "in-process" } else { "processes" },
+        "headless": headless,
+        "wall_s": started.elapsed().as_secs_f64(),
+        "stages": stages,
+    });
+    let path = a.out.join("report.json");
+    write_json(&path, &report)?;
+    eprintln!("demo: wrote {}", path.display());
+    Ok(())
+}
+
+#[derive(Parser, Debug)]
+#[command(about = "per-hop latency of the three processes")]
+struct BenchLatencyArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+    /// Frames per run.
+    #[arg(long, default_value_t = 300)]
+    frames: u64,
+    /// Output folder for the JSON and histograms.
+    #[arg(long, default_value = "bench-out/latency")]
+    out: PathBuf,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `tryon bench latency`: the three processes at the recorded pace, then as fast as possible.
+pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: BenchLatencyArgs = crate::cli::parse(argv)?;
+    let mut runs = serde_json::Map::new();
+    for (name, fast) in [("recorded_pace", false), ("as_fast_as_possible", true)] {
+        let session = format!("bench-{}-{name}", std::process::id());
+        eprintln!("bench latency: {name}, {} frames", a.frames);
+        let dir = a.out.join(name);
+        let r = run_three_processes(&session, &a.inputs, &dir, fast, true, Some(a.frames), &[])?;
+        runs.insert(name.into(), r["render"].clone());
+    }
+    let rec = &runs["recorded_pace"];
+    let lat: LatencyReport =
+        serde_json::from_value(rec["latency"].clone()).context("render report without latency")?;
+    let out = serde_json::json!({
+        "hops": lat.hops,
+        "end_to_end": lat.end_to_end,
+        "frames": lat.frames,
+        "render_frame_time": lat.hops.get("render"),
+        "note": "hops and end_to_end: recorded pace (30 Hz input); render time on this machine's \
+                 renderer, which says little about a kiosk GPU",
+        "runs": runs,
+    });
+    write_json(&a.out.join("latency.json"), &out)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        print_hops(&lat);
+    }
+    Ok(())
+}
+
+fn print_hops(r: &LatencyReport) {
+    println!(
+        "{:<16} {:>10} {:>10} {:>10} {:>10}",
+        "hop", "p50 us", "p95 us", "p99 us", "max us"
+    );
+    let rows = r.hops.iter().map(|(k, v)| (k.as_str(), v));
+    for (k, v) in rows.chain(std::iter::once(("end to end", &r.end_to_end))) {
+        println!(
+            "{k:<16} {:>10.1} {:>10.1} {:>10.1} {:>10.1}",
+            v.p50_us, v.p95_us, v.p99_us, v.max_us
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// `tryon bench ipc`
+
+/// A garment-sized topic of its own, so a benchmark never disturbs a running demo.
+const BENCH_GARMENT: Topic<f32> = Topic::new("bench-garment", 0, 16);
+
+#[derive(Parser, Debug)]
+#[command(about = "IPC hop of a garment frame between two processes (iceoryx2)")]
+struct BenchIpcArgs {
+    /// Garment vertices per frame.
+    #[arg(long, default_value_t = 2000)]
+    vertices: usize,
+    /// Triangles per frame (strain values); default ≈ 1.9 × vertices, as a grid has.
+    #[arg(long)]
+    triangles: Option<usize>,
+    /// Frames to send.
+    #[arg(long, default_value_t = 2000)]
+    frames: u64,
+    /// Send rate (frames per second).
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Subscriber busy-polls instead of the sim's adaptive wait.
+    #[arg(long)]
+    spin: bool,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    #[arg(long, hide = true)]
+    role: Option<String>,
+    #[arg(long, hide = true)]
+    session: Option<String>,
+}
+
+/// `tryon bench ipc`: this process publishes garment frames, a second `tryon` process
+/// receives them; the hop is published → received, from the header stamps.
+pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: BenchIpcArgs = crate::cli::parse(argv)?;
+    let tris = a.triangles.unwrap_or(a.vertices * 19 / 10);
+    let len = garment_slice_len(a.vertices, tris);
+    if a.role.as_deref() == Some("subscriber") {
+        let session = a.session.clone().context("--session is required")?;
+        return bench_ipc_subscriber(&session, len, a.spin);
+    }
+    let session = format!("bench-ipc-{}", std::process::id());
+    let transport = ShmTransport::new(&session, "bench-pub")?;
+    let mut publisher = transport.publisher(BENCH_GARMENT, len)?;
+    let exe = std::env::current_exe()?;
+    let mut cmd = Command::new(exe);
+    cmd.args([
+        "bench",
+        "ipc",
+        "--role",
+        "subscriber",
+        "--session",
+        &session,
+    ]);
+    cmd.args([
+        "--vertices",
+        &a.vertices.to_string(),
+        "--triangles",
+        &tris.to_string(),
+    ]);
+    if a.spin {
+        cmd.arg("--spin");
+    }
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()?;
+    let t0 = Instant::now();
+    while publisher.subscriber_count() == 0 {
+        if t0.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            bail!("the subscriber process did not connect within 20 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    eprintln!(
+        "bench ipc: {} frames of {} floats ({} KB) at {} Hz",
+        a.frames,
+        len,
+        len * 4 / 1024,
+        a.rate
+    );
+    let data: Vec<f32> = (0..len).map(|i| i as f32 * 1e-3).collect();
+    let period = Duration::from_secs_f64(1.0 / a.rate.max(1.0));
+    let mut next = Instant::now();
+    let stop = stop_flag();
+    for seq in 0..a.frames {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        while Instant::now() < next {
+            std::thread::sleep((next - Instant::now()).min(Duration::from_micros(200)));
+        }
+        next += period;
+        let mut h = FrameHeader {
+            sequence: seq,
+            ..FrameHeader::default()
+        };
+        h.stamps.sim_published_ns = monotonic_ns();
+        publisher.send(&h, &[&data])?;
+    }
+    std::thread::sleep(Duration::from_millis(20));
+    let eos = FrameHeader {
+        flags: FLAG_END_OF_STREAM,
+        ..FrameHeader::default()
+    };
+    publisher.send(&eos, &[])?;
+    let mut text = String::new();
+    child
+        .stdout
+        .take()
+        .expect("piped")
+        .read_to_string(&mut text)?;
+    let st = child.wait()?;
+    if !st.success() {
+        bail!("the subscriber process failed ({st})");
+    }
+    let sub: serde_json::Value = serde_json::from_str(text.trim()).context("subscriber output")?;
+    let out = serde_json::json!({
+        "hops": {"sim->render": sub["hop"]},
+        "received": sub["received"],
+        "sent": a.frames,
+        "bytes": len * 4,
+        "vertices": a.vertices,
+        "triangles": tris,
+        "rate_hz": a.rate,
+        "subscriber_wait": if a.spin { "spin" } else { "adaptive" },
+    });
+    if a.json {
+        println!("{out}");
+    } else {
+        let p = &sub["hop"];
+        println!(
+            "ipc hop, {} KB garment frame: p50 {} us, p95 {} us, p99 {} us, max {} us ({} of {} received)",
+            len * 4 / 1024,
+            p["p50_us"], p["p95_us"], p["p99_us"], p["max_us"], sub["received"], a.frames
+        );
+    }
+    Ok(())
+}
+
+fn bench_ipc_subscriber(session: &str, len: usize, spin: bool) -> anyhow::Result<()> {
+    let transport = ShmTransport::new(session, "bench-sub")?;
+    let mut sub = transport.subscriber(BENCH_GARMENT, false)?;
+    let mut poller = if spin {
+        Poller::spinning()
+    } else {
+        Poller::default()
+    };
+    let mut hops = Vec::new();
+    let stop = stop_flag();
+    let t0 = Instant::now();
+    let mut checksum = 0.0f32;
+    while !stop.load(Ordering::Relaxed) && t0.elapsed() < Duration::from_secs(600) {
+        let got = sub.receive_latest(|h, d| {
+            let now = monotonic_ns();
+            // touch the data as a renderer would (upload): read every element
+            let s: f32 = d.iter().sum();
+            (
+                now.saturating_sub(h.stamps.sim_published_ns),
+                h.is_end_of_stream(),
+                d.len(),
+                s,
+            )
+        })?;
+        match got {
+            None => poller.idle(),
+            Some(l) => {
+                poller.arrived();
+                let (hop, eos, n, s) = l.value;
+                if eos {
+                    break;
+                }
+                if n != len {
+                    bail!("bench ipc: frame of {n} floats, expected {len}");
+                }
+                checksum += s;
+                hops.push(hop);
+            }
+        }
+    }
+    let _ = checksum;
+    let p = percentiles(&hops);
+    println!("{}", serde_json::json!({"hop": p, "received": hops.len()}));
+    Ok(())
 }

@@ -192,3 +192,75 @@ pub fn primary_body(bodies: &[PosePayload]) -> Option<&PosePayload> {
         .max_by_key(|(i, b)| (tracked(b), usize::MAX - i))
         .map(|(_, b)| b)
 }
+
+/// Options of the whole pipeline run on threads (`tryon demo --in-process`, tests).
+#[derive(Debug, Clone, Default)]
+pub struct PipelineOptions {
+    pub capture: capture::CaptureOptions,
+    pub sim: sim::SimOptions,
+    pub render: render::RenderOptions,
+}
+
+/// What each stage reported, plus the latency samples render collected.
+#[derive(Debug, Clone)]
+pub struct PipelineReport {
+    pub capture: capture::CaptureReport,
+    pub sim: sim::SimReport,
+    pub render: render::RenderReport,
+    pub latency: latency::LatencyCollector,
+}
+
+/// Runs capture and sim on threads and render on the calling thread (a window's event loop
+/// must stay on the main thread), all through one `InProcessTransport` — the same loops
+/// and topics as the three processes. Ends at end of stream, on `stop`, when the sink
+/// closes, or when a stage fails (the others are stopped, the first error is returned).
+pub fn run_pipeline_in_process(
+    session: &str,
+    source: &mut (dyn PoseSource + Send),
+    stages: &mut (dyn SimStages + Send),
+    sink: &mut dyn FrameSink,
+    opts: &PipelineOptions,
+    stop: &AtomicBool,
+) -> Result<PipelineReport> {
+    let transport = crate::transport::inproc::InProcessTransport::new(session)?;
+    let local = AtomicBool::new(false);
+    let mut latency = latency::LatencyCollector::default();
+    std::thread::scope(|s| {
+        let (t, l) = (&transport, &local);
+        // The render loop is the one that must be waiting when the sim publishes its first
+        // frame; subscribe order does not matter for the sim because capture waits for it.
+        let sim = s.spawn(move || {
+            let r = sim::run_sim(t, stages, &opts.sim, l);
+            if r.is_err() {
+                l.store(true, Ordering::SeqCst);
+            }
+            r
+        });
+        let capture = s.spawn(move || {
+            let r = capture::run_capture(t, source, &opts.capture, l);
+            if r.is_err() {
+                l.store(true, Ordering::SeqCst);
+            }
+            r
+        });
+        s.spawn(move || {
+            while !l.load(Ordering::Relaxed) {
+                if stop.load(Ordering::Relaxed) {
+                    l.store(true, Ordering::SeqCst);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+        });
+        let render = render::run_render(t, sink, &opts.render, l, &mut latency);
+        local.store(true, Ordering::SeqCst);
+        let capture = capture.join().expect("capture thread panicked")?;
+        let sim = sim.join().expect("sim thread panicked")?;
+        let render = render?;
+        Ok(PipelineReport {
+            capture,
+            sim,
+            render,
+            latency: latency.clone(),
+        })
+    })
+}

@@ -20,6 +20,9 @@ pub const FIRST_DT: f32 = 1.0 / 30.0;
 
 #[derive(Debug, Clone, Default)]
 pub struct SimOptions {
+    /// Subscribe to poses only once a renderer listens, so the first frames are not lost
+    /// (capture in turn waits for the sim). Off for a sim that only records.
+    pub wait_for_render: bool,
     /// Step every pose in order instead of the newest (deterministic replays, tests).
     pub every_pose: bool,
     /// Fixed sim/display rate with pose interpolation; None = one step per new pose.
@@ -51,7 +54,6 @@ pub fn run_sim<T: Transport>(
     let layout = stages.layout();
     let (nv, nt) = (layout.vertex_count, layout.triangles.len());
     let topo = topology_id(nv, &layout.triangles);
-    let mut poses = transport.subscriber(POSE, opts.every_pose)?;
     let mut body_pub = transport.publisher(BODY, 1)?;
     let mut garment_pub = transport.publisher(GARMENT, garment_slice_len(nv, nt))?;
     let mut topo_pub = transport.publisher(TOPOLOGY, 3 * nt)?;
@@ -62,6 +64,20 @@ pub fn run_sim<T: Transport>(
         ..FrameHeader::default()
     };
     topo_pub.send(&topo_header, &[layout.triangles.as_flattened()])?;
+    if opts.wait_for_render {
+        let mut said = false;
+        while garment_pub.subscriber_count() == 0 && !stop.load(Ordering::Relaxed) {
+            if !said {
+                eprintln!(
+                    "sim: waiting for the renderer (session {})",
+                    transport.session()
+                );
+                said = true;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let mut poses = transport.subscriber(POSE, opts.every_pose)?;
 
     let mut report = SimReport::default();
     let mut scratch: Vec<f32> = Vec::with_capacity(garment_slice_len(nv, nt));
