@@ -1,0 +1,72 @@
+//! The `tryon` commands of the process layer, run as the user runs them.
+
+use std::process::Command;
+
+fn tryon(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(args)
+        .current_dir(std::env::temp_dir())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn bench_ipc_moves_garment_frames_between_two_processes_and_prints_one_json_object() {
+    let out = tryon(&[
+        "bench", "ipc", "--frames", "200", "--rate", "1000", "--json",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    let hop = &j["hops"]["sim->render"];
+    let (p50, p99) = (
+        hop["p50_us"].as_f64().unwrap(),
+        hop["p99_us"].as_f64().unwrap(),
+    );
+    assert!(p50 > 0.0 && p99 >= p50, "{j}");
+    assert!(j["received"].as_u64().unwrap() > 0, "{j}");
+    assert_eq!(j["bytes"], (3 * 2000 + 2 * 3800) * 4);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn sim_without_its_stages_says_what_is_missing_instead_of_faking_frames() {
+    let out = tryon(&["sim", "--session", "cli-sim"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not available"), "{stderr}");
+}
+
+#[test]
+fn a_bad_session_name_is_refused_with_the_rule() {
+    let out = tryon(&["sim", "--session", "../x"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("session name"), "{stderr}");
+}
+
+#[test]
+fn demo_names_the_stage_that_cannot_run_and_exits_without_hanging() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let out_s = out.to_str().unwrap();
+    let o = tryon(&[
+        "demo",
+        "--headless",
+        "--out",
+        out_s,
+        "--session",
+        "cli-demo",
+        "--frames",
+        "30",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if o.status.success() {
+        // The real stages have landed: the run must have left its report.
+        assert!(out.join("report.json").is_file(), "{stderr}");
+    } else {
+        assert!(stderr.contains("error: `tryon "), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
