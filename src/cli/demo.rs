@@ -73,15 +73,69 @@ fn write_json(path: &Path, v: &serde_json::Value) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// `--pace` of `tryon capture`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaceArg {
+    /// At the recording's timestamps (× `--speed`).
+    Recorded,
+    /// As fast as frames can be read.
+    Fast,
+}
+
+/// The flags `tryon capture` takes from this layer (flatten into its own Args).
+#[derive(clap::Args, Debug, Clone)]
+pub struct CaptureFlags {
+    #[command(flatten)]
+    pub process: ProcessArgs,
+    /// Replay pace.
+    #[arg(long, value_enum, default_value = "recorded")]
+    pub pace: PaceArg,
+    /// Replay speed factor for `--pace recorded`.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+impl CaptureFlags {
+    pub fn pace(&self) -> Pace {
+        match self.pace {
+            PaceArg::Recorded => Pace::Recorded { speed: self.speed },
+            PaceArg::Fast => Pace::AsFastAsPossible,
+        }
+    }
+}
+
+/// The flags `tryon render` takes from this layer (flatten into its own Args).
+#[derive(clap::Args, Debug, Clone)]
+pub struct RenderFlags {
+    #[command(flatten)]
+    pub process: ProcessArgs,
+    /// Render in a window (default when a display is present).
+    #[arg(long, conflicts_with = "headless")]
+    pub window: bool,
+    /// Render off-screen, writing PNG frames to `--out`.
+    #[arg(long)]
+    pub headless: bool,
+    /// Folder for headless frames.
+    #[arg(long, default_value = "frames")]
+    pub out: PathBuf,
+    /// Show every frame in order instead of the newest (frame dumps, tests).
+    #[arg(long)]
+    pub every_frame: bool,
+}
+
+impl RenderFlags {
+    /// Headless when asked, or when no display is present and no window was asked for.
+    pub fn headless(&self) -> bool {
+        self.headless || (!self.window && !display_present())
+    }
+}
+
 /// `tryon capture` body: publish `source` on the session until it ends or Ctrl-C.
-pub fn run_capture_process(
-    p: &ProcessArgs,
-    source: &mut dyn PoseSource,
-    pace: Pace,
-) -> anyhow::Result<()> {
+pub fn run_capture_process(f: &CaptureFlags, source: &mut dyn PoseSource) -> anyhow::Result<()> {
+    let p = &f.process;
     let transport = ShmTransport::new(&p.session, &format!("capture-{}", std::process::id()))?;
     let opts = CaptureOptions {
-        pace,
+        pace: f.pace(),
         max_frames: p.frames,
         ..CaptureOptions::default()
     };
@@ -95,14 +149,11 @@ pub fn run_capture_process(
 
 /// `tryon render` body: show frames of the session until end of stream or Ctrl-C; the
 /// report (with the latency of every hop) goes to `--report-out`, its histogram beside it.
-pub fn run_render_process(
-    p: &ProcessArgs,
-    sink: &mut dyn FrameSink,
-    every_frame: bool,
-) -> anyhow::Result<()> {
+pub fn run_render_process(f: &RenderFlags, sink: &mut dyn FrameSink) -> anyhow::Result<()> {
+    let p = &f.process;
     let transport = ShmTransport::new(&p.session, &format!("render-{}", std::process::id()))?;
     let opts = RenderOptions {
-        every_frame,
+        every_frame: f.every_frame,
         max_frames: p.frames,
     };
     let mut latency = LatencyCollector::default();
@@ -144,12 +195,21 @@ struct SimArgs {
     /// Start stepping without waiting for a renderer.
     #[arg(long)]
     no_wait_for_render: bool,
+    /// Write the poses used, joint transforms and garment to this MCAP file.
+    #[arg(long)]
+    record_out: Option<PathBuf>,
 }
 
 /// `tryon sim`
 pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SimArgs = crate::cli::parse(argv)?;
     crate::transport::check_session(&a.p.session)?;
+    if let Some(f) = &a.record_out {
+        bail!(
+            "--record-out {}: recording the sim's output to MCAP is not available in this build yet",
+            f.display()
+        );
+    }
     let mut stages = build_sim_stages(&a.scene, a.measurements.as_deref())?;
     let transport = ShmTransport::new(&a.p.session, &format!("sim-{}", std::process::id()))?;
     let opts = SimOptions {
