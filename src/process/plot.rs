@@ -8,7 +8,7 @@ use super::latency::{percentiles, LatencyCollector, HOPS};
 const W: usize = 860;
 const ROW_H: usize = 96;
 const LEFT: usize = 40;
-const RIGHT: usize = 20;
+const RIGHT: usize = 60;
 const DECADES: usize = 5; // 1 µs .. 100 ms
 const BINS_PER_DECADE: usize = 20;
 
@@ -163,4 +163,36 @@ pub fn write_histogram(c: &LatencyCollector, path: &Path) -> std::io::Result<()>
     let mut w = enc.write_header().map_err(std::io::Error::other)?;
     w.write_image_data(&cv.px).map_err(std::io::Error::other)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_histogram_is_a_png_with_one_row_per_hop_and_the_p99_in_red() {
+        let mut c = LatencyCollector::default();
+        for i in 0..500u64 {
+            let v = 2_000 + (i * 7919) % 40_000; // 2..42 µs
+            c.hops.iter_mut().for_each(|h| h.push(v));
+            c.end_to_end.push(v * 100);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = std::env::var("TRYON_PLOT_OUT")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|_| dir.path().join("h.png"));
+        write_histogram(&c, &path).unwrap();
+        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
+        let info = r.next_frame(&mut buf).unwrap();
+        assert_eq!(
+            (info.width as usize, info.height as usize),
+            (W, 6 * ROW_H + 40)
+        );
+        let px = |x: usize, y: usize| &buf[(y * W + x) * 3..(y * W + x) * 3 + 3];
+        let red = (0..W).any(|x| px(x, ROW_H / 2) == [210, 40, 40]);
+        let blue = (0..W).any(|x| px(x, ROW_H - 10) == [60, 110, 180]);
+        assert!(red && blue, "red p99 marker {red}, blue bars {blue}");
+    }
 }
