@@ -551,3 +551,31 @@ fn ctrl_c_ends_every_process_cleanly_with_its_report() {
     assert_eq!(r["report"]["stopped_by_signal"], true);
     assert!(r["report"]["frames_shown"].as_u64().unwrap() > 0, "{r}");
 }
+
+#[test]
+fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = session("killall");
+    let frames = [("TRYON_TEST_FRAMES", "100000")];
+    let first = [
+        spawn_role(dir.path(), &s, "render", "1", &[]),
+        spawn_role(dir.path(), &s, "sim", "1", &[]),
+        spawn_role(dir.path(), &s, "capture", "1", &frames),
+    ];
+    std::thread::sleep(Duration::from_millis(800));
+    for mut r in first {
+        r.signal(SIGKILL);
+        r.child.wait().unwrap();
+    }
+    // The dead nodes' shared memory is still there; the new nodes remove it.
+    let every = [("TRYON_TEST_EVERY", "1")];
+    let render = spawn_role(dir.path(), &s, "render", "2", &every);
+    let sim = spawn_role(dir.path(), &s, "sim", "2", &every);
+    let short = [("TRYON_TEST_FRAMES", "20"), ("TRYON_TEST_SPEED", "4")];
+    let capture = spawn_role(dir.path(), &s, "capture", "2", &short);
+    capture.finish(WITHIN);
+    sim.finish(WITHIN);
+    let r = render.finish(WITHIN);
+    let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
+    assert_eq!(seqs, (0..20).collect::<Vec<_>>());
+}
