@@ -21,8 +21,6 @@ pub mod process;
 pub mod recording;
 pub mod render;
 pub mod skeleton;
-pub mod skeleton;
-pub mod stress_map;
 pub mod stress_map;
 pub mod synth;
 pub mod transport;
