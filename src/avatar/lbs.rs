@@ -72,6 +72,8 @@ pub struct Skinner {
     heads: Vec<Vec3A>,
     axes: Vec<Vec3A>,
     kinect: [Option<usize>; JOINT_COUNT],
+    /// Kinect joint driving each bone (inverse of `kinect`).
+    bone_joint: Vec<Option<u8>>,
     length: Vec<f32>,
     thickness: Vec<f32>,
     scale: Vec<Mat3A>,
@@ -107,6 +109,14 @@ impl Skinner {
             heads: rig.bones.iter().map(|b| b.head.into()).collect(),
             axes,
             kinect: rig.kinect,
+            bone_joint: (0..nb)
+                .map(|b| {
+                    rig.kinect
+                        .iter()
+                        .position(|k| *k == Some(b))
+                        .map(|j| j as u8)
+                })
+                .collect(),
             length: vec![1.0; nb],
             thickness: vec![1.0; nb],
             scale: vec![Mat3A::IDENTITY; nb],
@@ -219,8 +229,8 @@ impl Skinner {
     /// `SpineBase` sits at `world_positions[SpineBase]`.
     pub fn pose_kinect(&mut self, pose: &JointPose) {
         for b in 0..self.rotations.len() {
-            let q = match self.kinect.iter().position(|k| *k == Some(b)) {
-                Some(j) => pose.world_rotations[j],
+            let q = match self.bone_joint[b] {
+                Some(j) => pose.world_rotations[j as usize],
                 None => self.parents[b].map_or(Quat::IDENTITY, |p| self.rotations[p]),
             };
             self.rotations[b] = self.checked(q, b);

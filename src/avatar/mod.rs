@@ -79,6 +79,17 @@ impl Avatar {
             )));
         }
         let nb = self.rig.bones.len();
+        if nb == 0 || nb > u16::MAX as usize {
+            return Err(AvatarError::Build(format!("{nb} bones")));
+        }
+        for (i, b) in self.rig.bones.iter().enumerate() {
+            if b.parent.is_some_and(|p| p >= i) || (i > 0 && b.parent.is_none()) {
+                return Err(AvatarError::Build(format!(
+                    "bone `{}`: bones must be sorted parents first with a single root",
+                    b.name
+                )));
+            }
+        }
         for (v, (j, w)) in self
             .weights
             .joints
