@@ -111,3 +111,32 @@ fn the_parametric_weights_are_normalised_non_negative_and_at_most_four() {
         "only {blended} blended vertices"
     );
 }
+
+#[test]
+fn leg_weights_never_leak_across_the_gap_to_the_other_leg() {
+    use tryon::skeleton::Joint;
+    let m = Measurements::preset(Preset::Standard);
+    let a = build_parametric(&m, RestPose::A, 4000).unwrap();
+    let right: Vec<u16> = [
+        Joint::HipRight,
+        Joint::KneeRight,
+        Joint::AnkleRight,
+        Joint::FootRight,
+    ]
+    .iter()
+    .map(|&j| a.rig.kinect[j.index()].unwrap() as u16)
+    .collect();
+    let below = m.landmarks().crotch_y - 0.05;
+    let mut seen = 0;
+    for (v, p) in a.mesh.positions.iter().enumerate() {
+        if p.x > 0.0 && p.y < below {
+            seen += 1;
+            let (j, w) = (a.weights.joints[v], a.weights.weights[v]);
+            assert!(
+                (0..4).all(|k| w[k] == 0.0 || !right.contains(&j[k])),
+                "left-leg vertex {v} at {p} weighted to the right leg"
+            );
+        }
+    }
+    assert!(seen > 100);
+}

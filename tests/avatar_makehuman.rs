@@ -58,3 +58,33 @@ fn the_game_engine_rig_loads_with_its_53_bones_and_normalised_weights() {
         "lowerarm_l"
     );
 }
+
+#[test]
+fn a_raised_left_arm_moves_the_makehuman_left_hand_and_leaves_the_right_foot() {
+    let Some(d) = dir() else { return };
+    let a = load(&d, MakeHumanRig::CmuMb).unwrap();
+    let rest = a.rig.kinect_rest_joints();
+    let mut s = Skinner::new(&a).unwrap();
+    let mut pose = JointPose::rest(&rest);
+    let q = glam::Quat::from_axis_angle(glam::Vec3::Z, 1.0);
+    for j in [
+        Joint::ShoulderLeft,
+        Joint::ElbowLeft,
+        Joint::WristLeft,
+        Joint::HandLeft,
+    ] {
+        pose.world_rotations[j.index()] = q;
+    }
+    s.skin_kinect(&pose);
+    assert!(s.positions.iter().all(|p| p.is_finite()));
+    let heads: Vec<glam::Vec3> = s.world_heads().collect();
+    let hand = heads[a.rig.bone("LeftHand").unwrap()];
+    let sh = rest[Joint::ShoulderLeft.index()];
+    let want = sh + q * (rest[Joint::WristLeft.index()] - sh);
+    assert!(
+        hand.distance(want) < 1e-4,
+        "hand at {hand}, expected {want}"
+    );
+    let foot = a.rig.bone("RightFoot").unwrap();
+    assert!(heads[foot].distance(a.rig.bones[foot].head) < 1e-6);
+}
