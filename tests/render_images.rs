@@ -225,3 +225,26 @@ fn a_garment_with_nan_vertices_is_drawn_without_them_and_counted() {
     let e = r.render().unwrap_err().to_string();
     assert!(e.contains("strain values"), "{e}");
 }
+
+#[test]
+fn the_skeleton_overlay_draws_bones_over_the_body_only_when_asked() {
+    let Some(mut r) = renderer(320, 240) else {
+        return;
+    };
+    let f = preview::frame(&Measurements::preset(Preset::Standard), 0);
+    let orange = |img: &Image| {
+        img.rgba
+            .chunks(4)
+            .filter(|p| p[0] > 240 && (150..230).contains(&p[1]) && p[2] < 90)
+            .count()
+    };
+    let plain = draw(&mut r, &f);
+    r.options.skeleton = true;
+    let with_bones = draw(&mut r, &f);
+    assert_eq!(orange(&plain), 0);
+    assert!(
+        orange(&with_bones) > 200,
+        "{} bone pixels",
+        orange(&with_bones)
+    );
+}
