@@ -22,16 +22,24 @@
 //! are fixed, so the scale drops out).
 //! Algorithm 2 (twist): for a one-child joint whose child carries a sensor orientation O
 //! (Kinect: the orientation of the bone ending at the child), the twist of
-//! `(W[j]·B)⁻¹·O` about the bone's +Y axis (B: bind frame, +Y onto the rest bone) is
-//! added about the rest bone axis: `Q = S·T`. Sensors disagree on the perpendicular axes,
-//! so by default the twist of the first frame that has orientations is taken as zero
-//! (`calibrate_twist`). Twist is skipped for frames without orientations.
+//! `Δ = (W[j]·B)⁻¹·O·C⁻¹` about the bone's +Y axis (B: bind frame, +Y onto the rest bone)
+//! is added about the rest bone axis: `Q = S·T`. Sensors disagree with our bind frames by
+//! a constant rotation C per joint (Kinect's axes are not ours), so by default
+//! (`calibrate_twist`) C is measured on the first frame that has that orientation, which
+//! thereby counts as zero twist; without calibration C = identity (the `pose` convention,
+//! which synthetic and BVH streams follow). A sample whose Δ is not close to a pure twist
+//! (swing part above [`MAX_ORIENTATION_SWING`]) is not used and is counted. Twist is
+//! skipped for frames without orientations.
 
 use crate::pose::PoseFrame;
 use crate::skeleton::joints::topological_order;
-use crate::skeleton::swing_twist::twist_angle;
+use crate::skeleton::swing_twist::{rotation_angle, swing_twist, twist_angle};
 use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Quat, Vec3};
+
+/// Largest disagreement (radians) between a sensor orientation's bone axis and the bone
+/// of the positions for its twist to be used (sensor glitches otherwise spin the limb).
+pub const MAX_ORIENTATION_SWING: f32 = 0.6;
 
 /// Camera space → avatar space (a 180° turn about Y).
 pub const STREAM_TO_AVATAR: Quat = Quat::from_xyzw(0.0, 1.0, 0.0, 0.0);
@@ -124,6 +132,9 @@ pub struct RetargetStats {
     pub degenerate_bones: u64,
     /// Orientations that were not finite/unit and were ignored.
     pub bad_orientations: u64,
+    /// Orientations whose bone axis was more than [`MAX_ORIENTATION_SWING`] off the
+    /// positions' bone (after calibration); their twist was not used.
+    pub inconsistent_orientations: u64,
 }
 
 /// Stateful retargeter (root reference and twist calibration live here).
@@ -131,7 +142,7 @@ pub struct Retargeter {
     rest: RestSkeleton,
     pub options: RetargetOptions,
     root_ref: Option<Vec3>,
-    twist_ref: [Option<f32>; JOINT_COUNT],
+    twist_ref: [Option<Quat>; JOINT_COUNT],
     pub stats: RetargetStats,
 }
 
@@ -284,7 +295,7 @@ impl Retargeter {
 fn twist(
     rest: &RestSkeleton,
     options: &RetargetOptions,
-    twist_ref: &mut [Option<f32>; JOINT_COUNT],
+    twist_ref: &mut [Option<Quat>; JOINT_COUNT],
     stats: &mut RetargetStats,
     swing: Quat,
     c: usize,
@@ -300,11 +311,20 @@ fn twist(
     }
     let o = STREAM_TO_AVATAR * o.normalize();
     let f = swing * rest.bind[c];
-    let delta = f.conjugate() * o;
-    let mut ang = twist_angle(delta, Vec3::Y);
+    // O = F · Δ · C: F our swing frame, C the sensor's constant offset from our bind frame
+    // (identity for streams in the `pose` convention), Δ the residual, ideally a twist.
+    let mut delta = f.conjugate() * o;
     if options.calibrate_twist {
-        ang -= *twist_ref[c].get_or_insert(ang);
+        let offset = *twist_ref[c].get_or_insert(delta);
+        delta = delta * offset.conjugate();
     }
+    let (sw, _) = swing_twist(delta, Vec3::Y);
+    if rotation_angle(sw) > MAX_ORIENTATION_SWING {
+        // The sensor's bone axis disagrees with the positions: no twist from this sample.
+        stats.inconsistent_orientations += 1;
+        return swing;
+    }
+    let ang = twist_angle(delta, Vec3::Y);
     (swing * Quat::from_axis_angle(rest.dir[c], ang)).normalize()
 }
 
