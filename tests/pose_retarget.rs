@@ -164,3 +164,27 @@ fn real_kinect_streams_retarget_to_finite_poses() {
         }
     }
 }
+
+#[test]
+fn a_sensor_orientation_that_contradicts_the_bone_gives_no_twist_and_is_counted() {
+    let frames = synthesize(Motion::ArmSwing, 1.0, 10.0, &SynthOptions::default());
+    let mut g = frames[4];
+    let wrist = Joint::WristLeft.index();
+    let o = g.joints[wrist].orientation.unwrap();
+    // Tip the sensor's bone axis 90° away from the bone the positions show.
+    let bone = g.joints[wrist].position - g.joints[Joint::ElbowLeft.index()].position;
+    let across = bone.normalize().any_orthonormal_vector();
+    g.joints[wrist].orientation = Some(Quat::from_axis_angle(across, 1.57) * o);
+    let mut r = retargeter(true);
+    r.retarget(&frames[0]);
+    let a = r.retarget(&g);
+    // The same as if that orientation were missing.
+    let mut h = g;
+    h.joints[wrist].orientation = None;
+    let mut plain = retargeter(true);
+    plain.retarget(&frames[0]);
+    let b = plain.retarget(&h);
+    assert_eq!(r.stats.inconsistent_orientations, 1);
+    let e = Joint::ElbowLeft.index();
+    assert!(a.world_rotations[e].dot(b.world_rotations[e]).abs() > 1.0 - 1e-6);
+}
