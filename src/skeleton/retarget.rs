@@ -316,7 +316,7 @@ fn twist(
     let mut delta = f.conjugate() * o;
     if options.calibrate_twist {
         let offset = *twist_ref[c].get_or_insert(delta);
-        delta = delta * offset.conjugate();
+        delta *= offset.conjugate();
     }
     let (sw, _) = swing_twist(delta, Vec3::Y);
     if rotation_angle(sw) > MAX_ORIENTATION_SWING {
