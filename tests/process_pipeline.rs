@@ -579,3 +579,97 @@ fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
     let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
     assert_eq!(seqs, (0..20).collect::<Vec<_>>());
 }
+
+#[test]
+fn malformed_garment_frames_are_rejected_by_the_renderer_which_carries_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = session("badgarment");
+    let t = ShmTransport::new(&s, "forger").unwrap();
+    let stages = GridStages::new();
+    let (nv, tris) = (GRID * GRID, stages.tris.clone());
+    let id = topology_id(nv, &tris);
+    let mut topo = t
+        .publisher(tryon::transport::TOPOLOGY, 3 * tris.len())
+        .unwrap();
+    let len = garment_slice_len(nv, tris.len());
+    let mut garment = t.publisher(tryon::transport::GARMENT, len + 8).unwrap();
+    let render = spawn_role(dir.path(), &s, "render", "", &[("TRYON_TEST_EVERY", "1")]);
+    let t0 = Instant::now();
+    while garment.subscriber_count() == 0 {
+        assert!(t0.elapsed() < WITHIN, "the renderer never subscribed");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let h = |seq: u64| FrameHeader {
+        sequence: seq,
+        vertex_count: nv as u32,
+        triangle_count: tris.len() as u32,
+        topology_id: id,
+        ..FrameHeader::default()
+    };
+    topo.send(&h(0), &[tris.as_flattened()]).unwrap();
+    topo.update_connections().unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    let good = vec![0.25f32; len];
+    let mut nan = good.clone();
+    nan[3 * nv + 1] = f32::NAN; // strain of triangle 0
+    let send = |p: &mut dyn Publish<f32>, h: FrameHeader, d: &[f32]| {
+        p.send(&h, &[d]).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    send(&mut garment, h(1), &good);
+    send(&mut garment, h(2), &nan);
+    send(
+        &mut garment,
+        FrameHeader {
+            vertex_count: 3,
+            ..h(3)
+        },
+        &good,
+    );
+    send(
+        &mut garment,
+        FrameHeader {
+            topology_id: 1,
+            ..h(4)
+        },
+        &good,
+    );
+    send(&mut garment, h(5), &good[..len - 2]);
+    send(&mut garment, h(6), &good);
+    let eos = FrameHeader {
+        flags: FLAG_END_OF_STREAM,
+        ..FrameHeader::default()
+    };
+    send(&mut garment, eos, &[]);
+    let r = render.finish(WITHIN);
+    assert_eq!(r["report"]["rejected"]["count"], 4, "{r}");
+    let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
+    assert_eq!(seqs, vec![1, 6]);
+}
+
+#[test]
+fn a_fixed_rate_sim_steps_more_often_than_poses_arrive() {
+    let mut opts = PipelineOptions::default();
+    opts.capture.pace = Pace::Recorded { speed: 1.0 };
+    opts.sim.rate_hz = Some(120.0);
+    opts.sim.wait_for_render = true;
+    let mut sink = Collect::default();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut src = SwaySource {
+        i: 0,
+        frames: 15, // 0.5 s at 30 Hz
+        x: 0.0,
+    };
+    let r = run_pipeline_in_process(
+        "rate",
+        &mut src,
+        &mut GridStages::new(),
+        &mut sink,
+        &opts,
+        &stop,
+    )
+    .unwrap();
+    assert_eq!(r.capture.frames_published, 15);
+    assert!(r.sim.frames_published > 20, "{:?}", r.sim);
+    assert!(r.render.gaps.repeats > 0, "{:?}", r.render.gaps);
+}

@@ -170,13 +170,16 @@ pub struct SequenceGaps {
     pub skipped: u64,
     /// Times the sequence went backwards (an upstream process restarted).
     pub restarts: u64,
+    /// Frames with the sequence of the one before (a fixed-rate sim stepping between poses).
+    pub repeats: u64,
 }
 
 impl SequenceGaps {
     pub fn see(&mut self, seq: u64) {
         match self.last {
             Some(l) if seq > l => self.skipped += seq - l - 1,
-            Some(l) if seq <= l => self.restarts += 1,
+            Some(l) if seq == l => self.repeats += 1,
+            Some(_) => self.restarts += 1,
             _ => {}
         }
         self.last = Some(seq);
