@@ -9,7 +9,10 @@
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
 pub mod cli;
+pub mod cloth;
+pub mod garment;
 pub mod geometry;
 pub mod measurements;
+pub mod scene;
 pub mod skeleton;
 pub mod stress_map;

@@ -1,0 +1,865 @@
+//! The cloth solver: position-based dynamics with small substeps (XPBD-style, stiff
+//! constraints as direct projections), on one core, flat `Vec`s, no allocation per step.
+//!
+//! Per frame: the body moves from the previous frame's [`Colliders`] to the current ones;
+//! the frame is split into substeps (more when the body moves fast) and each substep runs
+//! the stages, each a function with its own timer:
+//!
+//! 1. [`Cloth::predict`]: gravity, damping, explicit position prediction;
+//! 2. [`Cloth::collide_body`]: untangle / prevent body penetrations, friction;
+//! 3. [`Cloth::project_constraints`]: Gauss-Seidel sweeps of membrane + strain limiting
+//!    (one per-triangle projection from the SVD of F), bending, body contact;
+//! 4. [`Cloth::collide_self`] (only when enabled): proximity on a spatial hash;
+//! 5. [`Cloth::update_velocities`]: v = Δx / h, with a NaN guard that restores the last
+//!    good state and counts it;
+//!
+//! and once per frame [`Cloth::measure_strain`] (η1, η2 per triangle, fit statistics).
+//!
+//! Membrane: each triangle's world shape is pulled toward its material rest shape (its
+//! F toward the closest rotation, by `membrane_stiffness` per sweep) and its singular
+//! values are clamped hard to the strain limits: F' = U clamp(Σ) Vᵀ, positions rebuilt
+//! about the mass-weighted centroid. Bending: distance constraints across each interior
+//! edge toward the flat (material) opposite-vertex distance.
+
+pub mod collision;
+pub mod self_collision;
+pub mod strain;
+
+use crate::garment::Garment;
+use collision::{CapsuleQ, Colliders, CollisionCounts, MeshGrid};
+use glam::{Vec2, Vec3};
+use std::time::Instant;
+use strain::{FitStats, TriRest};
+
+/// Solver settings (a scene's `[solver]` table).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSettings {
+    /// Frame time step, seconds.
+    pub dt: f32,
+    /// Substeps per frame (at least; more when the body moves fast).
+    pub substeps: u32,
+    /// Upper bound of adaptive substeps.
+    pub max_substeps: u32,
+    /// Gauss-Seidel sweeps per substep.
+    pub iterations: u32,
+    pub gravity: [f32; 3],
+    /// Strain limits (lo, hi) on η - 1, e.g. [-0.1, 0.1].
+    pub strain_limit: [f32; 2],
+    /// Fraction (0..1) of the way to the rest shape per sweep (membrane stiffness).
+    pub membrane_stiffness: f32,
+    /// Fraction (0..1) per sweep of the flat-distance bending correction.
+    pub bending_stiffness: f32,
+    /// Velocity damping, 1/s.
+    pub damping: f32,
+    /// Coulomb friction against the body.
+    pub friction: f32,
+    /// Cloth thickness (offset from the body surface), metres.
+    pub thickness: f32,
+    /// Self-collision on/off.
+    pub self_collision: bool,
+    /// Self-collision proximity radius as a fraction of the mean rest edge length.
+    pub self_radius: f32,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            dt: 1.0 / 30.0,
+            substeps: 4,
+            max_substeps: 16,
+            iterations: 2,
+            gravity: [0.0, -9.81, 0.0],
+            strain_limit: [-0.1, 0.1],
+            membrane_stiffness: 0.5,
+            bending_stiffness: 0.05,
+            damping: 0.8,
+            friction: 0.4,
+            thickness: 0.004,
+            self_collision: false,
+            self_radius: 0.5,
+        }
+    }
+}
+
+impl SolverSettings {
+    /// Clamps absurd values into a safe range; returns the names of the fields clamped.
+    pub fn sanitized(mut self) -> (SolverSettings, Vec<&'static str>) {
+        let mut c = Vec::new();
+        let d = SolverSettings::default();
+        macro_rules! fix {
+            ($f:ident, $ok:expr) => {
+                if !$ok(self.$f) {
+                    self.$f = d.$f;
+                    c.push(stringify!($f));
+                }
+            };
+        }
+        fix!(dt, |v: f32| v.is_finite() && v > 0.0 && v <= 0.5);
+        fix!(substeps, |v: u32| (1..=256).contains(&v));
+        fix!(iterations, |v: u32| (1..=256).contains(&v));
+        fix!(membrane_stiffness, |v: f32| (0.0..=1.0).contains(&v));
+        fix!(bending_stiffness, |v: f32| (0.0..=1.0).contains(&v));
+        fix!(damping, |v: f32| v.is_finite() && v >= 0.0);
+        fix!(friction, |v: f32| v.is_finite() && v >= 0.0);
+        fix!(thickness, |v: f32| v.is_finite() && (0.0..0.1).contains(&v));
+        fix!(self_radius, |v: f32| v.is_finite() && v > 0.0 && v < 2.0);
+        fix!(gravity, |v: [f32; 3]| v.iter().all(|x| x.is_finite()));
+        fix!(strain_limit, |v: [f32; 2]| v[0].is_finite()
+            && v[1].is_finite()
+            && v[0] < 0.0
+            && v[0] > -0.9
+            && v[1] > 0.0
+            && v[1] < 10.0);
+        if self.max_substeps < self.substeps {
+            self.max_substeps = self.substeps;
+            c.push("max_substeps");
+        }
+        (self, c)
+    }
+}
+
+/// Strength of the height bias of inverse masses in the triangle sweeps (0 = none).
+const SHOCK: f32 = 0.0;
+
+/// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
+const CONTACT_WEIGHT: f32 = 0.1;
+
+/// The pipeline stages, in order; `stages_ran` reports which ones executed.
+pub const STAGES: [&str; 6] = [
+    "predict",
+    "collide_body",
+    "project_constraints",
+    "collide_self",
+    "update_velocities",
+    "measure_strain",
+];
+
+/// Accumulated time per stage (seconds) and call counts.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimers {
+    pub seconds: [f64; 6],
+    pub calls: [u64; 6],
+}
+
+/// A bending constraint between the two vertices opposite an interior edge.
+#[derive(Clone, Copy, Debug)]
+struct Hinge {
+    c: u32,
+    d: u32,
+    rest: f32,
+}
+
+/// What one frame did.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameReport {
+    pub substeps: u32,
+    pub fit: FitStats,
+    pub collisions: CollisionCounts,
+    /// Substeps whose result had a non-finite value and were rolled back.
+    pub nan_rollbacks: u32,
+}
+
+/// A garment being simulated.
+pub struct Cloth {
+    pub x: Vec<Vec3>,
+    pub v: Vec<Vec3>,
+    /// Inverse masses; 0 = pinned.
+    pub w: Vec<f32>,
+    /// Triangles in solver (top-to-bottom) order; `tri_source[k]` is the garment's index.
+    pub tris: Vec<[u32; 3]>,
+    pub tri_source: Vec<u32>,
+    pub rest: Vec<TriRest>,
+    hinges: Vec<Hinge>,
+    /// Edges whose length can let a thin capsule pass between their ends.
+    long_edges: Vec<[u32; 2]>,
+    /// (η1, η2) per triangle from the last `measure_strain`.
+    pub eta: Vec<[f32; 2]>,
+    pub settings: SolverSettings,
+    pub timers: StageTimers,
+    pub stages_ran: [bool; 6],
+    /// Total counts since the start.
+    pub nan_rollbacks: u64,
+    pub clamped_settings: Vec<&'static str>,
+    pub bad_collider_frames: u64,
+    x0: Vec<Vec3>,
+    last_good_x: Vec<Vec3>,
+    last_good_v: Vec<Vec3>,
+    self_col: Option<self_collision::SelfCollision>,
+    caps0: Vec<CapsuleQ>,
+    caps1: Vec<CapsuleQ>,
+    /// Per vertex: bit k set when capsule k is near this frame (broad phase).
+    near: Vec<u32>,
+    grid: MeshGrid,
+    mesh_p0: Vec<Vec3>,
+    mesh_p1: Vec<Vec3>,
+    mesh_n: Vec<Vec3>,
+    mesh_cell: f32,
+    counts: CollisionCounts,
+    mean_edge: f32,
+    /// Inverse masses used by the constraint sweeps: a vertex touching the body counts
+    /// as heavier there, so the cloth gives way around a contact instead of pulling the
+    /// contact back into the body (fewer contact/strain fights).
+    w_solve: Vec<f32>,
+}
+
+impl Cloth {
+    /// Builds the simulation state of `g` (fabric density kg/m²).
+    pub fn new(g: &Garment, density: f32, settings: SolverSettings) -> Cloth {
+        let (settings, clamped) = settings.sanitized();
+        let density = if density.is_finite() && density > 0.0 {
+            density
+        } else {
+            0.15
+        };
+        let n = g.positions.len();
+        // Gauss-Seidel order: top to bottom (by initial height), so one sweep carries the
+        // support of a hanging garment (shoulders) down to the hem.
+        let mut order: Vec<u32> = (0..g.triangles.len() as u32)
+            .filter(|&t| TriRest::new(g.tri_uv[t as usize]).is_some())
+            .collect();
+        let height = |t: u32| {
+            let tri = g.triangles[t as usize];
+            tri.iter().map(|&i| g.positions[i as usize].y).sum::<f32>()
+        };
+        order.sort_by(|&a, &b| height(b).total_cmp(&height(a)));
+        let mut tris = Vec::with_capacity(order.len());
+        let mut rest = Vec::with_capacity(order.len());
+        let mut uvs: Vec<[Vec2; 3]> = Vec::with_capacity(order.len());
+        for &t in &order {
+            let t = t as usize;
+            tris.push(g.triangles[t]);
+            rest.push(TriRest::new(g.tri_uv[t]).unwrap());
+            uvs.push(g.tri_uv[t]);
+        }
+        let mut mass = vec![0.0f32; n];
+        for (t, r) in tris.iter().zip(&rest) {
+            for &i in t {
+                mass[i as usize] += r.area * density / 3.0;
+            }
+        }
+        let w = mass
+            .iter()
+            .map(|&m| if m > 0.0 { 1.0 / m } else { 0.0 })
+            .collect();
+        // Edges → triangles, for hinges and long edges (build time only).
+        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(tris.len() * 3);
+        for (t, tri) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                edges.push((a.min(b), a.max(b), t as u32));
+            }
+        }
+        edges.sort_unstable();
+        let mut hinges = Vec::new();
+        let mut lens = Vec::new();
+        let mut edge_list = Vec::new();
+        let mut i = 0;
+        while i < edges.len() {
+            let mut j = i + 1;
+            while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+                j += 1;
+            }
+            let (a, b, t1) = edges[i];
+            let len = {
+                let tri = tris[t1 as usize];
+                let ka = tri.iter().position(|&v| v == a).unwrap();
+                let kb = tri.iter().position(|&v| v == b).unwrap();
+                uvs[t1 as usize][ka].distance(uvs[t1 as usize][kb])
+            };
+            lens.push(len);
+            edge_list.push([a, b]);
+            if j - i == 2 {
+                let t2 = edges[i + 1].2;
+                if let Some(mut h) = flat_hinge(a, b, &tris, &uvs, t1 as usize, t2 as usize) {
+                    // Bending keeps the garment's built dihedral (seams, the shoulder line,
+                    // round tubes); a flat pattern's built shape is flat. Unfolding built
+                    // folds to the flat material distance would fight the strain limits,
+                    // since a cross-edge distance can also be met by stretching.
+                    let built = g.positions[h.c as usize].distance(g.positions[h.d as usize]);
+                    if built > 1e-9 && built < h.rest {
+                        h.rest = built;
+                    }
+                    hinges.push(h);
+                }
+            }
+            i = j;
+        }
+        let mean_edge = if lens.is_empty() {
+            0.01
+        } else {
+            lens.iter().sum::<f32>() / lens.len() as f32
+        };
+        let self_col = settings.self_collision.then(|| {
+            self_collision::SelfCollision::new(n, &tris, settings.self_radius * mean_edge)
+        });
+        let ntri = tris.len();
+        let long_edges = edge_list
+            .iter()
+            .zip(&lens)
+            .filter(|(_, &l)| l > 0.025)
+            .map(|(e, _)| *e)
+            .collect();
+        Cloth {
+            x: g.positions.clone(),
+            v: vec![Vec3::ZERO; n],
+            w,
+            tris,
+            tri_source: order,
+            rest,
+            hinges,
+            long_edges,
+            eta: vec![[1.0, 1.0]; ntri],
+            settings,
+            timers: StageTimers::default(),
+            stages_ran: [false; 6],
+            nan_rollbacks: 0,
+            clamped_settings: clamped,
+            bad_collider_frames: 0,
+            x0: g.positions.clone(),
+            last_good_x: g.positions.clone(),
+            last_good_v: vec![Vec3::ZERO; n],
+            self_col,
+            caps0: Vec::new(),
+            caps1: Vec::new(),
+            near: vec![0; n],
+            grid: MeshGrid::default(),
+            mesh_p0: Vec::new(),
+            mesh_p1: Vec::new(),
+            mesh_n: Vec::new(),
+            mesh_cell: 0.03,
+            counts: CollisionCounts::default(),
+            mean_edge,
+            w_solve: vec![0.0; n],
+        }
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn mean_edge(&self) -> f32 {
+        self.mean_edge
+    }
+
+    /// Names of the stages that ran at least once.
+    pub fn stage_names(&self) -> Vec<&'static str> {
+        STAGES
+            .iter()
+            .zip(self.stages_ran)
+            .filter(|(_, r)| *r)
+            .map(|(s, _)| *s)
+            .collect()
+    }
+
+    fn time<R>(&mut self, stage: usize, f: impl FnOnce(&mut Self) -> R) -> R {
+        let t = Instant::now();
+        let r = f(self);
+        self.timers.seconds[stage] += t.elapsed().as_secs_f64();
+        self.timers.calls[stage] += 1;
+        self.stages_ran[stage] = true;
+        r
+    }
+
+    /// Advances one frame while the body moves from `prev` to `cur`.
+    /// `measure` = run the strain stage (a headless benchmark may skip it).
+    pub fn step(&mut self, prev: &Colliders, cur: &Colliders, measure: bool) -> FrameReport {
+        let s = self.settings;
+        self.counts = CollisionCounts::default();
+        let (prev, cur) =
+            if prev.is_valid() && cur.is_valid() && prev.capsules.len() == cur.capsules.len() {
+                (prev, cur)
+            } else if cur.is_valid() {
+                self.bad_collider_frames += 1;
+                (cur, cur)
+            } else {
+                // Hold the last body: nothing to collide against this frame is worse than a
+                // frame of stale body, so we skip collision and count it.
+                self.bad_collider_frames += 1;
+                (prev, prev)
+            };
+        let ncap = cur.capsules.len().min(32);
+        // Adaptive substeps: the body surface moves < half its thinnest radius per substep.
+        let mut max_move = 0.0f32;
+        let mut min_r = f32::MAX;
+        for (p, c) in prev.capsules.iter().zip(&cur.capsules).take(ncap) {
+            max_move = max_move.max(p.a.distance(c.a)).max(p.b.distance(c.b));
+            min_r = min_r.min(c.ra.min(c.rb).max(0.01));
+        }
+        let need = if min_r < f32::MAX {
+            (max_move / (0.5 * min_r)).ceil() as u32
+        } else {
+            0
+        };
+        let nsub = s.substeps.max(need).min(s.max_substeps.max(s.substeps));
+        let h = s.dt / nsub as f32;
+        self.prepare_mesh(prev, cur);
+        self.broad_phase(prev, cur, ncap, h * nsub as f32);
+        let mut rollbacks = 0;
+        for k in 0..nsub {
+            let s0 = k as f32 / nsub as f32;
+            let s1 = (k + 1) as f32 / nsub as f32;
+            self.caps0.clear();
+            self.caps1.clear();
+            for (p, c) in prev.capsules.iter().zip(&cur.capsules).take(ncap) {
+                self.caps0.push(CapsuleQ::new(
+                    &collision::lerp_capsule(p, c, s0),
+                    s.thickness,
+                ));
+                self.caps1.push(CapsuleQ::new(
+                    &collision::lerp_capsule(p, c, s1),
+                    s.thickness,
+                ));
+            }
+            self.time(0, |c| c.predict(h));
+            self.time(1, |c| c.collide_body(s1, true));
+            self.time(2, |c| c.project_constraints(s1));
+            if self.self_col.is_some() {
+                self.time(3, |c| c.collide_self());
+            }
+            if !self.time(4, |c| c.update_velocities(h)) {
+                rollbacks += 1;
+            }
+        }
+        self.time(1, |c| c.collide_edges());
+        let fit = if measure {
+            self.time(5, |c| c.measure_strain())
+        } else {
+            FitStats::default()
+        };
+        FrameReport {
+            substeps: nsub,
+            fit,
+            collisions: self.counts,
+            nan_rollbacks: rollbacks,
+        }
+    }
+
+    fn prepare_mesh(&mut self, prev: &Colliders, cur: &Colliders) {
+        self.mesh_p0.clear();
+        self.mesh_p1.clear();
+        self.mesh_n.clear();
+        if let Some((m, n)) = &cur.mesh {
+            self.mesh_p1.extend_from_slice(&m.positions);
+            self.mesh_n.extend_from_slice(n);
+            match &prev.mesh {
+                Some((pm, _)) if pm.positions.len() == m.positions.len() => {
+                    self.mesh_p0.extend_from_slice(&pm.positions)
+                }
+                _ => self.mesh_p0.extend_from_slice(&m.positions),
+            }
+            // Search radius: a few body edges, plus the cloth edge, plus the thickness.
+            let mut e = 0.0;
+            let mut cnt = 0;
+            for t in m.triangles.iter().take(2000) {
+                e += m.positions[t[0] as usize].distance(m.positions[t[1] as usize]);
+                cnt += 1;
+            }
+            let body_edge = if cnt > 0 { e / cnt as f32 } else { 0.02 };
+            self.mesh_cell = (2.0 * body_edge)
+                .max(self.settings.thickness * 4.0)
+                .max(0.01);
+            self.grid.rebuild(&self.mesh_p1, self.mesh_cell);
+        }
+    }
+
+    /// Marks, per vertex, the capsules within reach this frame (bitmask).
+    fn broad_phase(&mut self, prev: &Colliders, cur: &Colliders, ncap: usize, dt: f32) {
+        let margin = 0.03 + self.settings.thickness;
+        let qs: Vec<(CapsuleQ, CapsuleQ)> = prev
+            .capsules
+            .iter()
+            .zip(&cur.capsules)
+            .take(ncap)
+            .map(|(p, c)| (CapsuleQ::new(p, margin), CapsuleQ::new(c, margin)))
+            .collect();
+        for i in 0..self.x.len() {
+            let x = self.x[i];
+            let reach = margin + self.v[i].length() * dt * 1.5;
+            let mut bits = 0u32;
+            for (k, (p, c)) in qs.iter().enumerate() {
+                for q in [p, c] {
+                    let (_, pt, r) = q.closest(x);
+                    let rr = r + reach;
+                    if (x - pt).length_squared() < rr * rr {
+                        bits |= 1 << k;
+                    }
+                }
+            }
+            self.near[i] = bits;
+        }
+    }
+
+    /// Stage 1: gravity, damping, prediction.
+    pub fn predict(&mut self, h: f32) {
+        self.w_solve.copy_from_slice(&self.w);
+        let g = Vec3::from(self.settings.gravity) * h;
+        let damp = (-self.settings.damping * h).exp();
+        self.x0.copy_from_slice(&self.x);
+        for i in 0..self.x.len() {
+            if self.w[i] == 0.0 {
+                continue;
+            }
+            let v = (self.v[i] + g) * damp;
+            self.v[i] = v;
+            self.x[i] += v * h;
+        }
+    }
+
+    /// Stage 2: body collision (capsules + mesh) at substep fraction `s1`, with friction.
+    pub fn collide_body(&mut self, s1: f32, friction: bool) {
+        let th = self.settings.thickness;
+        let mu = if friction {
+            self.settings.friction
+        } else {
+            0.0
+        };
+        let mut contacts = 0u64;
+        let mut saves = 0u64;
+        for i in 0..self.x.len() {
+            let mut bits = self.near[i];
+            if bits == 0 || self.w[i] == 0.0 {
+                continue;
+            }
+            let mut x = self.x[i];
+            let x0 = self.x0[i];
+            let mut touched = false;
+            while bits != 0 {
+                let k = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let Some((depth, n, disp)) = collision::push_out_capsule(
+                    &mut x,
+                    x0,
+                    &self.caps1[k],
+                    &self.caps0[k],
+                    th,
+                    &mut saves,
+                ) {
+                    contacts += 1;
+                    touched = true;
+                    if mu > 0.0 {
+                        collision::apply_friction(&mut x, x0, n, disp, depth, mu);
+                    }
+                }
+            }
+            self.x[i] = x;
+            if touched {
+                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+            }
+        }
+        if !self.mesh_p1.is_empty() {
+            for i in 0..self.x.len() {
+                if self.w[i] == 0.0 {
+                    continue;
+                }
+                let x = self.x[i];
+                if let Some(j) = self.grid.nearest(&self.mesh_p1, x) {
+                    let j = j as usize;
+                    let p = self.mesh_p0[j].lerp(self.mesh_p1[j], s1);
+                    let n = self.mesh_n[j];
+                    let sd = (x - p).dot(n);
+                    if sd < th {
+                        let depth = th - sd;
+                        let mut nx = x + n * depth;
+                        if mu > 0.0 {
+                            let disp = self.mesh_p1[j] - self.mesh_p0[j];
+                            let disp = disp / self.settings.substeps.max(1) as f32;
+                            collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
+                        }
+                        self.x[i] = nx;
+                        self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                        contacts += 1;
+                    }
+                }
+            }
+        }
+        self.counts.vertex_contacts += contacts;
+        self.counts.history_saves += saves;
+    }
+
+    /// Long edges over thin capsules: push both ends out where the edge's midsection pierces.
+    fn collide_edges(&mut self) {
+        let th = self.settings.thickness;
+        let _ = th;
+        let mut pierced = 0;
+        for e in &self.long_edges {
+            let (i, j) = (e[0] as usize, e[1] as usize);
+            let bits = self.near[i] | self.near[j];
+            if bits == 0 {
+                continue;
+            }
+            let mut b = bits;
+            while b != 0 {
+                let k = b.trailing_zeros() as usize;
+                b &= b - 1;
+                let c = &self.caps1[k];
+                let (s, t) = collision::segment_segment(self.x[i], self.x[j], c.a, c.a + c.ab);
+                let q = self.x[i].lerp(self.x[j], s);
+                let (p, r) = c.at(t);
+                let off = q - p;
+                let d = off.length();
+                // Pierced means the edge's inside passes through the capsule itself (not
+                // only its thickness shell), which vertex tests cannot see.
+                if d < r && d > 1e-7 && s > 0.0 && s < 1.0 {
+                    let push = off / d * (r + 0.5 * th - d);
+                    if self.w[i] > 0.0 {
+                        self.x[i] += push;
+                    }
+                    if self.w[j] > 0.0 {
+                        self.x[j] += push;
+                    }
+                    pierced += 1;
+                }
+            }
+        }
+        self.counts.pierced_edges += pierced;
+    }
+
+    /// Stage 3: Gauss-Seidel sweeps: membrane + strain limit, bending, body contact.
+    pub fn project_constraints(&mut self, s1: f32) {
+        let lim = self.settings.strain_limit;
+        let lo = 1.0 + lim[0];
+        let hi = 1.0 + lim[1];
+        let k_mem = self.settings.membrane_stiffness;
+        let k_bend = self.settings.bending_stiffness;
+        for it in 0..self.settings.iterations {
+            project_triangles(
+                &mut self.x,
+                &self.w_solve,
+                &self.tris,
+                &self.rest,
+                lo,
+                hi,
+                k_mem,
+                0.0,
+            );
+            if k_bend > 0.0 {
+                for hg in &self.hinges {
+                    let (c, d) = (hg.c as usize, hg.d as usize);
+                    let ws = self.w[c] + self.w[d];
+                    if ws <= 0.0 {
+                        continue;
+                    }
+                    let delta = self.x[c] - self.x[d];
+                    let len = delta.length();
+                    if len < 1e-9 {
+                        continue;
+                    }
+                    let corr = delta * (k_bend * (hg.rest - len) / (len * ws));
+                    self.x[c] += corr * self.w[c];
+                    self.x[d] -= corr * self.w[d];
+                }
+            }
+            // Contact last in each sweep, so the sweep ends collision-free; the last
+            // sweep re-limits strain first so both hold at the end of the substep.
+            if it + 1 == self.settings.iterations {
+                project_triangles(
+                    &mut self.x,
+                    &self.w_solve,
+                    &self.tris,
+                    &self.rest,
+                    lo,
+                    hi,
+                    0.0,
+                    SHOCK,
+                );
+            }
+            self.collide_body(s1, false);
+        }
+    }
+
+    /// Stage 4: self-collision.
+    pub fn collide_self(&mut self) {
+        if let Some(sc) = &mut self.self_col {
+            self.counts.self_contacts += sc.solve(&mut self.x, &self.x0, &self.w);
+        }
+    }
+
+    /// Stage 5: velocities from positions; rolls back a non-finite substep.
+    pub fn update_velocities(&mut self, h: f32) -> bool {
+        let inv = 1.0 / h;
+        let mut ok = true;
+        for i in 0..self.x.len() {
+            let v = (self.x[i] - self.x0[i]) * inv;
+            if !v.is_finite() {
+                ok = false;
+                break;
+            }
+            self.v[i] = v;
+        }
+        if ok {
+            self.last_good_x.copy_from_slice(&self.x);
+            self.last_good_v.copy_from_slice(&self.v);
+        } else {
+            self.x.copy_from_slice(&self.last_good_x);
+            self.v.fill(Vec3::ZERO);
+            self.nan_rollbacks += 1;
+        }
+        ok
+    }
+
+    /// Stage 6: η1, η2 per triangle and the frame's fit statistics.
+    pub fn measure_strain(&mut self) -> FitStats {
+        let lim = self.settings.strain_limit;
+        strain::measure(
+            &self.x,
+            &self.tris,
+            &self.rest,
+            (lim[0], lim[1]),
+            &mut self.eta,
+        )
+    }
+
+    /// True when any position or velocity is non-finite.
+    pub fn has_nan(&self) -> bool {
+        self.x.iter().chain(&self.v).any(|p| !p.is_finite())
+    }
+
+    /// Vertices inside a capsule of `c` (deeper than `tol`) or behind the mesh.
+    pub fn penetrating_vertices(&self, c: &Colliders, tol: f32) -> usize {
+        let caps: Vec<CapsuleQ> = c.capsules.iter().map(|k| CapsuleQ::new(k, 0.0)).collect();
+        self.x
+            .iter()
+            .filter(|&&x| {
+                caps.iter().any(|q| {
+                    let (_, p, r) = q.closest(x);
+                    (x - p).length() < r - tol
+                })
+            })
+            .count()
+    }
+}
+
+/// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
+fn project_triangles(
+    x: &mut [Vec3],
+    w: &[f32],
+    tris: &[[u32; 3]],
+    rest: &[TriRest],
+    lo: f32,
+    hi: f32,
+    k_mem: f32,
+    shock: f32,
+) {
+    for (t, r) in tris.iter().zip(rest) {
+        let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let (p0, p1, p2) = (x[i0], x[i1], x[i2]);
+        let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
+        let (s1, s2, v1) = strain::svd32(f0, f1);
+        let c1 = s1.clamp(lo, hi);
+        let c2 = s2.clamp(lo, hi);
+        let t1 = c1 + k_mem * (1.0 - c1);
+        let t2 = c2 + k_mem * (1.0 - c2);
+        if (t1 - s1).abs() < 1e-5 && (t2 - s2).abs() < 1e-5 {
+            continue;
+        }
+        if s1 < 1e-6 {
+            continue; // collapsed to a point: nothing to orient by
+        }
+        let v2 = v1.perp();
+        // U columns: u1 = F v1 / σ1, u2 = F v2 / σ2 (or ⟂ u1 when σ2 vanishes).
+        let fv1 = f0 * v1.x + f1 * v1.y;
+        let fv2 = f0 * v2.x + f1 * v2.y;
+        let u1 = fv1 / s1;
+        let mut u2 = fv2 - u1 * u1.dot(fv2);
+        let l2 = u2.length();
+        u2 = if l2 > 1e-7 * s1 {
+            u2 / l2
+        } else {
+            u1.any_orthonormal_vector()
+        };
+        // F' = t1 u1 v1ᵀ + t2 u2 v2ᵀ; goal_i = c + F' (X_i - X̄), mass-weighted.
+        let a1 = u1 * t1;
+        let a2 = u2 * t2;
+        let fp = |m: Vec2| a1 * (v1.dot(m)) + a2 * (v2.dot(m));
+        // Shock propagation along gravity: within the sweep the upper corners count as
+        // heavier, so a hanging garment's support reaches the hem in one top-down sweep.
+        let yc = (p0.y + p1.y + p2.y) * (1.0 / 3.0);
+        let inv_l = shock / r.area.sqrt().max(1e-6);
+        let bias = |y: f32| (-(y - yc) * inv_l).clamp(-3.0, 3.0).exp();
+        let (w0, w1, w2) = (w[i0] * bias(p0.y), w[i1] * bias(p1.y), w[i2] * bias(p2.y));
+        let m0 = if w0 > 0.0 { 1.0 / w0 } else { 1e8 };
+        let m1 = if w1 > 0.0 { 1.0 / w1 } else { 1e8 };
+        let m2 = if w2 > 0.0 { 1.0 / w2 } else { 1e8 };
+        let mt = 1.0 / (m0 + m1 + m2);
+        let c = (p0 * m0 + p1 * m1 + p2 * m2) * mt;
+        let xb = (r.x1 * m1 + r.x2 * m2) * mt;
+        if w0 > 0.0 {
+            x[i0] = c + fp(-xb);
+        }
+        if w1 > 0.0 {
+            x[i1] = c + fp(r.x1 - xb);
+        }
+        if w2 > 0.0 {
+            x[i2] = c + fp(r.x2 - xb);
+        }
+    }
+}
+
+/// The flat rest distance between the vertices opposite edge (a, b) of triangles t1, t2:
+/// t2's chart is laid next to t1's across the shared edge.
+fn flat_hinge(
+    a: u32,
+    b: u32,
+    tris: &[[u32; 3]],
+    uvs: &[[Vec2; 3]],
+    t1: usize,
+    t2: usize,
+) -> Option<Hinge> {
+    let find = |t: usize, v: u32| tris[t].iter().position(|&q| q == v);
+    let other = |t: usize| tris[t].iter().copied().find(|&q| q != a && q != b);
+    let (c, d) = (other(t1)?, other(t2)?);
+    let (a1, b1, c1) = (
+        uvs[t1][find(t1, a)?],
+        uvs[t1][find(t1, b)?],
+        uvs[t1][find(t1, c)?],
+    );
+    let (a2, b2, d2) = (
+        uvs[t2][find(t2, a)?],
+        uvs[t2][find(t2, b)?],
+        uvs[t2][find(t2, d)?],
+    );
+    let e1 = b1 - a1;
+    let e2 = b2 - a2;
+    let (l1, l2) = (e1.length(), e2.length());
+    if l1 < 1e-9 || l2 < 1e-9 {
+        return None;
+    }
+    // d in t2's edge frame: along-edge and across-edge coordinates.
+    let dir2 = e2 / l2;
+    let rel = d2 - a2;
+    let along = rel.dot(dir2) * (l1 / l2);
+    let across = rel.perp_dot(dir2).abs();
+    let dir1 = e1 / l1;
+    let nrm = dir1.perp();
+    // c is on one side of the edge in t1's chart: put d on the other.
+    let side_c = (c1 - a1).dot(nrm);
+    let dpos = a1 + dir1 * along - nrm * side_c.signum() * across;
+    let rest = c1.distance(dpos);
+    (rest.is_finite() && rest > 1e-9).then_some(Hinge { c, d, rest })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hinge_of_a_flat_square_has_the_diagonal_as_rest_length() {
+        let g = crate::garment::procedural::sheet(2, 1.0, Vec3::ZERO);
+        let c = Cloth::new(&g, 0.2, SolverSettings::default());
+        assert_eq!(c.hinges.len(), 1);
+        assert!((c.hinges[0].rest - 2f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn absurd_settings_are_clamped_and_named() {
+        let s = SolverSettings {
+            dt: f32::NAN,
+            iterations: 0,
+            ..Default::default()
+        };
+        let (s, c) = s.sanitized();
+        assert_eq!(s.dt, 1.0 / 30.0);
+        assert!(c.contains(&"dt") && c.contains(&"iterations"));
+    }
+}

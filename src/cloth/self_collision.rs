@@ -1,0 +1,156 @@
+//! Self-collision (optional per scene): vertex-vertex proximity on a spatial hash.
+//!
+//! Vertices closer than `radius` that are not mesh neighbours are pushed apart to
+//! `radius`, split by inverse mass. Strain limiting keeps every edge above 90% of its rest
+//! length, so with `radius` below ~0.6 of the shortest edge only non-neighbours can come
+//! that close; the 1-ring is excluded anyway. History: a pair that was already closer than
+//! `radius` at the start of the substep keeps its earlier side (the push uses the start
+//! positions' direction), so layers that touched do not swap.
+//!
+//! The hash is a dense table (counting sort of cell hashes), rebuilt each substep without
+//! allocating; no HashMap.
+
+use glam::Vec3;
+
+#[derive(Clone, Debug, Default)]
+pub struct SelfCollision {
+    pub radius: f32,
+    mask: u32,
+    cell_of: Vec<u32>,
+    start: Vec<u32>,
+    cursor: Vec<u32>,
+    items: Vec<u32>,
+    /// CSR 1-ring adjacency (excluded pairs).
+    adj_start: Vec<u32>,
+    adj: Vec<u32>,
+}
+
+impl SelfCollision {
+    pub fn new(n: usize, tris: &[[u32; 3]], radius: f32) -> SelfCollision {
+        let table = (2 * n).next_power_of_two().max(64);
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(tris.len() * 6);
+        for t in tris {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                pairs.push((a, b));
+                pairs.push((b, a));
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut adj_start = vec![0u32; n + 1];
+        for &(a, _) in &pairs {
+            adj_start[a as usize + 1] += 1;
+        }
+        for i in 0..n {
+            adj_start[i + 1] += adj_start[i];
+        }
+        SelfCollision {
+            radius,
+            mask: (table - 1) as u32,
+            cell_of: vec![0; n],
+            start: vec![0; table + 1],
+            cursor: vec![0; table + 1],
+            items: vec![0; n],
+            adj_start,
+            adj: pairs.iter().map(|p| p.1).collect(),
+        }
+    }
+
+    #[inline(always)]
+    fn hash(&self, c: [i32; 3]) -> u32 {
+        ((c[0].wrapping_mul(73_856_093))
+            ^ (c[1].wrapping_mul(19_349_663))
+            ^ (c[2].wrapping_mul(83_492_791))) as u32
+            & self.mask
+    }
+
+    #[inline(always)]
+    fn coords(&self, p: Vec3) -> [i32; 3] {
+        let g = p / self.radius;
+        [g.x.floor() as i32, g.y.floor() as i32, g.z.floor() as i32]
+    }
+
+    /// One proximity pass. `x0` are the substep's start positions. Returns corrections made.
+    pub fn solve(&mut self, x: &mut [Vec3], x0: &[Vec3], w: &[f32]) -> u64 {
+        let n = x.len();
+        self.start.fill(0);
+        for i in 0..n {
+            let h = self.hash(self.coords(x[i]));
+            self.cell_of[i] = h;
+            self.start[h as usize + 1] += 1;
+        }
+        for i in 0..self.start.len() - 1 {
+            self.start[i + 1] += self.start[i];
+        }
+        self.cursor.copy_from_slice(&self.start);
+        for i in 0..n {
+            let h = self.cell_of[i] as usize;
+            self.items[self.cursor[h] as usize] = i as u32;
+            self.cursor[h] += 1;
+        }
+        let r = self.radius;
+        let r2 = r * r;
+        let mut count = 0;
+        for i in 0..n {
+            let c = self.coords(x[i]);
+            let nb = &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize];
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let h = self.hash([c[0] + dx, c[1] + dy, c[2] + dz]) as usize;
+                        for k in self.start[h]..self.start[h + 1] {
+                            let j = self.items[k as usize] as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let d = x[i] - x[j];
+                            let d2 = d.length_squared();
+                            if d2 >= r2 || nb.contains(&(j as u32)) {
+                                continue;
+                            }
+                            let wsum = w[i] + w[j];
+                            if wsum <= 0.0 {
+                                continue;
+                            }
+                            // Direction: the start positions' (history), else the current one.
+                            let d_start = x0[i] - x0[j];
+                            let dir = if d_start.length_squared() > 1e-12 {
+                                d_start.normalize()
+                            } else if d2 > 1e-14 {
+                                d / d2.sqrt()
+                            } else {
+                                Vec3::Y
+                            };
+                            let sep = d.dot(dir);
+                            let push = r - sep;
+                            if push <= 0.0 {
+                                continue;
+                            }
+                            let corr = dir * (push / wsum);
+                            x[i] += corr * w[i];
+                            x[j] -= corr * w[j];
+                            count += 1;
+                        }
+                    }
+                }
+            }
+        }
+        count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_close_unconnected_vertices_are_pushed_to_the_radius() {
+        let mut sc = SelfCollision::new(2, &[], 0.01);
+        let mut x = vec![Vec3::ZERO, Vec3::new(0.0, 0.004, 0.0)];
+        let x0 = x.clone();
+        let n = sc.solve(&mut x, &x0, &[1.0, 1.0]);
+        assert_eq!(n, 1);
+        assert!((x[0].distance(x[1]) - 0.01).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,251 @@
+//! OBJ garments: plain OBJ (rest state = its own 3D shape) and the UC Berkeley Garment
+//! Library (ArcSim): the combined `NAME.obj` whose per-corner `vt` are material
+//! coordinates (metres), or the `NAME-m.obj` (material, flat, z = 0) + `NAME-w.obj`
+//! (world) pair with one vertex per corner chart, welded here by world position.
+//! Berkeley world files are Z up: converted to Y up by (x, y, z) → (x, z, −y).
+
+use super::{Garment, GarmentError, Result};
+use crate::geometry::TriMesh;
+use glam::{Vec2, Vec3};
+use std::path::Path;
+
+/// A parsed OBJ: positions, texture coordinates, triangulated faces of
+/// (position index, texture index or u32::MAX), and the group of each face.
+#[derive(Clone, Debug, Default)]
+pub struct ObjData {
+    pub positions: Vec<Vec3>,
+    pub uvs: Vec<Vec2>,
+    pub faces: Vec<[(u32, u32); 3]>,
+    pub face_group: Vec<u16>,
+    pub groups: Vec<String>,
+}
+
+/// Reads an OBJ (v, vt, f with v/vt/vn, negative indices, polygons fan-triangulated, g/o).
+pub fn read_obj(path: &Path) -> Result<ObjData> {
+    let text = std::fs::read_to_string(path).map_err(|source| GarmentError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let mut d = ObjData {
+        groups: vec!["default".into()],
+        ..Default::default()
+    };
+    let mut group = 0u16;
+    for (ln, line) in text.lines().enumerate() {
+        let err = |what: String| GarmentError::Parse {
+            path: path.into(),
+            line: ln + 1,
+            what,
+        };
+        let mut w = line.split_whitespace();
+        let Some(tag) = w.next() else { continue };
+        let nums = |w: std::str::SplitWhitespace, n: usize| -> Result<Vec<f32>> {
+            let v: Vec<f32> = w
+                .take(n)
+                .map(|s| s.parse::<f32>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|e| err(format!("bad number: {e}")))?;
+            if v.len() < n.min(2) || v.iter().any(|x| !x.is_finite()) {
+                return Err(err(format!("expected {n} finite numbers")));
+            }
+            Ok(v)
+        };
+        match tag {
+            "v" => {
+                let v = nums(w, 3)?;
+                if v.len() < 3 {
+                    return Err(err("a vertex needs 3 coordinates".into()));
+                }
+                d.positions.push(Vec3::new(v[0], v[1], v[2]));
+            }
+            "vt" => {
+                let v = nums(w, 2)?;
+                d.uvs.push(Vec2::new(v[0], v[1]));
+            }
+            "g" | "o" => {
+                let name = w.collect::<Vec<_>>().join(" ");
+                group = match d.groups.iter().position(|g| *g == name) {
+                    Some(i) => i as u16,
+                    None => {
+                        d.groups.push(name);
+                        (d.groups.len() - 1) as u16
+                    }
+                };
+            }
+            "f" => {
+                let mut corners = Vec::with_capacity(4);
+                for c in w {
+                    let mut it = c.split('/');
+                    let resolve = |s: Option<&str>, n: usize| -> Result<u32> {
+                        match s {
+                            None | Some("") => Ok(u32::MAX),
+                            Some(s) => {
+                                let i: i64 =
+                                    s.parse().map_err(|_| err(format!("bad index `{s}`")))?;
+                                let k = if i < 0 { n as i64 + i } else { i - 1 };
+                                if k < 0 || k >= n as i64 {
+                                    return Err(err(format!("index {i} out of range 1..={n}")));
+                                }
+                                Ok(k as u32)
+                            }
+                        }
+                    };
+                    let v = resolve(it.next(), d.positions.len())?;
+                    if v == u32::MAX {
+                        return Err(err("a face corner without a vertex".into()));
+                    }
+                    let t = resolve(it.next(), d.uvs.len())?;
+                    corners.push((v, t));
+                }
+                if corners.len() < 3 {
+                    return Err(err("a face needs at least 3 corners".into()));
+                }
+                for k in 1..corners.len() - 1 {
+                    d.faces.push([corners[0], corners[k], corners[k + 1]]);
+                    d.face_group.push(group);
+                }
+            }
+            _ => {}
+        }
+    }
+    if d.faces.is_empty() {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: "no faces".into(),
+        });
+    }
+    Ok(d)
+}
+
+fn z_up_to_y_up(p: Vec3) -> Vec3 {
+    Vec3::new(p.x, p.z, -p.y)
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// A plain OBJ garment (Y up, metres): rest state = its own shape.
+pub fn load_plain(path: &Path) -> Result<Garment> {
+    let d = read_obj(path)?;
+    let tris = d.faces.iter().map(|f| f.map(|c| c.0)).collect();
+    let mut g = Garment::from_rest_shape(&stem(path), d.positions, tris);
+    g.drop_degenerate();
+    g.validate()?;
+    Ok(g)
+}
+
+/// A Berkeley combined OBJ: world positions (Z up) + per-corner material `vt`.
+pub fn load_berkeley_combined(path: &Path) -> Result<Garment> {
+    let d = read_obj(path)?;
+    let mut g = Garment {
+        name: stem(path),
+        positions: d.positions.iter().map(|&p| z_up_to_y_up(p)).collect(),
+        panels: vec!["pattern".into()],
+        ..Default::default()
+    };
+    for (k, f) in d.faces.iter().enumerate() {
+        if f.iter().any(|c| c.1 == u32::MAX) {
+            return Err(GarmentError::Invalid {
+                path: path.into(),
+                what: format!(
+                    "face {} has a corner without material coordinates (vt)",
+                    k + 1
+                ),
+            });
+        }
+        g.triangles.push(f.map(|c| c.0));
+        g.tri_uv.push(f.map(|c| d.uvs[c.1 as usize]));
+        g.tri_panel.push(0);
+    }
+    finish_berkeley(g)
+}
+
+/// A Berkeley `-m.obj` / `-w.obj` pair: same corner charts; world vertices that coincide
+/// (seams) are welded.
+pub fn load_berkeley_pair(material: &Path, world: &Path) -> Result<Garment> {
+    let m = read_obj(material)?;
+    let w = read_obj(world)?;
+    if m.positions.len() != w.positions.len() || m.faces.len() != w.faces.len() {
+        return Err(GarmentError::Invalid {
+            path: world.into(),
+            what: format!(
+                "{} vertices / {} faces, but {} has {} / {}",
+                w.positions.len(),
+                w.faces.len(),
+                material.display(),
+                m.positions.len(),
+                m.faces.len()
+            ),
+        });
+    }
+    let wp: Vec<Vec3> = w.positions.iter().map(|&p| z_up_to_y_up(p)).collect();
+    // Weld by position: sort by a coarse key, compare neighbours within 1e-5 m.
+    let mut order: Vec<u32> = (0..wp.len() as u32).collect();
+    order.sort_by(|&a, &b| wp[a as usize].x.total_cmp(&wp[b as usize].x));
+    let mut map: Vec<u32> = (0..wp.len() as u32).collect();
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if wp[j as usize].x - wp[i as usize].x > 1e-5 {
+                break;
+            }
+            if wp[j as usize].distance(wp[i as usize]) < 1e-5 && map[j as usize] == j {
+                map[j as usize] = map[i as usize];
+            }
+        }
+    }
+    let mut g = Garment {
+        name: stem(material).trim_end_matches("-m").to_string(),
+        positions: wp,
+        panels: vec!["pattern".into()],
+        ..Default::default()
+    };
+    for f in &m.faces {
+        g.triangles.push(f.map(|c| map[c.0 as usize]));
+        g.tri_uv
+            .push(f.map(|c| m.positions[c.0 as usize].truncate()));
+        g.tri_panel.push(0);
+    }
+    finish_berkeley(g)
+}
+
+fn finish_berkeley(mut g: Garment) -> Result<Garment> {
+    g.drop_degenerate();
+    g.drop_unused_vertices();
+    for t in 0..g.triangles.len() {
+        if g.material_area_of(t) < 0.0 {
+            let [a, b, c] = g.tri_uv[t];
+            g.tri_uv[t] = [a, b, c].map(|p| Vec2::new(-p.x, p.y));
+        }
+    }
+    g.validate()?;
+    Ok(g)
+}
+
+/// A body mesh for collision: MakeHuman `base.obj` (group `body` only, decimetres → metres)
+/// or any OBJ in metres.
+pub fn read_body_mesh(path: &Path) -> Result<TriMesh> {
+    let d = read_obj(path)?;
+    let body = d.groups.iter().position(|g| g == "body");
+    let scale = if body.is_some() {
+        super::mhclo::MH_TO_M
+    } else {
+        1.0
+    };
+    let mut tris: Vec<[u32; 3]> = d
+        .faces
+        .iter()
+        .zip(&d.face_group)
+        .filter(|(_, &g)| body.is_none_or(|b| b as u16 == g))
+        .map(|(f, _)| f.map(|c| c.0))
+        .collect();
+    let mut g = Garment::from_rest_shape(
+        "body",
+        d.positions.iter().map(|&p| p * scale).collect(),
+        std::mem::take(&mut tris),
+    );
+    g.drop_unused_vertices();
+    Ok(g.to_trimesh())
+}

@@ -1,0 +1,788 @@
+//! Procedural garments cut for a reference body ([`Measurements`] + `rest_joints(A)`).
+//!
+//! Every garment is a set of tubes (torso, sleeves, legs, skirt) whose rows are rings
+//! placed slightly outside the body; each tube is unrolled into 2D panels: u = arc
+//! length along the row measured from the panel's centre line, v = distance along the
+//! columns. Front and back panels meet at side seams, sleeves meet the torso at the
+//! armhole (the sleeve's first ring *is* the armhole loop, so the seam is welded), the
+//! shoulder seam welds the front and back top rows. Each triangle's rest shape is its
+//! panel shape; the placement is close to isometric, so the garment starts near rest.
+//!
+//! Grade: girths + 6 cm per step from M, lengths + 3% per step; ease per garment kind.
+
+use super::{Garment, GarmentError, Grade, Result};
+use crate::measurements::{Measurements, RestPose};
+use crate::skeleton::Joint;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// What to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GarmentKind {
+    Tshirt,
+    LongSleeve,
+    Pants,
+    Skirt,
+}
+
+impl GarmentKind {
+    pub fn parse(s: &str) -> Option<GarmentKind> {
+        match s {
+            "tshirt" | "t-shirt" => Some(GarmentKind::Tshirt),
+            "long-sleeve" | "longsleeve" | "shirt" => Some(GarmentKind::LongSleeve),
+            "pants" | "trousers" => Some(GarmentKind::Pants),
+            "skirt" => Some(GarmentKind::Skirt),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            GarmentKind::Tshirt => "tshirt",
+            GarmentKind::LongSleeve => "long-sleeve",
+            GarmentKind::Pants => "pants",
+            GarmentKind::Skirt => "skirt",
+        }
+    }
+}
+
+/// Builds `kind` at `grade` for `body`, aiming at about `target_vertices` (300..40,000).
+pub fn build(
+    kind: GarmentKind,
+    grade: Grade,
+    body: &Measurements,
+    target_vertices: usize,
+) -> Result<Garment> {
+    let name = format!("{}-{:?}", kind.name(), grade);
+    if !(100..=60_000).contains(&target_vertices) {
+        return Err(GarmentError::Build {
+            name,
+            what: format!("target vertex count {target_vertices} is outside 100..60000"),
+        });
+    }
+    body.validate().map_err(|e| GarmentError::Build {
+        name: name.clone(),
+        what: e.to_string(),
+    })?;
+    // Edge length from the expected area; one correction pass hits the target within ~10%.
+    let mut h = (estimate_area(kind, body) / target_vertices as f32).sqrt();
+    let mut g = build_at(kind, grade, body, h, &name)?;
+    let ratio = g.vertex_count() as f32 / target_vertices as f32;
+    if !(0.9..=1.1).contains(&ratio) {
+        h *= ratio.sqrt();
+        g = build_at(kind, grade, body, h, &name)?;
+    }
+    g.validate()?;
+    Ok(g)
+}
+
+fn estimate_area(kind: GarmentKind, m: &Measurements) -> f32 {
+    match kind {
+        GarmentKind::Tshirt => (m.chest + 0.1) * 0.42 * m.height + 2.0 * 0.45 * 0.22,
+        GarmentKind::LongSleeve => (m.chest + 0.1) * 0.42 * m.height + 2.0 * 0.42 * m.arm,
+        GarmentKind::Pants => (m.hip + 0.1) * 0.2 + 2.0 * 0.6 * m.leg,
+        GarmentKind::Skirt => (m.hip + 0.3) * 0.32 * m.height,
+    }
+}
+
+/// Mesh under construction: positions, triangles with per-corner material coordinates.
+#[derive(Default)]
+struct Builder {
+    g: Garment,
+}
+
+impl Builder {
+    fn vertex(&mut self, p: Vec3) -> u32 {
+        self.g.positions.push(p);
+        (self.g.positions.len() - 1) as u32
+    }
+    fn panel(&mut self, name: &str) -> u16 {
+        self.g.panels.push(name.to_string());
+        (self.g.panels.len() - 1) as u16
+    }
+    fn ring(&mut self, pts: &[Vec3]) -> Vec<u32> {
+        pts.iter().map(|&p| self.vertex(p)).collect()
+    }
+
+    /// A tube through closed rings of equal length. `panels` = (first column, panel id),
+    /// sorted by column, first at 0; a panel runs to the next panel's first column.
+    /// `keep(row, col)` decides whether the quad (row, col) exists (cut-outs).
+    /// Returns the range of triangles it added.
+    fn tube(
+        &mut self,
+        rings: &[Vec<u32>],
+        panels: &[(usize, u16)],
+        keep: &dyn Fn(usize, usize) -> bool,
+        straight_rows: bool,
+    ) -> std::ops::Range<usize> {
+        let first = self.g.triangles.len();
+        let n = rings[0].len();
+        let pos = |i: u32| self.g.positions[i as usize];
+        // v per (row, column), accumulated along columns (k = 0..=n, n wraps to 0).
+        let mut v_prev: Vec<f32> = vec![0.0; n + 1];
+        let mut uv_rows: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(rings.len());
+        for (r, ring) in rings.iter().enumerate() {
+            let mut s = vec![0.0f32; n + 1];
+            for k in 0..n {
+                s[k + 1] = s[k] + pos(ring[k]).distance(pos(ring[(k + 1) % n]));
+            }
+            let mut v = vec![0.0f32; n + 1];
+            if r > 0 {
+                let below = &rings[r - 1];
+                for k in 0..=n {
+                    v[k] = v_prev[k] + pos(ring[k % n]).distance(pos(below[k % n]));
+                }
+                if straight_rows {
+                    // Rows are straight lines of the pattern (sleeves, legs: rings are
+                    // parallel circles); the mean keeps the first row's length right.
+                    let mean = (0..n).map(|k| v[k] - v_prev[k]).sum::<f32>() / n as f32;
+                    let base = v_prev[0];
+                    v.iter_mut().for_each(|x| *x = base + mean);
+                }
+            }
+            v_prev.clone_from(&v);
+            uv_rows.push((s, v));
+        }
+        let panel_of = |k: usize| -> (u16, usize, usize) {
+            let mut idx = 0;
+            for (j, &(c, _)) in panels.iter().enumerate() {
+                if k >= c {
+                    idx = j;
+                }
+            }
+            let c0 = panels[idx].0;
+            let c1 = panels.get(idx + 1).map_or(n, |p| p.0);
+            (panels[idx].1, c0, c1)
+        };
+        for r in 0..rings.len() - 1 {
+            for k in 0..n {
+                if !keep(r, k) {
+                    continue;
+                }
+                let (pid, c0, c1) = panel_of(k);
+                // Material chart of this panel in this row pair: u from the centre line.
+                let uv = |row: usize, col: usize| {
+                    let (s, v) = &uv_rows[row];
+                    let mid = 0.5 * (s[c0] + s[c1]);
+                    Vec2::new(s[col] - mid, v[col])
+                };
+                let a = rings[r][k];
+                let b = rings[r][(k + 1) % n];
+                let c = rings[r + 1][(k + 1) % n];
+                let d = rings[r + 1][k];
+                let (ua, ub, uc, ud) = (uv(r, k), uv(r, k + 1), uv(r + 1, k + 1), uv(r + 1, k));
+                // Alternate the diagonal so the mesh has no preferred shear direction.
+                if (r + k) % 2 == 0 {
+                    self.tri([a, b, c], [ua, ub, uc], pid);
+                    self.tri([a, c, d], [ua, uc, ud], pid);
+                } else {
+                    self.tri([a, b, d], [ua, ub, ud], pid);
+                    self.tri([b, c, d], [ub, uc, ud], pid);
+                }
+            }
+        }
+        first..self.g.triangles.len()
+    }
+
+    fn tri(&mut self, t: [u32; 3], uv: [Vec2; 3], panel: u16) {
+        self.g.triangles.push(t);
+        self.g.tri_uv.push(uv);
+        self.g.tri_panel.push(panel);
+    }
+
+    /// Makes the triangles in `range` face away from the segment `axis` (outward), and
+    /// their material charts counter-clockwise.
+    fn orient_outward(&mut self, range: std::ops::Range<usize>, axis: (Vec3, Vec3)) {
+        let mut score = 0.0;
+        for t in range.clone() {
+            let [a, b, c] = self.g.triangles[t].map(|i| self.g.positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            let ctr = (a + b + c) / 3.0;
+            score += n.dot(ctr - closest_on_segment(ctr, axis.0, axis.1));
+        }
+        for t in range {
+            if score < 0.0 {
+                self.g.triangles[t].swap(1, 2);
+                self.g.tri_uv[t].swap(1, 2);
+            }
+            let [a, b, c] = self.g.tri_uv[t];
+            if (b - a).perp_dot(c - a) < 0.0 {
+                // Mirror the chart: same rest shape, counter-clockwise orientation.
+                self.g.tri_uv[t] = [a, b, c].map(|p| Vec2::new(-p.x, p.y));
+            }
+        }
+    }
+
+    /// Merges vertex `from` into `to` in every triangle.
+    fn weld(&mut self, pairs: &[(u32, u32)]) {
+        let mut map: Vec<u32> = (0..self.g.positions.len() as u32).collect();
+        for &(from, to) in pairs {
+            map[from as usize] = to;
+        }
+        for t in &mut self.g.triangles {
+            for i in t.iter_mut() {
+                *i = map[*i as usize];
+            }
+        }
+        for &(from, to) in pairs {
+            let m = (self.g.positions[from as usize] + self.g.positions[to as usize]) * 0.5;
+            self.g.positions[to as usize] = m;
+        }
+    }
+
+    /// Boundary loops (edges used by one triangle), each as an ordered vertex list.
+    fn boundary_loops(&self) -> Vec<Vec<u32>> {
+        let mut edges: Vec<(u32, u32)> = Vec::new();
+        for t in &self.g.triangles {
+            for k in 0..3 {
+                edges.push((t[k], t[(k + 1) % 3]));
+            }
+        }
+        let mut keyed: Vec<((u32, u32), usize)> = edges
+            .iter()
+            .enumerate()
+            .map(|(i, &(a, b))| ((a.min(b), a.max(b)), i))
+            .collect();
+        keyed.sort_unstable();
+        let mut next = vec![u32::MAX; self.g.positions.len()];
+        let mut i = 0;
+        while i < keyed.len() {
+            let mut j = i + 1;
+            while j < keyed.len() && keyed[j].0 == keyed[i].0 {
+                j += 1;
+            }
+            if j - i == 1 {
+                let (a, b) = edges[keyed[i].1];
+                next[a as usize] = b;
+            }
+            i = j;
+        }
+        let mut seen = vec![false; next.len()];
+        let mut loops = Vec::new();
+        for s in 0..next.len() {
+            if next[s] == u32::MAX || seen[s] {
+                continue;
+            }
+            let mut lp = Vec::new();
+            let mut c = s as u32;
+            while !seen[c as usize] && next[c as usize] != u32::MAX {
+                seen[c as usize] = true;
+                lp.push(c);
+                c = next[c as usize];
+            }
+            if lp.len() >= 3 {
+                loops.push(lp);
+            }
+        }
+        loops
+    }
+}
+
+pub(crate) fn closest_on_segment(p: Vec3, a: Vec3, b: Vec3) -> Vec3 {
+    let ab = b - a;
+    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+/// Ellipse semi-axis a (x) for perimeter `p` and depth ratio k = b/a (Ramanujan).
+fn ellipse_a(p: f32, k: f32) -> f32 {
+    p / (PI * (3.0 * (1.0 + k) - ((3.0 + k) * (1.0 + 3.0 * k)).sqrt()))
+}
+
+/// Ellipse semi-axis a for perimeter `p` and a given semi-axis b (bisection, Ramanujan).
+fn ellipse_a_for_b(p: f32, b: f32) -> f32 {
+    let per = |a: f32| PI * (3.0 * (a + b) - ((3.0 * a + b) * (a + 3.0 * b)).max(0.0).sqrt());
+    let (mut lo, mut hi) = (0.0f32, p * 0.5);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if per(mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Body girth at height y from the landmarks (hip → waist → chest), metres.
+fn girth_at(m: &Measurements, y: f32) -> f32 {
+    let l = m.landmarks();
+    let pts = [
+        (l.crotch_y, m.hip * 0.98),
+        (l.hip_y, m.hip),
+        (l.waist_y, m.waist),
+        (l.chest_y, m.chest),
+        (l.chest_y + 0.15, m.chest),
+    ];
+    if y <= pts[0].0 {
+        return pts[0].1;
+    }
+    for w in pts.windows(2) {
+        if y <= w[1].0 {
+            let t = (y - w[0].0) / (w[1].0 - w[0].0);
+            return w[0].1 + (w[1].1 - w[0].1) * t;
+        }
+    }
+    pts[pts.len() - 1].1
+}
+
+const DEPTH_RATIO: f32 = 0.72;
+const BODY_Z: f32 = -0.015;
+
+fn build_at(
+    kind: GarmentKind,
+    grade: Grade,
+    m: &Measurements,
+    h: f32,
+    name: &str,
+) -> Result<Garment> {
+    let mut b = Builder::default();
+    b.g.name = name.to_string();
+    let step = grade.step();
+    let gs = 0.06 * step; // girth offset
+    let ls = 1.0 + 0.03 * step; // length scale
+    match kind {
+        GarmentKind::Tshirt | GarmentKind::LongSleeve => shirt(&mut b, kind, m, h, gs, ls, name)?,
+        GarmentKind::Pants => pants(&mut b, m, h, gs, ls),
+        GarmentKind::Skirt => skirt(&mut b, m, h, gs, ls),
+    }
+    let mut g = b.g;
+    g.drop_unused_vertices();
+    Ok(g)
+}
+
+fn shirt(
+    b: &mut Builder,
+    kind: GarmentKind,
+    m: &Measurements,
+    h: f32,
+    gs: f32,
+    ls: f32,
+    name: &str,
+) -> Result<()> {
+    let j = m.rest_joints(RestPose::A);
+    let l = m.landmarks();
+    let sh_y = j[Joint::ShoulderLeft.index()].y;
+    let ease = 0.12;
+    let y_top = sh_y + 0.065;
+    let y_hem = (l.hip_y - 0.06 * ls).max(l.crotch_y + 0.03);
+    let y_round = sh_y - 0.06; // where the shoulder rounding starts
+    let y_arm = sh_y - 0.13; // armpit: the armhole's bottom
+    let rows = (((y_top - y_hem) / h).ceil() as usize).max(4);
+    let mut n = (((m.chest + ease + gs) / h).round() as usize).max(16);
+    n += (4 - n % 4) % 4;
+    let theta = |k: usize| 2.0 * PI * k as f32 / n as f32;
+    let mut rings = Vec::with_capacity(rows + 1);
+    let mut ring_y = Vec::with_capacity(rows + 1);
+    for r in 0..=rows {
+        let y = y_hem + (y_top - y_hem) * r as f32 / rows as f32;
+        // A straight (box) cut: one girth from hem to armpit, an elliptic cylinder, so
+        // the front and back panels develop exactly onto the plane.
+        let girth = m.chest.max(m.waist).max(m.hip) + ease + gs;
+        let mut a = ellipse_a(girth, DEPTH_RATIO);
+        let mut bz = DEPTH_RATIO * a;
+        if y > y_round {
+            // Over the shoulders the ring flattens to the shoulder seam while keeping its
+            // perimeter, so the pattern stays (nearly) developable there.
+            let t = ((y - y_round) / (y_top - y_round)).clamp(0.0, 1.0);
+            bz *= (1.0 - t * t).max(0.0).sqrt();
+            a = ellipse_a_for_b(girth, bz);
+        }
+        let pts: Vec<Vec3> = (0..n)
+            .map(|k| {
+                let th = theta(k);
+                Vec3::new(a * th.cos(), y, BODY_Z + bz * th.sin())
+            })
+            .collect();
+        rings.push(b.ring(&pts));
+        ring_y.push(y);
+    }
+    let front = b.panel("front");
+    let back = b.panel("back");
+    // Armhole: quads near the sides (θ ≈ 0, π) above the armpit; neckline: front scoop.
+    let hole = 0.16 * n as f32; // columns per armhole (about 58° of the ring)
+    let neck_w = m.neck / (2.0 * PI) * 1.25 + 0.015;
+    let pos = b.g.positions.clone();
+    let keep = |r: usize, k: usize| -> bool {
+        let yc = 0.5 * (ring_y[r] + ring_y[r + 1]);
+        let kc = k as f32 + 0.5;
+        let side_dist = [0.0, n as f32 * 0.5, n as f32]
+            .iter()
+            .map(|s| (kc - s).abs())
+            .fold(f32::MAX, f32::min);
+        if yc > y_arm && side_dist < hole * 0.5 {
+            return false;
+        }
+        let p = pos[rings[r][k] as usize];
+        let x = p.x;
+        let front_side = k < n / 2;
+        let depth = if front_side { 0.085 } else { 0.025 };
+        let e = (x / neck_w).powi(2) + ((y_top - yc) / depth).powi(2);
+        e >= 1.0
+    };
+    let range = b.tube(&rings, &[(0, front), (n / 2, back)], &keep, false);
+    // The shoulder yoke (doubly curved where the ring flattens into the seam) takes its
+    // placed shape as rest, like an eased/pressed yoke; below it the panels are exact.
+    for t in range.clone() {
+        let p = b.g.triangles[t].map(|i| b.g.positions[i as usize]);
+        if (p[0].y + p[1].y + p[2].y) / 3.0 > y_round {
+            b.g.tri_uv[t] = super::flatten_triangle(p);
+        }
+    }
+    b.orient_outward(
+        range,
+        (Vec3::new(0.0, y_hem, BODY_Z), Vec3::new(0.0, y_top, BODY_Z)),
+    );
+    // Shoulder seam: front column k meets back column n-k on the collapsed top ring.
+    let top = &rings[rows];
+    let mut used = vec![false; b.g.positions.len()];
+    for t in &b.g.triangles {
+        for &i in t {
+            used[i as usize] = true;
+        }
+    }
+    let pairs: Vec<(u32, u32)> = (1..n / 2)
+        .filter(|&k| used[top[k] as usize] && used[top[n - k] as usize])
+        .map(|k| (top[n - k], top[k]))
+        .collect();
+    b.weld(&pairs);
+    // Sleeves start on the armhole loops.
+    let loops = b.boundary_loops();
+    let sleeve_len = match kind {
+        GarmentKind::Tshirt => 0.36 * m.arm * ls,
+        _ => 0.97 * m.arm * ls,
+    };
+    for (side, shj, elj, pname) in [
+        (1.0f32, Joint::ShoulderLeft, Joint::ElbowLeft, "sleeve-left"),
+        (
+            -1.0,
+            Joint::ShoulderRight,
+            Joint::ElbowRight,
+            "sleeve-right",
+        ),
+    ] {
+        let hole = loops
+            .iter()
+            .filter(|lp| {
+                let c = loop_centroid(&b.g.positions, lp);
+                c.x * side > 0.08 && c.y > y_arm - 0.02
+            })
+            .max_by_key(|lp| lp.len())
+            .cloned()
+            .ok_or_else(|| GarmentError::Build {
+                name: name.to_string(),
+                what: format!("no armhole found for {pname} (resolution too coarse?)"),
+            })?;
+        let s = j[shj.index()];
+        let dir = (j[elj.index()] - s).normalize();
+        sleeve(b, &hole, s, dir, sleeve_len, h, pname);
+    }
+    Ok(())
+}
+
+fn loop_centroid(p: &[Vec3], lp: &[u32]) -> Vec3 {
+    lp.iter().map(|&i| p[i as usize]).sum::<Vec3>() / lp.len() as f32
+}
+
+/// A sleeve (or leg) tube whose first ring is the existing loop `hole`, continuing along
+/// `dir` from `origin` to `length`; rings are circles spaced about `h`.
+fn sleeve(
+    b: &mut Builder,
+    hole: &[u32],
+    origin: Vec3,
+    dir: Vec3,
+    length: f32,
+    h: f32,
+    pname: &str,
+) {
+    sleeve_tapered(b, hole, origin, dir, length, h, pname, 1.0);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sleeve_tapered(
+    b: &mut Builder,
+    hole: &[u32],
+    origin: Vec3,
+    dir: Vec3,
+    length: f32,
+    h: f32,
+    pname: &str,
+    end_scale: f32,
+) {
+    let p = |i: u32| b.g.positions[i as usize];
+    let n = hole.len();
+    let e1 = dir.any_orthonormal_vector();
+    let e2 = dir.cross(e1);
+    let mut arc = vec![0.0f32; n + 1];
+    for k in 0..n {
+        arc[k + 1] = arc[k] + p(hole[k]).distance(p(hole[(k + 1) % n]));
+    }
+    let circ = arc[n];
+    let ctr = loop_centroid(&b.g.positions, hole);
+    // Start at the loop's distance along the axis; wind in the loop's own sense.
+    let s0 = (ctr - origin).dot(dir).max(0.0);
+    let ang = |q: Vec3| {
+        let d = q - origin;
+        d.dot(e2).atan2(d.dot(e1))
+    };
+    let mut turn = 0.0;
+    for k in 0..n {
+        let mut d = ang(p(hole[(k + 1) % n])) - ang(p(hole[k]));
+        if d > PI {
+            d -= 2.0 * PI;
+        }
+        if d < -PI {
+            d += 2.0 * PI;
+        }
+        turn += d;
+    }
+    let sense = if turn >= 0.0 { 1.0 } else { -1.0 };
+    let phi0 = ang(p(hole[0]));
+    let r0 = circ / (2.0 * PI);
+    let rows = ((length - s0).max(2.0 * h) / h).ceil() as usize;
+    let mut rings = vec![hole.to_vec()];
+    for r in 1..=rows {
+        let t = r as f32 / rows as f32;
+        let s = s0 + (length - s0).max(2.0 * h) * t;
+        let rad = r0 * (1.0 + (end_scale - 1.0) * t);
+        let c = origin + dir * s;
+        let pts: Vec<Vec3> = (0..n)
+            .map(|k| {
+                let phi = phi0 + sense * 2.0 * PI * arc[k] / circ;
+                c + (e1 * phi.cos() + e2 * phi.sin()) * rad
+            })
+            .collect();
+        rings.push(b.ring(&pts));
+    }
+    let pid = b.panel(pname);
+    let range = b.tube(&rings, &[(0, pid)], &|_, _| true, true);
+    // The cap band joining the (non-planar) opening to the first ring takes its placed
+    // shape as rest (an eased seam band); the rest of the tube is its straight pattern.
+    for t in range.start..range.start + 2 * n {
+        let p = b.g.triangles[t].map(|i| b.g.positions[i as usize]);
+        b.g.tri_uv[t] = super::flatten_triangle(p);
+    }
+    b.orient_outward(range, (origin, origin + dir * length));
+}
+
+fn waist_tube(
+    b: &mut Builder,
+    m: &Measurements,
+    h: f32,
+    y_top: f32,
+    y_bot: f32,
+    girth_top: f32,
+    girth_bot: f32,
+    n: usize,
+) -> Vec<Vec<u32>> {
+    let rows = (((y_top - y_bot) / h).ceil() as usize).max(2);
+    let _ = m;
+    let mut rings = Vec::new();
+    for r in 0..=rows {
+        let t = r as f32 / rows as f32;
+        let y = y_top + (y_bot - y_top) * t;
+        let girth = girth_top + (girth_bot - girth_top) * t;
+        let a = ellipse_a(girth, DEPTH_RATIO);
+        let pts: Vec<Vec3> = (0..n)
+            .map(|k| {
+                let th = 2.0 * PI * k as f32 / n as f32;
+                Vec3::new(a * th.cos(), y, BODY_Z + DEPTH_RATIO * a * th.sin())
+            })
+            .collect();
+        rings.push(b.ring(&pts));
+    }
+    rings
+}
+
+fn pants(b: &mut Builder, m: &Measurements, h: f32, gs: f32, ls: f32) {
+    let l = m.landmarks();
+    let j = m.rest_joints(RestPose::A);
+    let ease = 0.06;
+    let top_g = m.waist + 0.03 + gs;
+    let hip_g = m.hip + ease + gs;
+    let mut n = ((hip_g / h).round() as usize).max(16);
+    n += (4 - n % 4) % 4;
+    let y_crotch = l.crotch_y - 0.01;
+    let y_hip = l.hip_y;
+    // Waist → hip (widening) → crotch (straight).
+    let upper = waist_tube(b, m, h, l.waist_y, y_hip, top_g, hip_g, n);
+    let mut lower = waist_tube(b, m, h, y_hip, y_crotch, hip_g, hip_g, n);
+    // Reuse the hip ring so the two parts are one mesh.
+    lower[0] = upper.last().unwrap().clone();
+    let mut rings = upper;
+    rings.extend(lower.into_iter().skip(1));
+    let front = b.panel("front");
+    let back = b.panel("back");
+    let range = b.tube(&rings, &[(0, front), (n / 2, back)], &|_, _| true, false);
+    let y0 = l.waist_y;
+    b.orient_outward(
+        range,
+        (Vec3::new(0.0, y0, BODY_Z), Vec3::new(0.0, y_crotch, BODY_Z)),
+    );
+    // Crotch: the last ring splits into two legs sharing a front-to-back chord at x = 0.
+    let last = rings.last().unwrap().clone();
+    let fc = last[n / 4];
+    let bc = last[3 * n / 4];
+    let pf = b.g.positions[fc as usize];
+    let pb = b.g.positions[bc as usize];
+    let m_chord = ((pf.distance(pb) / h).round() as usize).max(2);
+    let chord: Vec<u32> = (1..m_chord)
+        .map(|i| {
+            let t = i as f32 / m_chord as f32;
+            let q = pb + (pf - pb) * t;
+            b.vertex(q)
+        })
+        .collect();
+    // Left ring: front centre → left side (θ decreasing to 0 and on to 3π/2) → back centre → chord.
+    let mut left = Vec::new();
+    let mut k = n / 4;
+    loop {
+        left.push(last[k]);
+        if k == 3 * n / 4 {
+            break;
+        }
+        k = (k + n - 1) % n;
+    }
+    left.extend(chord.iter());
+    let mut right = Vec::new();
+    for k in n / 4..=3 * n / 4 {
+        right.push(last[k]);
+    }
+    right.extend(chord.iter());
+    let leg_len = (y_crotch - j[Joint::AnkleLeft.index()].y - 0.02) * ls;
+    for (ring, hip, knee, pname) in [
+        (left, Joint::HipLeft, Joint::KneeLeft, "leg-left"),
+        (right, Joint::HipRight, Joint::KneeRight, "leg-right"),
+    ] {
+        let hp = j[hip.index()];
+        let kn = j[knee.index()];
+        let origin = Vec3::new(hp.x, y_crotch + 0.0, hp.z);
+        let dir = (kn - hp).normalize();
+        sleeve_tapered(b, &ring, origin, dir, leg_len, h, pname, 0.85);
+    }
+}
+
+fn skirt(b: &mut Builder, m: &Measurements, h: f32, gs: f32, ls: f32) {
+    let l = m.landmarks();
+    let j = m.rest_joints(RestPose::A);
+    let knee_y = j[Joint::KneeLeft.index()].y;
+    let y_hem = knee_y + 0.10 - (ls - 1.0) * (l.waist_y - knee_y);
+    let top_g = m.waist + 0.03 + gs;
+    let hip_g = m.hip + 0.08 + gs;
+    let hem_g = hip_g * 1.35;
+    let mut n = ((hem_g / h).round() as usize).max(16);
+    n += (4 - n % 4) % 4;
+    let mut rings = waist_tube(b, m, h, l.waist_y, l.hip_y, top_g, hip_g, n);
+    let lower = waist_tube(b, m, h, l.hip_y, y_hem, hip_g, hem_g, n);
+    rings.pop();
+    let hip_ring = lower[0].clone();
+    rings.push(hip_ring);
+    rings.extend(lower.into_iter().skip(1));
+    let front = b.panel("front");
+    let back = b.panel("back");
+    let range = b.tube(&rings, &[(0, front), (n / 2, back)], &|_, _| true, false);
+    b.orient_outward(
+        range,
+        (
+            Vec3::new(0.0, l.waist_y, BODY_Z),
+            Vec3::new(0.0, y_hem, BODY_Z),
+        ),
+    );
+}
+
+/// A flat square sheet of `n × n` vertices and side `size`, centred at `centre`, in the
+/// XZ plane (for tests and the drape scene). Material coordinates = the sheet itself.
+pub fn sheet(n: usize, size: f32, centre: Vec3) -> Garment {
+    let mut b = Builder::default();
+    b.g.name = format!("sheet-{n}");
+    let pid = b.panel("sheet");
+    let n = n.max(2);
+    let d = size / (n - 1) as f32;
+    for r in 0..n {
+        for c in 0..n {
+            let x = -0.5 * size + c as f32 * d;
+            let z = -0.5 * size + r as f32 * d;
+            b.vertex(centre + Vec3::new(x, 0.0, z));
+        }
+    }
+    for r in 0..n - 1 {
+        for c in 0..n - 1 {
+            let i = |r: usize, c: usize| (r * n + c) as u32;
+            let uv = |r: usize, c: usize| Vec2::new(c as f32 * d, r as f32 * d);
+            let (a, bb, cc, dd) = (i(r, c), i(r, c + 1), i(r + 1, c + 1), i(r + 1, c));
+            let (ua, ub, uc, ud) = (uv(r, c), uv(r, c + 1), uv(r + 1, c + 1), uv(r + 1, c));
+            // Winding with +Y normals: (a, d, c) in XZ with z down the rows.
+            if (r + c) % 2 == 0 {
+                b.tri([a, dd, cc], [ua, ud, uc], pid);
+                b.tri([a, cc, bb], [ua, uc, ub], pid);
+            } else {
+                b.tri([a, dd, bb], [ua, ud, ub], pid);
+                b.tri([bb, dd, cc], [ub, ud, uc], pid);
+            }
+        }
+    }
+    let mut g = b.g;
+    for t in 0..g.triangles.len() {
+        let [a, bb, c] = g.tri_uv[t];
+        if (bb - a).perp_dot(c - a) < 0.0 {
+            g.tri_uv[t] = [a, bb, c].map(|p| Vec2::new(-p.x, p.y));
+        }
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measurements::Preset;
+
+    fn max_initial_strain(g: &Garment) -> f32 {
+        let mut worst = 0.0f32;
+        for (t, tri) in g.triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| g.positions[i as usize]);
+            let [ua, ub, uc] = g.tri_uv[t];
+            for (p, q, u, v) in [(a, b, ua, ub), (b, c, ub, uc), (a, c, ua, uc)] {
+                let s = p.distance(q) / u.distance(v) - 1.0;
+                worst = worst.max(s.abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn every_kind_and_grade_builds_a_valid_garment_near_the_asked_resolution() {
+        let m = Measurements::preset(Preset::Standard);
+        for kind in [
+            GarmentKind::Tshirt,
+            GarmentKind::LongSleeve,
+            GarmentKind::Pants,
+            GarmentKind::Skirt,
+        ] {
+            for grade in [Grade::S, Grade::XL] {
+                let g = build(kind, grade, &m, 1500).unwrap();
+                g.validate().unwrap();
+                let r = g.vertex_count() as f32 / 1500.0;
+                assert!(
+                    (0.6..1.5).contains(&r),
+                    "{kind:?} {grade:?}: {}",
+                    g.vertex_count()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_larger_grade_has_more_material_area() {
+        let m = Measurements::preset(Preset::Standard);
+        let s = build(GarmentKind::Tshirt, Grade::S, &m, 1200).unwrap();
+        let xl = build(GarmentKind::Tshirt, Grade::XL, &m, 1200).unwrap();
+        assert!(xl.material_area() > s.material_area() * 1.1);
+    }
+
+    #[test]
+    fn the_skirt_starts_close_to_its_rest_shape() {
+        let m = Measurements::preset(Preset::Standard);
+        let g = build(GarmentKind::Skirt, Grade::M, &m, 1000).unwrap();
+        assert!(max_initial_strain(&g) < 0.15, "{}", max_initial_strain(&g));
+    }
+}

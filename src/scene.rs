@@ -1,0 +1,646 @@
+//! Scenes: body + motion + garment + fabric + solver settings + features, from TOML (serde)
+//! or built in by name. What a scene does not need is not built: no leg capsules for a
+//! T-shirt, no spatial hash without self-collision, no strain stage when `strain_map`
+//! is off; the run reports which stages ran.
+//!
+//! The moving body comes through [`BodyMotion`]: per frame time it fills the
+//! [`Colliders`] of that instant. [`WalkingCapsules`] is the built-in one (a capsule body
+//! from [`Measurements`] whose joints follow an analytic 1 Hz walk from the A rest
+//! pose); the avatar + retargeting pipeline plugs in through the same trait.
+
+use crate::cloth::collision::Colliders;
+use crate::cloth::{Cloth, SolverSettings};
+use crate::garment::procedural::GarmentKind;
+use crate::garment::{fabric::Fabric, Garment, Grade};
+use crate::geometry::{Capsule, TriMesh};
+use crate::measurements::{Measurements, Preset, RestPose};
+use crate::skeleton::{Joint, JOINT_COUNT};
+use glam::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Why a scene could not be loaded or prepared.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Toml {
+        path: PathBuf,
+        source: toml::de::Error,
+    },
+    #[error("unknown built-in scene `{0}` (see `tryon simulate --list-scenes`)")]
+    Unknown(String),
+    #[error("scene `{scene}`: field `{field}`: {what}")]
+    Field {
+        scene: String,
+        field: &'static str,
+        what: String,
+    },
+    #[error(transparent)]
+    Garment(#[from] crate::garment::GarmentError),
+}
+
+pub type Result<T> = std::result::Result<T, SceneError>;
+
+/// A per-frame source of the collision body.
+pub trait BodyMotion {
+    /// Fills `out` with the collision body at time `t` (seconds).
+    fn colliders_at(&mut self, t: f32, out: &mut Colliders);
+}
+
+/// A capsule body from measurements following an analytic walk (or standing still).
+pub struct WalkingCapsules {
+    pub m: Measurements,
+    rest: [Vec3; JOINT_COUNT],
+    pub legs: bool,
+    pub walk: bool,
+    /// Steps per second (one leg cycle per second by default).
+    pub frequency: f32,
+}
+
+impl WalkingCapsules {
+    pub fn new(m: Measurements, legs: bool, walk: bool) -> WalkingCapsules {
+        WalkingCapsules {
+            m,
+            rest: m.rest_joints(RestPose::A),
+            legs,
+            walk,
+            frequency: 1.0,
+        }
+    }
+
+    /// The joints at time t: arms and legs swing about the X axis (sagittal plane).
+    pub fn joints_at(&self, t: f32) -> [Vec3; JOINT_COUNT] {
+        let mut j = self.rest;
+        if !self.walk {
+            return j;
+        }
+        let ph = 2.0 * std::f32::consts::PI * self.frequency * t;
+        let ramp = (t / 0.5).clamp(0.0, 1.0); // start from the rest pose
+        let sw = ramp * ph.sin();
+        let rot = |q: Quat, root: Vec3, p: Vec3| root + q * (p - root);
+        for (side, sh, el, wr, hip, kn, an) in [
+            (
+                1.0f32,
+                Joint::ShoulderLeft,
+                Joint::ElbowLeft,
+                Joint::WristLeft,
+                Joint::HipLeft,
+                Joint::KneeLeft,
+                Joint::AnkleLeft,
+            ),
+            (
+                -1.0,
+                Joint::ShoulderRight,
+                Joint::ElbowRight,
+                Joint::WristRight,
+                Joint::HipRight,
+                Joint::KneeRight,
+                Joint::AnkleRight,
+            ),
+        ] {
+            let arm = Quat::from_rotation_x(0.45 * side * sw);
+            let s = j[sh.index()];
+            let e = rot(arm, s, j[el.index()]);
+            let w = rot(arm, s, j[wr.index()]);
+            let fore = Quat::from_rotation_x(-ramp * (0.25 + 0.2 * (side * sw).max(0.0)));
+            let w = rot(fore, e, w);
+            j[el.index()] = e;
+            j[wr.index()] = w;
+            let leg = Quat::from_rotation_x(-0.4 * side * sw);
+            let hp = j[hip.index()];
+            let k = rot(leg, hp, j[kn.index()]);
+            let a = rot(leg, hp, j[an.index()]);
+            let flex = ramp * 0.5 * (ph + side * 1.2).sin().max(0.0);
+            let a = rot(Quat::from_rotation_x(flex), k, a);
+            j[kn.index()] = k;
+            j[an.index()] = a;
+        }
+        let bob = ramp * 0.01 * (2.0 * ph).cos();
+        for p in &mut j {
+            p.y += bob;
+        }
+        j
+    }
+}
+
+/// The capsules of a body from its joints (indices are stable for a given `legs`).
+pub fn capsules_from_joints(
+    m: &Measurements,
+    j: &[Vec3; JOINT_COUNT],
+    legs: bool,
+    out: &mut Vec<Capsule>,
+) {
+    out.clear();
+    let l = m.landmarks();
+    let lift =
+        j[Joint::SpineBase.index()].y - m.rest_joints(RestPose::A)[Joint::SpineBase.index()].y;
+    let z = -0.015;
+    let torso = |y: f32, girth: f32| {
+        let r = girth * 0.13;
+        let half = ((girth - 2.0 * std::f32::consts::PI * r) * 0.25).max(0.0);
+        Capsule {
+            a: Vec3::new(-half, y + lift, z),
+            b: Vec3::new(half, y + lift, z),
+            ra: r,
+            rb: r,
+        }
+    };
+    out.push(torso(l.hip_y, m.hip));
+    out.push(torso(0.5 * (l.hip_y + l.waist_y), 0.5 * (m.hip + m.waist)));
+    out.push(torso(l.waist_y, m.waist));
+    out.push(torso(
+        0.5 * (l.waist_y + l.chest_y),
+        0.5 * (m.waist + m.chest),
+    ));
+    out.push(torso(l.chest_y, m.chest));
+    let sl = j[Joint::ShoulderLeft.index()];
+    let sr = j[Joint::ShoulderRight.index()];
+    let k = m.chest / 0.92;
+    let r_sh = 0.055 * k;
+    out.push(Capsule {
+        a: Vec3::new(sr.x + 0.03, sr.y - 0.02, sr.z),
+        b: Vec3::new(sl.x - 0.03, sl.y - 0.02, sl.z),
+        ra: r_sh,
+        rb: r_sh,
+    });
+    let r_neck = m.neck / (2.0 * std::f32::consts::PI);
+    out.push(Capsule {
+        a: j[Joint::SpineShoulder.index()],
+        b: j[Joint::Neck.index()] + Vec3::Y * 0.03,
+        ra: r_neck,
+        rb: r_neck,
+    });
+    let hd = j[Joint::Head.index()];
+    out.push(Capsule {
+        a: hd,
+        b: hd + Vec3::Y * 0.03,
+        ra: 0.1 * m.height / 1.7,
+        rb: 0.09 * m.height / 1.7,
+    });
+    for (s, e, w) in [
+        (Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft),
+        (Joint::ShoulderRight, Joint::ElbowRight, Joint::WristRight),
+    ] {
+        out.push(Capsule {
+            a: j[s.index()],
+            b: j[e.index()],
+            ra: 0.048 * k,
+            rb: 0.040 * k,
+        });
+        out.push(Capsule {
+            a: j[e.index()],
+            b: j[w.index()],
+            ra: 0.038 * k,
+            rb: 0.028 * k,
+        });
+    }
+    if legs {
+        let rt = m.hip / (2.0 * std::f32::consts::PI) * 0.55;
+        for (h, kn, a) in [
+            (Joint::HipLeft, Joint::KneeLeft, Joint::AnkleLeft),
+            (Joint::HipRight, Joint::KneeRight, Joint::AnkleRight),
+        ] {
+            out.push(Capsule {
+                a: j[h.index()],
+                b: j[kn.index()],
+                ra: rt,
+                rb: rt * 0.65,
+            });
+            out.push(Capsule {
+                a: j[kn.index()],
+                b: j[a.index()],
+                ra: rt * 0.6,
+                rb: rt * 0.45,
+            });
+        }
+    }
+}
+
+impl BodyMotion for WalkingCapsules {
+    fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
+        let j = self.joints_at(t);
+        capsules_from_joints(&self.m, &j, self.legs, &mut out.capsules);
+        out.mesh = None;
+    }
+}
+
+/// A static body mesh (e.g. the MakeHuman body) plus optional capsules.
+pub struct StaticMesh {
+    pub mesh: TriMesh,
+    pub normals: Vec<Vec3>,
+}
+
+impl BodyMotion for StaticMesh {
+    fn colliders_at(&mut self, _t: f32, out: &mut Colliders) {
+        out.capsules.clear();
+        if out.mesh.is_none() {
+            out.mesh = Some((self.mesh.clone(), self.normals.clone()));
+        }
+    }
+}
+
+/// A single capsule (a sphere when a = b) moving linearly from `from` to `to` over
+/// `duration` seconds: for drape and tunnelling tests.
+pub struct MovingCapsule {
+    pub capsule: Capsule,
+    pub velocity: Vec3,
+}
+
+impl BodyMotion for MovingCapsule {
+    fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
+        out.capsules.clear();
+        out.capsules.push(Capsule {
+            a: self.capsule.a + self.velocity * t,
+            b: self.capsule.b + self.velocity * t,
+            ..self.capsule
+        });
+        out.mesh = None;
+    }
+}
+
+/// `[body]` of a scene.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct BodySpec {
+    pub preset: Preset,
+    /// Overrides the preset.
+    pub measurements: Option<Measurements>,
+    /// "walk" or "static".
+    pub motion: String,
+    /// Leg capsules; default: only when the garment covers the legs.
+    pub legs: Option<bool>,
+    /// A body mesh (OBJ; MakeHuman `base.obj` is read in decimetres) used as a static
+    /// mesh collider instead of the capsule body.
+    pub file: Option<PathBuf>,
+}
+
+impl Default for BodySpec {
+    fn default() -> Self {
+        BodySpec {
+            preset: Preset::Standard,
+            measurements: None,
+            motion: "walk".into(),
+            legs: None,
+            file: None,
+        }
+    }
+}
+
+/// `[garment]` of a scene.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct GarmentSpec {
+    /// tshirt | long-sleeve | pants | skirt (procedural), ignored when `file` is set.
+    pub kind: String,
+    pub grade: String,
+    /// Target vertex count (procedural; resampling target for files when set).
+    pub vertices: usize,
+    /// A garment file: Berkeley combined OBJ, `-m.obj` (paired with `-w.obj`), MakeHuman
+    /// `.mhclo`, or a plain OBJ.
+    pub file: Option<PathBuf>,
+    /// "default" or a Berkeley `Materials/*.json` file.
+    pub fabric: String,
+}
+
+impl Default for GarmentSpec {
+    fn default() -> Self {
+        GarmentSpec {
+            kind: "tshirt".into(),
+            grade: "M".into(),
+            vertices: 2000,
+            file: None,
+            fabric: "default".into(),
+        }
+    }
+}
+
+/// Optional features.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct Features {
+    pub self_collision: bool,
+    pub strain_map: bool,
+}
+
+impl Default for Features {
+    fn default() -> Self {
+        Features {
+            self_collision: false,
+            strain_map: true,
+        }
+    }
+}
+
+/// A scene file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scene {
+    pub name: String,
+    pub frames: usize,
+    pub body: BodySpec,
+    pub garment: GarmentSpec,
+    pub solver: SolverSettings,
+    pub features: Features,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            name: "scene".into(),
+            frames: 90,
+            body: BodySpec::default(),
+            garment: GarmentSpec::default(),
+            solver: SolverSettings::default(),
+            features: Features::default(),
+        }
+    }
+}
+
+/// Names of the built-in scenes.
+pub const BUILTIN: &[&str] = &[
+    "tshirt-walk",
+    "tshirt-walk-self",
+    "tshirt-20k-walk",
+    "tshirt-300-static",
+    "long-sleeve-walk",
+    "pants-walk",
+    "skirt-walk",
+];
+
+impl Scene {
+    pub fn builtin(name: &str) -> Result<Scene> {
+        let mut s = Scene {
+            name: name.into(),
+            ..Default::default()
+        };
+        match name {
+            "tshirt-walk" => {}
+            "tshirt-walk-self" => {
+                s.features.self_collision = true;
+                s.solver.self_collision = true;
+            }
+            "tshirt-20k-walk" => {
+                s.garment.vertices = 20_000;
+                s.solver.iterations = 2;
+                s.frames = 60;
+            }
+            "tshirt-300-static" => {
+                s.garment.vertices = 300;
+                s.body.motion = "static".into();
+            }
+            "long-sleeve-walk" => s.garment.kind = "long-sleeve".into(),
+            "pants-walk" => s.garment.kind = "pants".into(),
+            "skirt-walk" => s.garment.kind = "skirt".into(),
+            _ => return Err(SceneError::Unknown(name.into())),
+        }
+        Ok(s)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.into(),
+            source,
+        })?;
+        let mut s: Scene = toml::from_str(&text).map_err(|source| SceneError::Toml {
+            path: path.into(),
+            source,
+        })?;
+        // Relative garment/body/fabric paths are relative to the scene file.
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [&mut s.garment.file, &mut s.body.file]
+            .into_iter()
+            .flatten()
+        {
+            if p.is_relative() && !p.exists() {
+                *p = base.join(&*p);
+            }
+        }
+        if s.garment.fabric != "default" && Path::new(&s.garment.fabric).is_relative() {
+            let cand = base.join(&s.garment.fabric);
+            if cand.exists() {
+                s.garment.fabric = cand.to_string_lossy().into();
+            }
+        }
+        s.solver.self_collision |= s.features.self_collision;
+        s.features.self_collision = s.solver.self_collision;
+        Ok(s)
+    }
+
+    /// A built-in name or a `.toml` path.
+    pub fn resolve(name_or_path: &str) -> Result<Scene> {
+        if name_or_path.ends_with(".toml") || Path::new(name_or_path).is_file() {
+            Scene::from_file(Path::new(name_or_path))
+        } else {
+            Scene::builtin(name_or_path)
+        }
+    }
+
+    fn field(&self, field: &'static str, what: String) -> SceneError {
+        SceneError::Field {
+            scene: self.name.clone(),
+            field,
+            what,
+        }
+    }
+
+    pub fn measurements(&self) -> Result<Measurements> {
+        let m = self
+            .body
+            .measurements
+            .unwrap_or_else(|| Measurements::preset(self.body.preset));
+        m.validate()
+            .map_err(|e| self.field("body.measurements", e.to_string()))?;
+        Ok(m)
+    }
+
+    /// Builds or loads the garment.
+    pub fn garment(&self) -> Result<Garment> {
+        let m = self.measurements()?;
+        if let Some(f) = &self.garment.file {
+            let mut g = crate::garment::load(f, self.body.file.as_deref())?;
+            if self.body.file.is_none() {
+                place_on_body(&mut g, &m);
+            }
+            return Ok(g);
+        }
+        let kind = GarmentKind::parse(&self.garment.kind).ok_or_else(|| {
+            self.field(
+                "garment.kind",
+                format!(
+                    "`{}` is not one of tshirt, long-sleeve, pants, skirt",
+                    self.garment.kind
+                ),
+            )
+        })?;
+        let grade = Grade::parse(&self.garment.grade).ok_or_else(|| {
+            self.field(
+                "garment.grade",
+                format!("`{}` is not one of S, M, L, XL", self.garment.grade),
+            )
+        })?;
+        Ok(crate::garment::procedural::build(
+            kind,
+            grade,
+            &m,
+            self.garment.vertices,
+        )?)
+    }
+
+    pub fn fabric(&self) -> Result<Fabric> {
+        if self.garment.fabric == "default" {
+            Ok(Fabric::default())
+        } else {
+            Ok(Fabric::load(Path::new(&self.garment.fabric))?)
+        }
+    }
+
+    /// Does the garment reach the legs?
+    pub fn needs_legs(&self) -> bool {
+        self.body.legs.unwrap_or_else(|| {
+            self.garment.file.is_some()
+                || matches!(
+                    GarmentKind::parse(&self.garment.kind),
+                    Some(GarmentKind::Pants | GarmentKind::Skirt)
+                )
+        })
+    }
+
+    /// Everything a run needs, built once.
+    pub fn prepare(&self) -> Result<Prepared> {
+        let g = self.garment()?;
+        let fabric = self.fabric()?;
+        let mut settings = self.solver;
+        settings.self_collision = self.solver.self_collision || self.features.self_collision;
+        fabric.apply(&mut settings);
+        let motion: Box<dyn BodyMotion> = if let Some(f) = &self.body.file {
+            let mesh = crate::garment::obj::read_body_mesh(f)?;
+            let normals = mesh.vertex_normals();
+            Box::new(StaticMesh { mesh, normals })
+        } else {
+            let walk = match self.body.motion.as_str() {
+                "walk" => true,
+                "static" => false,
+                other => {
+                    return Err(self.field(
+                        "body.motion",
+                        format!("`{other}` is not one of walk, static"),
+                    ))
+                }
+            };
+            Box::new(WalkingCapsules::new(
+                self.measurements()?,
+                self.needs_legs(),
+                walk,
+            ))
+        };
+        let cloth = Cloth::new(&g, fabric.density, settings);
+        Ok(Prepared {
+            garment: g,
+            cloth,
+            motion,
+            prev: Colliders::default(),
+            cur: Colliders::default(),
+            frame: 0,
+            strain_map: self.features.strain_map,
+        })
+    }
+}
+
+/// Places a loaded garment (from a body we do not have) on the capsule body: centred on
+/// x = z = 0 and, by its bounding box, hung with its top 4 cm above the shoulders (a
+/// garment reaching below the hips) or its top at the waist (pants, skirts).
+pub fn place_on_body(g: &mut Garment, m: &Measurements) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in &g.positions {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let l = m.landmarks();
+    let j = m.rest_joints(RestPose::A);
+    let top = if hi.y - lo.y > 0.8 * (l.waist_y - 0.05) && g.name.contains("pant")
+        || g.name.contains("skirt")
+        || g.name.contains("short")
+    {
+        l.waist_y + 0.02
+    } else {
+        j[Joint::ShoulderLeft.index()].y + 0.04
+    };
+    let shift = Vec3::new(
+        -(lo.x + hi.x) * 0.5,
+        top - hi.y,
+        -(lo.z + hi.z) * 0.5 - 0.015,
+    );
+    for p in &mut g.positions {
+        *p += shift;
+    }
+}
+
+/// A scene ready to run frame by frame.
+pub struct Prepared {
+    pub garment: Garment,
+    pub cloth: Cloth,
+    pub motion: Box<dyn BodyMotion>,
+    pub prev: Colliders,
+    pub cur: Colliders,
+    pub frame: usize,
+    pub strain_map: bool,
+}
+
+impl Prepared {
+    /// Steps one frame (the body moves to time (frame + 1)·dt).
+    pub fn step(&mut self) -> crate::cloth::FrameReport {
+        let dt = self.cloth.settings.dt;
+        if self.frame == 0 {
+            self.motion.colliders_at(0.0, &mut self.cur);
+        }
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        self.motion
+            .colliders_at((self.frame + 1) as f32 * dt, &mut self.cur);
+        self.frame += 1;
+        self.cloth.step(&self.prev, &self.cur, self.strain_map)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_scene_resolves() {
+        for n in BUILTIN {
+            Scene::builtin(n).unwrap();
+        }
+        assert!(matches!(
+            Scene::builtin("nope"),
+            Err(SceneError::Unknown(_))
+        ));
+    }
+
+    #[test]
+    fn a_scene_file_with_an_unknown_field_is_refused_with_its_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.toml");
+        std::fs::write(&p, "name = 'x'\n[solver]\nsubstepz = 3\n").unwrap();
+        let e = Scene::from_file(&p).unwrap_err().to_string();
+        assert!(e.contains("s.toml") && e.contains("substepz"), "{e}");
+    }
+
+    #[test]
+    fn a_tshirt_scene_has_no_leg_capsules_and_pants_have_them() {
+        let t = Scene::builtin("tshirt-walk").unwrap();
+        let p = Scene::builtin("pants-walk").unwrap();
+        assert!(!t.needs_legs() && p.needs_legs());
+        let mut w = WalkingCapsules::new(t.measurements().unwrap(), false, true);
+        let mut c = Colliders::default();
+        w.colliders_at(0.3, &mut c);
+        let n_t = c.capsules.len();
+        let mut w = WalkingCapsules::new(t.measurements().unwrap(), true, true);
+        w.colliders_at(0.3, &mut c);
+        assert_eq!(c.capsules.len(), n_t + 4);
+    }
+}
