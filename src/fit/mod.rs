@@ -1,0 +1,1 @@
+//! Garment transfer with grade preservation (the paper's fitting pipeline).
