@@ -1,5 +1,175 @@
-//! `tryon` subcommands of this group.
+//! `tryon fit`: garment transfer with grade preservation (see `tryon::fit`).
 
-pub fn fit(_argv: Vec<String>) -> anyhow::Result<()> {
-    super::not_yet("fit")
+use crate::fit::cases::{self, CaseSize};
+use crate::fit::sources::{BodySpec, PoseSpec};
+use crate::fit::{fit as run_fit, output, Body, FitOptions};
+use crate::garment::procedural::GarmentKind;
+use crate::garment::Grade;
+use clap::Parser;
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    about = "Garment transfer with grade preservation: fit a garment made for a reference body onto a target body of another shape and pose",
+    after_help = "Bodies: slim | standard | strong | child | measurements:height=1.7,chest=0.92,... | makehuman[:DIR] | FILE.glb\nPoses: rest | tpose | FILE.bvh[@FRAME] | FILE.mcap[@FRAME]\nGarments: tshirt | long-sleeve | pants | skirt (cut for the reference body, --grade) or a garment file"
+)]
+struct FitArgs {
+    /// Print the named cases, one per line, and exit.
+    #[arg(long)]
+    list_cases: bool,
+    /// Run a named case (the paper's experiments).
+    #[arg(long, conflicts_with_all = ["garment", "reference_body", "target_body"])]
+    case: Option<String>,
+    /// Garment kind or file.
+    #[arg(long)]
+    garment: Option<String>,
+    /// Grade of a procedural garment.
+    #[arg(long, default_value = "M")]
+    grade: String,
+    #[arg(long, default_value = "standard")]
+    reference_body: String,
+    #[arg(long, default_value = "rest")]
+    reference_pose: String,
+    #[arg(long)]
+    target_body: Option<String>,
+    #[arg(long, default_value = "rest")]
+    target_pose: String,
+    /// Output folder (fitted OBJ, stress-map PNG, report JSON).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the report as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Garment resolution (procedural garments; cases use 1500).
+    #[arg(long, default_value_t = 1500)]
+    garment_vertices: usize,
+    /// Parametric body resolution.
+    #[arg(long, default_value_t = 4000)]
+    body_vertices: usize,
+    /// Restore steps (default: from the largest joint change).
+    #[arg(long)]
+    restore_steps: Option<usize>,
+    /// Never thin the tr-body.
+    #[arg(long)]
+    no_slenderize: bool,
+}
+
+fn finish(
+    report_json: serde_json::Value,
+    fitted: bool,
+    failure: Option<String>,
+    json: bool,
+) -> anyhow::Result<()> {
+    if json {
+        println!("{report_json}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report_json)?);
+    }
+    if fitted {
+        Ok(())
+    } else {
+        anyhow::bail!(
+            "the garment did not fit: {}",
+            failure.unwrap_or_else(|| "see the report".into())
+        )
+    }
+}
+
+pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: FitArgs = super::parse(argv)?;
+    if a.list_cases {
+        for (name, _) in cases::CASES {
+            println!("{name}");
+        }
+        return Ok(());
+    }
+    let size = CaseSize {
+        garment_vertices: a.garment_vertices,
+        body_vertices: a.body_vertices,
+    };
+    if let Some(case) = &a.case {
+        let out = a.out.clone().unwrap_or_else(|| PathBuf::from("fit-out").join(case));
+        let rep = cases::run(case, size, true)?;
+        if let Some(why) = &rep.skipped {
+            eprintln!("fit: case {case} skipped: {why}");
+            let v = serde_json::to_value(&rep)?;
+            if a.json {
+                println!("{v}");
+            }
+            return Ok(());
+        }
+        for (stem, o) in &rep.outcomes {
+            let files = output::write_all(o, &out, stem)?;
+            eprintln!("fit: wrote {}", files.join(", "));
+        }
+        let summary = out.join("case.json");
+        std::fs::write(&summary, serde_json::to_string_pretty(&rep)?)?;
+        let fitted = rep.main.fitted && rep.loop_within_5mm.unwrap_or(true);
+        let failure = rep.main.failure.clone();
+        return finish(serde_json::to_value(&rep)?, fitted, failure, a.json);
+    }
+    let (Some(garment), Some(target)) = (&a.garment, &a.target_body) else {
+        anyhow::bail!("give --case NAME, or --garment G --target-body T (see --help)");
+    };
+    let out = a
+        .out
+        .clone()
+        .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+    let r_spec = BodySpec::parse(&a.reference_body)?;
+    let t_spec = BodySpec::parse(target)?;
+    eprintln!("fit: building bodies {} and {}", r_spec.name(), t_spec.name());
+    let r_av = r_spec.build(a.body_vertices)?;
+    let t_av = t_spec.build(a.body_vertices)?;
+    let r = Body::at_rest(&r_spec.name(), r_av);
+    let r = {
+        let p = PoseSpec::parse(&a.reference_pose)?.resolve(&r.rest)?;
+        r.posed(p)
+    };
+    let t = Body::at_rest(&t_spec.name(), t_av);
+    let t = {
+        let p = PoseSpec::parse(&a.target_pose)?.resolve(&t.rest)?;
+        t.posed(p)
+    };
+    let mut ack = None;
+    let g = if let Some(kind) = GarmentKind::parse(garment) {
+        let grade = Grade::parse(&a.grade)
+            .ok_or_else(|| anyhow::anyhow!("--grade `{}` is not one of S, M, L, XL", a.grade))?;
+        let BodySpec::Parametric(m) = &r_spec else {
+            anyhow::bail!("a procedural garment is cut for a parametric reference body; give --reference-body as a preset or measurements");
+        };
+        if a.reference_pose != "rest" {
+            anyhow::bail!("a procedural garment is cut in the reference body's rest pose; use --reference-pose rest");
+        }
+        crate::garment::procedural::build(kind, grade, m, a.garment_vertices)?
+    } else {
+        let path = PathBuf::from(garment);
+        let mut g = crate::garment::load(&path, None)?;
+        if let BodySpec::Parametric(m) = &r_spec {
+            crate::scene::place_on_body(&mut g, m);
+        }
+        ack = crate::render::acknowledgment_for(&path);
+        g
+    };
+    let opts = FitOptions {
+        restore_steps: a.restore_steps,
+        slenderize: !a.no_slenderize,
+        progress: true,
+        ..FitOptions::default()
+    };
+    let outcome = run_fit(&g, &r, &t, &opts)?;
+    let files = output::write_all(&outcome, &out, "fitted")?;
+    if ack.is_some() {
+        // Berkeley garments: the acknowledgment goes on the image.
+        let png = out.join("fitted-stress.png");
+        if let Err(e) = output::write_stress_png(&outcome, &png, ack) {
+            eprintln!("fit: stress map not written: {e}");
+        }
+    }
+    eprintln!("fit: wrote {}", files.join(", "));
+    finish(
+        serde_json::to_value(&outcome.report)?,
+        outcome.report.fitted,
+        outcome.report.failure.clone(),
+        a.json,
+    )
 }

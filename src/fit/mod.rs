@@ -1,1 +1,701 @@
-//! Garment transfer with grade preservation (the paper's fitting pipeline).
+//! Garment transfer with grade preservation (the paper's fitting pipeline, Fig. 2).
+//!
+//! A garment made for a reference body R (in R's pose) is put on a target body T of
+//! another shape and pose without changing its size: the material (pattern) rest state is
+//! never touched, only simulated. The stages, each a function with its own timer:
+//!
+//! 1. [`align`]: T's skeleton onto R's: swing + twist per joint, a length scale per bone
+//!    → the tr-body by scaled LBS (T's shape, R's pose and bone lengths);
+//! 2. [`slenderize`]: when the tr-body intersects itself or the garment deeply, thin it
+//!    (thickness down to `avatar::lbs::MIN_THICKNESS` = 0.9, paper §4.4);
+//! 3. [`untangle`]: simulate the garment on the static tr-body until the pre-existing
+//!    penetrations are resolved and it has settled;
+//! 4. [`restore`]: back to T over a number of steps (de-slenderize first, then SLERP of the
+//!    stored local quaternions and bone scales back to 1), simulating all along;
+//! 5. `drape`: simulate on the restored T until settled;
+//! 6. `measure`: strain statistics, world area against material area, garment vertices
+//!    inside T's skinned mesh ([`measure`]).
+//!
+//! Entry points: [`fit`] (one transfer), [`cases`] (the paper's experiments by name),
+//! [`fit_default_scene`] (the fast path that puts the demo's garment on the user's
+//! avatar before motion drives it), [`output`] (OBJ with material coordinates, PNG).
+
+pub mod align;
+pub mod cases;
+pub mod measure;
+pub mod output;
+pub mod restore;
+pub mod sources;
+
+use crate::avatar::collision::CollisionBody;
+use crate::avatar::lbs::{JointPose, Skinner, MIN_THICKNESS};
+use crate::avatar::Avatar;
+use crate::cloth::collision::Colliders;
+use crate::cloth::{Cloth, SolverSettings};
+use crate::garment::Garment;
+use crate::geometry::{Capsule, TriMesh};
+use crate::skeleton::{BodyPart, Joint, JOINT_COUNT};
+use align::{Alignment, KinectPose};
+use glam::Vec3;
+use measure::{InsideProbe, PENETRATION_TOLERANCE};
+use restore::{BodyState, RestoreSchedule};
+use std::time::Instant;
+
+/// Why a fit could not be set up (a fit that runs but does not fit is a report, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error("{field}: {what}")]
+    Input { field: &'static str, what: String },
+    #[error(transparent)]
+    Avatar(#[from] crate::avatar::AvatarError),
+    #[error(transparent)]
+    Garment(#[from] crate::garment::GarmentError),
+    #[error(transparent)]
+    Import(#[from] crate::import::Error),
+    #[error(transparent)]
+    Recording(#[from] crate::recording::Error),
+    #[error("unknown fit case `{0}` (see `tryon fit --list-cases`)")]
+    UnknownCase(String),
+    #[error("case `{case}` needs {what}")]
+    MissingData { case: String, what: String },
+    #[error("{path}: {what}")]
+    Output { path: String, what: String },
+}
+
+pub type Result<T> = std::result::Result<T, FitError>;
+
+/// A body in a pose: the avatar, its Kinect rest skeleton and the pose.
+#[derive(Clone, Debug)]
+pub struct Body {
+    pub name: String,
+    pub avatar: Avatar,
+    /// Rest positions of the 25 Kinect joints on the avatar's rig.
+    pub rest: [Vec3; JOINT_COUNT],
+    pub pose: KinectPose,
+}
+
+impl Body {
+    /// `avatar` in its rest pose.
+    pub fn at_rest(name: &str, avatar: Avatar) -> Body {
+        let rest = avatar.rig.kinect_rest_joints();
+        Body {
+            name: name.into(),
+            pose: KinectPose::rest(&rest),
+            rest,
+            avatar,
+        }
+    }
+
+    /// The same body in another pose.
+    pub fn posed(mut self, pose: KinectPose) -> Body {
+        self.pose = pose;
+        self
+    }
+}
+
+/// How a fit runs.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    pub settings: SolverSettings,
+    /// Fabric density, kg/m².
+    pub density: f32,
+    /// Pose steps of the restore stage (None: from the largest joint rotation and scale
+    /// change, 3° or 1% per step, 15..120).
+    pub restore_steps: Option<usize>,
+    /// Cloth frames simulated per restore step.
+    pub frames_per_restore_step: usize,
+    /// Frame bounds of the untangle and drape stages.
+    pub untangle_frames: (usize, usize),
+    pub drape_frames: (usize, usize),
+    /// Settled: RMS vertex speed below this (m/s).
+    pub settle_speed: f32,
+    /// Try thinning the tr-body when it needs it.
+    pub slenderize: bool,
+    /// Vertices of the collision mesh (the body is decimated to about this).
+    pub collision_vertices: usize,
+    /// Print stage progress to stderr.
+    pub progress: bool,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            settings: SolverSettings {
+                // Quasi-static: more damping settles faster; low friction lets the
+                // garment slide into place as the body changes under it.
+                damping: 2.0,
+                friction: 0.1,
+                ..SolverSettings::default()
+            },
+            density: 0.15,
+            restore_steps: None,
+            frames_per_restore_step: 1,
+            untangle_frames: (10, 150),
+            drape_frames: (15, 150),
+            settle_speed: 0.01,
+            slenderize: true,
+            collision_vertices: 3000,
+            progress: false,
+        }
+    }
+}
+
+/// Seconds per stage (the paper's Table 3).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct StageTimes {
+    pub align: f64,
+    pub slenderize: f64,
+    pub untangle: f64,
+    pub restore: f64,
+    pub drape: f64,
+    pub measure: f64,
+}
+
+/// What the slenderize stage found and did.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct SlenderizeReport {
+    /// Thickness scale used for the tr-body (1 = not slenderized).
+    pub thickness: f32,
+    /// Intersecting triangle pairs of T's rest mesh and of the tr-body before thinning.
+    pub target_self_intersections: usize,
+    pub tr_body_self_intersections: usize,
+    /// ... and after thinning.
+    pub tr_body_self_intersections_after: usize,
+    /// Garment vertices inside the tr-body deeper than 1 cm, before and after thinning.
+    pub deep_garment_vertices: usize,
+    pub deep_garment_vertices_after: usize,
+}
+
+/// The fit report (`--json` prints it).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FitReport {
+    pub garment: String,
+    pub reference: String,
+    pub target: String,
+    /// No penetrating vertex, ≥ 99% of triangles within the strain limits, area within 1%.
+    pub fitted: bool,
+    /// Why not, when not.
+    pub failure: Option<String>,
+    pub stages: StageTimes,
+    pub frames_untangle: usize,
+    pub frames_restore: usize,
+    pub frames_drape: usize,
+    pub restore_steps: usize,
+    /// Share of triangles whose η1, η2 are within the strain limits (1e-3 tolerance).
+    pub within_limits_fraction: f32,
+    pub strain_limit: [f32; 2],
+    /// Largest η1 − 1 and smallest η2 − 1.
+    pub max_stretch: f32,
+    pub max_compression: f32,
+    /// Area-weighted mean dominant |η − 1|.
+    pub mean_strain: f32,
+    /// (world area − material area) / material area at the end (0 = size kept).
+    pub area_change: f32,
+    /// The same for the garment as given (on R).
+    pub initial_area_change: f32,
+    pub material_area_m2: f64,
+    pub world_area_m2: f64,
+    /// Garment vertices inside T's skinned mesh deeper than `penetration_tolerance_m`.
+    pub penetrating_vertices: usize,
+    pub ambiguous_vertices: usize,
+    pub penetration_tolerance_m: f32,
+    /// Garment vertices inside the tr-body before untangling and after it.
+    pub penetrating_before_untangle: usize,
+    pub penetrating_after_untangle: usize,
+    pub slenderize: SlenderizeReport,
+    /// RMS distance of the tr-body's joints to R's (m).
+    pub align_joint_rms_m: f32,
+    pub garment_vertices: usize,
+    pub garment_triangles: usize,
+    pub body_vertices: usize,
+    pub nan_rollbacks: u64,
+    pub clamped_settings: Vec<&'static str>,
+}
+
+/// The result of a fit: the garment on T (positions changed, rest state untouched), its
+/// per-triangle strain (garment triangle order), T's skinned mesh, and the report.
+pub struct FitOutcome {
+    pub garment: Garment,
+    pub eta: Vec<[f32; 2]>,
+    pub body: TriMesh,
+    pub body_normals: Vec<Vec3>,
+    pub report: FitReport,
+}
+
+/// Drives one avatar through body states: scaled LBS + the collision body.
+struct BodyDriver {
+    skinner: Skinner,
+    collision: CollisionBody,
+    rest: [Vec3; JOINT_COUNT],
+    /// Bone of each Kinect joint.
+    bones: [Option<usize>; JOINT_COUNT],
+    /// Collision capsules used (limb bones: round, so a capsule is close to the skin).
+    limb_capsules: Vec<usize>,
+}
+
+/// Capsule radius factor: a little inside the skin, so the mesh decides the contact
+/// surface and the capsules only stop a limb from passing through a sleeve.
+const CAPSULE_SHRINK: f32 = 0.85;
+
+impl BodyDriver {
+    fn new(body: &Body, collision_vertices: usize) -> Result<BodyDriver> {
+        let skinner = Skinner::new(&body.avatar)?;
+        let parts = [
+            BodyPart::Torso,
+            BodyPart::Head,
+            BodyPart::LeftArm,
+            BodyPart::RightArm,
+            BodyPart::LeftLeg,
+            BodyPart::RightLeg,
+        ];
+        let collision = CollisionBody::build(&body.avatar, &parts, collision_vertices)?;
+        let bones = Joint::ALL.map(|j| skinner.bone_of(j));
+        let limbs = [
+            Joint::ShoulderLeft,
+            Joint::ElbowLeft,
+            Joint::ShoulderRight,
+            Joint::ElbowRight,
+            Joint::HipLeft,
+            Joint::KneeLeft,
+            Joint::HipRight,
+            Joint::KneeRight,
+        ];
+        let limb_capsules = (0..collision.capsules.len())
+            .filter(|&k| {
+                limbs
+                    .iter()
+                    .any(|j| bones[j.index()] == Some(collision.capsule_bones[k]))
+            })
+            .collect();
+        Ok(BodyDriver {
+            skinner,
+            collision,
+            rest: body.rest,
+            bones,
+            limb_capsules,
+        })
+    }
+
+    /// Poses and skins the body in state `st`.
+    fn apply(&mut self, st: &BodyState) {
+        let mut length = vec![1.0f32; self.skinner.bone_count()];
+        for (j, b) in self.bones.iter().enumerate() {
+            if let Some(b) = b {
+                length[*b] = st.length[j];
+            }
+        }
+        for (b, &c) in length.iter().enumerate() {
+            if self.skinner.bone_scale(b) != (c, st.thickness) {
+                self.skinner.set_bone_scale(b, c, st.thickness);
+            }
+        }
+        let pose = JointPose {
+            world_positions: st.pose.joint_positions(&self.rest, &st.length),
+            world_rotations: st.pose.world_rotations(),
+        };
+        self.skinner.skin_kinect(&pose);
+        self.collision.update(&self.skinner);
+    }
+
+    fn colliders(&self, out: &mut Colliders) {
+        out.capsules.clear();
+        for &k in &self.limb_capsules {
+            let c = self.collision.capsules[k];
+            out.capsules.push(Capsule {
+                ra: c.ra * CAPSULE_SHRINK,
+                rb: c.rb * CAPSULE_SHRINK,
+                ..c
+            });
+        }
+        match &mut out.mesh {
+            Some((m, n)) => {
+                m.positions.clone_from(&self.collision.mesh.positions);
+                m.triangles.clone_from(&self.collision.mesh.triangles);
+                n.clone_from(&self.collision.normals);
+            }
+            None => {
+                out.mesh = Some((self.collision.mesh.clone(), self.collision.normals.clone()))
+            }
+        }
+    }
+
+    /// The skinned full mesh of the last state.
+    fn mesh(&self) -> TriMesh {
+        TriMesh {
+            positions: self.skinner.positions.clone(),
+            triangles: self.skinner.triangles().to_vec(),
+        }
+    }
+}
+
+/// The cloth with the body it runs on, frame by frame.
+struct Simulation {
+    cloth: Cloth,
+    driver: BodyDriver,
+    prev: Colliders,
+    cur: Colliders,
+}
+
+impl Simulation {
+    /// Moves the body to `st` over one frame and steps the cloth.
+    fn step_to(&mut self, st: &BodyState) {
+        self.driver.apply(st);
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        self.driver.colliders(&mut self.cur);
+        self.cloth.step(&self.prev, &self.cur, false);
+    }
+
+    /// One frame on the body standing still.
+    fn step_static(&mut self) {
+        self.cloth.step(&self.cur, &self.cur, false);
+    }
+
+    fn rms_speed(&self) -> f32 {
+        let n = self.cloth.v.len().max(1) as f32;
+        (self.cloth.v.iter().map(|v| v.length_squared()).sum::<f32>() / n).sqrt()
+    }
+
+    fn penetrating(&self) -> usize {
+        let mesh = self.driver.mesh();
+        InsideProbe::new(&mesh)
+            .count(&self.cloth.x, PENETRATION_TOLERANCE)
+            .penetrating
+    }
+
+    /// Static frames until no vertex penetrates (when `clear`) and the garment is
+    /// settled, within `(min, max)` frames. Returns the frames run and whether it got there.
+    fn settle(&mut self, (min, max): (usize, usize), speed: f32, clear: bool) -> (usize, bool) {
+        let mut k = 0;
+        while k < max {
+            self.step_static();
+            k += 1;
+            if k >= min && k % 5 == 0 && self.rms_speed() < speed && !self.cloth.has_nan() {
+                if !clear || self.penetrating() == 0 {
+                    return (k, true);
+                }
+            }
+        }
+        let ok = self.rms_speed() < speed && (!clear || self.penetrating() == 0);
+        (k, ok)
+    }
+}
+
+/// Depth (m) past which a garment vertex inside the tr-body asks for slenderizing.
+const DEEP: f32 = 0.01;
+
+fn say(opts: &FitOptions, msg: impl FnOnce() -> String) {
+    if opts.progress {
+        eprintln!("fit: {}", msg());
+    }
+}
+
+/// Stage 2: thins the tr-body (thickness 0.95, then 0.9) when it intersects itself more
+/// than T's rest mesh does or more than 0.5% of the garment's vertices are deep inside it.
+fn slenderize(
+    driver: &mut BodyDriver,
+    alignment: &Alignment,
+    garment: &[Vec3],
+    target_rest_intersections: usize,
+    enabled: bool,
+) -> SlenderizeReport {
+    let state = |t: f32| BodyState {
+        pose: alignment.pose,
+        length: alignment.length,
+        thickness: t,
+    };
+    let measure = |driver: &mut BodyDriver, t: f32| {
+        driver.apply(&state(t));
+        let mesh = driver.mesh();
+        let si = crate::avatar::measure::self_intersections(&mesh);
+        let deep = InsideProbe::new(&mesh).count(garment, DEEP).penetrating;
+        (si, deep)
+    };
+    let (si0, deep0) = measure(driver, 1.0);
+    let limit = garment.len() / 200;
+    let needs = |si: usize, deep: usize| si > target_rest_intersections || deep > limit;
+    let mut r = SlenderizeReport {
+        thickness: 1.0,
+        target_self_intersections: target_rest_intersections,
+        tr_body_self_intersections: si0,
+        tr_body_self_intersections_after: si0,
+        deep_garment_vertices: deep0,
+        deep_garment_vertices_after: deep0,
+    };
+    if enabled && needs(si0, deep0) {
+        for t in [0.95, MIN_THICKNESS] {
+            let (si, deep) = measure(driver, t);
+            r.thickness = t;
+            r.tr_body_self_intersections_after = si;
+            r.deep_garment_vertices_after = deep;
+            if !needs(si, deep) {
+                break;
+            }
+        }
+    }
+    driver.apply(&state(r.thickness));
+    r
+}
+
+/// Restore steps from the largest change: 3° of joint rotation or 1% of bone length per
+/// step, 15..120.
+fn auto_restore_steps(from: &Alignment, to: &KinectPose) -> usize {
+    let ang = from
+        .pose
+        .local
+        .iter()
+        .zip(&to.local)
+        .map(|(a, b)| a.angle_between(*b))
+        .fold(0.0f32, f32::max);
+    let dl = from
+        .length
+        .iter()
+        .map(|c| (c - 1.0).abs())
+        .fold(0.0f32, f32::max);
+    let root = from.pose.root.distance(to.root);
+    let n = (ang.to_degrees() / 3.0)
+        .max(dl / 0.01)
+        .max(root / 0.01)
+        .ceil();
+    (n as usize).clamp(15, 120)
+}
+
+/// Fits `garment` (world positions on `reference` in its pose) onto `target` in its pose.
+pub fn fit(
+    garment: &Garment,
+    reference: &Body,
+    target: &Body,
+    opts: &FitOptions,
+) -> Result<FitOutcome> {
+    garment.validate()?;
+    let mut times = StageTimes::default();
+    let mut report = FitReport {
+        garment: garment.name.clone(),
+        reference: reference.name.clone(),
+        target: target.name.clone(),
+        penetration_tolerance_m: PENETRATION_TOLERANCE,
+        garment_vertices: garment.vertex_count(),
+        garment_triangles: garment.triangles.len(),
+        body_vertices: target.avatar.mesh.positions.len(),
+        ..Default::default()
+    };
+    if !target.pose.is_finite() || !reference.pose.is_finite() {
+        return Err(FitError::Input {
+            field: "pose",
+            what: "a body pose is not finite".into(),
+        });
+    }
+    let material_area: f64 = garment.material_area() as f64;
+    report.material_area_m2 = material_area;
+    report.initial_area_change =
+        (measure::world_area(&garment.positions, &garment.triangles) / material_area - 1.0) as f32;
+
+    // 1. align
+    let t0 = Instant::now();
+    let alignment = align::align(&target.rest, &reference.rest, &reference.pose);
+    report.align_joint_rms_m = alignment.joint_rms;
+    let mut driver = BodyDriver::new(target, opts.collision_vertices)?;
+    times.align = t0.elapsed().as_secs_f64();
+    say(opts, || {
+        format!(
+            "align {} onto {}: joints within {:.1} mm RMS ({:.2} s)",
+            target.name,
+            reference.name,
+            alignment.joint_rms * 1e3,
+            times.align
+        )
+    });
+
+    // 2. slenderize
+    let t0 = Instant::now();
+    let rest_si = crate::avatar::measure::self_intersections(&target.avatar.mesh);
+    report.slenderize = slenderize(
+        &mut driver,
+        &alignment,
+        &garment.positions,
+        rest_si,
+        opts.slenderize,
+    );
+    times.slenderize = t0.elapsed().as_secs_f64();
+    say(opts, || {
+        format!(
+            "slenderize: thickness {:.2} (deep garment vertices {} → {}, tr-body self-intersections {} → {}) ({:.2} s)",
+            report.slenderize.thickness,
+            report.slenderize.deep_garment_vertices,
+            report.slenderize.deep_garment_vertices_after,
+            report.slenderize.tr_body_self_intersections,
+            report.slenderize.tr_body_self_intersections_after,
+            times.slenderize
+        )
+    });
+
+    // 3. untangle on the static tr-body
+    let t0 = Instant::now();
+    let mut cloth = Cloth::new(garment, opts.density, opts.settings);
+    report.clamped_settings = cloth.clamped_settings.clone();
+    cloth.v.fill(Vec3::ZERO);
+    let mut sim = Simulation {
+        cloth,
+        driver,
+        prev: Colliders::default(),
+        cur: Colliders::default(),
+    };
+    sim.driver.colliders(&mut sim.cur);
+    sim.prev.copy_from(&sim.cur);
+    report.penetrating_before_untangle = sim.penetrating();
+    let (frames, _) = sim.settle(opts.untangle_frames, opts.settle_speed, true);
+    report.frames_untangle = frames;
+    report.penetrating_after_untangle = sim.penetrating();
+    times.untangle = t0.elapsed().as_secs_f64();
+    say(opts, || {
+        format!(
+            "untangle: {} → {} penetrating vertices in {frames} frames ({:.2} s)",
+            report.penetrating_before_untangle, report.penetrating_after_untangle, times.untangle
+        )
+    });
+    let stuck = report.penetrating_after_untangle > garment.vertex_count() / 100;
+
+    // 4. restore T
+    let t0 = Instant::now();
+    if !stuck {
+        let steps = opts
+            .restore_steps
+            .unwrap_or_else(|| auto_restore_steps(&alignment, &target.pose));
+        let schedule = RestoreSchedule::new(alignment, report.slenderize.thickness, target.pose, steps);
+        report.restore_steps = schedule.len();
+        let per = opts.frames_per_restore_step.max(1);
+        for k in 1..=schedule.len() {
+            let st = schedule.state(k);
+            sim.step_to(&st);
+            for _ in 1..per {
+                sim.step_static();
+            }
+            report.frames_restore += per;
+        }
+    }
+    times.restore = t0.elapsed().as_secs_f64();
+    say(opts, || {
+        format!(
+            "restore: {} steps, {} frames ({:.2} s)",
+            report.restore_steps, report.frames_restore, times.restore
+        )
+    });
+
+    // 5. drape on T
+    let t0 = Instant::now();
+    if !stuck {
+        let (frames, _) = sim.settle(opts.drape_frames, opts.settle_speed, true);
+        report.frames_drape = frames;
+    }
+    times.drape = t0.elapsed().as_secs_f64();
+    say(opts, || format!("drape: {} frames ({:.2} s)", report.frames_drape, times.drape));
+
+    // 6. measure
+    let t0 = Instant::now();
+    let fit = sim.cloth.measure_strain();
+    let lim = sim.cloth.settings.strain_limit;
+    report.strain_limit = lim;
+    report.max_stretch = fit.max_stretch;
+    report.max_compression = fit.max_compression;
+    report.mean_strain = fit.mean_strain;
+    let mut eta = vec![[1.0f32; 2]; garment.triangles.len()];
+    let mut inside = 0usize;
+    for (k, e) in sim.cloth.eta.iter().enumerate() {
+        eta[sim.cloth.tri_source[k] as usize] = *e;
+        if e[0] - 1.0 <= lim[1] + 1e-3 && e[1] - 1.0 >= lim[0] - 1e-3 {
+            inside += 1;
+        }
+    }
+    report.within_limits_fraction = inside as f32 / sim.cloth.eta.len().max(1) as f32;
+    let world = measure::world_area(&sim.cloth.x, &garment.triangles);
+    report.world_area_m2 = world;
+    report.area_change = (world / material_area - 1.0) as f32;
+    let body = sim.driver.mesh();
+    let pen = InsideProbe::new(&body).count(&sim.cloth.x, PENETRATION_TOLERANCE);
+    report.penetrating_vertices = pen.penetrating;
+    report.ambiguous_vertices = pen.ambiguous;
+    report.nan_rollbacks = sim.cloth.nan_rollbacks;
+    times.measure = t0.elapsed().as_secs_f64();
+    report.stages = times;
+
+    let mut why = Vec::new();
+    if stuck {
+        why.push(format!(
+            "untangling left {} of {} garment vertices inside the tr-body after {} frames: the garment is too small for this body",
+            report.penetrating_after_untangle,
+            garment.vertex_count(),
+            report.frames_untangle
+        ));
+    }
+    if report.penetrating_vertices > 0 {
+        why.push(format!(
+            "{} garment vertices end inside the body",
+            report.penetrating_vertices
+        ));
+    }
+    if report.within_limits_fraction < 0.99 {
+        why.push(format!(
+            "only {:.1}% of the triangles are within the strain limits",
+            100.0 * report.within_limits_fraction
+        ));
+    }
+    if report.area_change.abs() > 0.01 {
+        why.push(format!(
+            "the garment's area changed by {:+.1}%",
+            100.0 * report.area_change
+        ));
+    }
+    report.fitted = why.is_empty();
+    report.failure = (!why.is_empty()).then(|| why.join("; "));
+    say(opts, || match &report.failure {
+        None => format!(
+            "fitted: area change {:+.2}%, {:.1}% within limits, no penetration",
+            100.0 * report.area_change,
+            100.0 * report.within_limits_fraction
+        ),
+        Some(f) => format!("not fitted: {f}"),
+    });
+
+    let mut out = garment.clone();
+    out.positions.clone_from(&sim.cloth.x);
+    Ok(FitOutcome {
+        garment: out,
+        eta,
+        body_normals: sim.driver.skinner.normals.clone(),
+        body,
+        report,
+    })
+}
+
+/// The demo's fast path: the default scene's garment (a T-shirt, grade M, made for the
+/// standard body) fitted onto the user's avatar in its rest pose before motion drives
+/// it. `garment_vertices` sets the resolution (the demo's cloth). Returns the fitted
+/// garment (rest state = the M pattern, positions on `user`) and the report.
+pub fn fit_default_scene(
+    user: &Avatar,
+    user_name: &str,
+    garment_vertices: usize,
+) -> Result<FitOutcome> {
+    let standard = crate::measurements::Measurements::preset(crate::measurements::Preset::Standard);
+    let reference = Body::at_rest(
+        "standard",
+        crate::avatar::body::build_parametric(
+            &standard,
+            crate::measurements::RestPose::A,
+            4000,
+        )?,
+    );
+    let garment = crate::garment::procedural::build(
+        crate::garment::procedural::GarmentKind::Tshirt,
+        crate::garment::Grade::M,
+        &standard,
+        garment_vertices,
+    )?;
+    let target = Body::at_rest(user_name, user.clone());
+    let opts = FitOptions {
+        restore_steps: Some(20),
+        untangle_frames: (10, 60),
+        drape_frames: (10, 60),
+        ..FitOptions::default()
+    };
+    fit(&garment, &reference, &target, &opts)
+}

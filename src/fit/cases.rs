@@ -1,0 +1,242 @@
+//! The paper's experiments as named cases (`tryon fit --case NAME`).
+//!
+//! The reference is always the standard parametric body in its A rest pose wearing a
+//! procedural garment cut for it (grade M unless the case varies it); the garment is
+//! placed on R as built (close to its pattern shape).
+
+use super::measure::rms_distance;
+use super::sources::{BodySpec, PoseSpec};
+use super::{fit, Body, FitError, FitOptions, FitOutcome, FitReport, Result};
+use crate::garment::procedural::{build, GarmentKind};
+use crate::garment::{Garment, Grade};
+use crate::measurements::{Measurements, Preset};
+use std::path::PathBuf;
+
+/// (name, what it shows). The first is the quick one.
+pub const CASES: &[(&str, &str)] = &[
+    ("body-slim", "same pose, different body: standard → slim (T-shirt M)"),
+    ("body-standard", "same pose, same body: standard → standard (the identity transfer)"),
+    ("body-strong", "same pose, different body: standard → strong (T-shirt M, slenderized)"),
+    ("pose-standing", "same body, different pose: T-pose → MakeHuman standing01 (BVH)"),
+    ("pose-fight", "same body, different pose: T-pose → MakeHuman fight01 (BVH)"),
+    ("pose-gym", "same body, different pose: T-pose → MakeHuman gym01 (BVH)"),
+    ("grades", "grades S, M, L, XL on the strong body; the best fit named from the strain"),
+    ("loop", "loop transfer standard → slim → strong → standard: RMS back to the first state"),
+    ("child", "a child-sized body wearing the adult T-shirt M (the paper's Fig. 5)"),
+];
+
+/// Resolution of the case runs (kept small: a case runs in seconds to a minute).
+#[derive(Clone, Copy, Debug)]
+pub struct CaseSize {
+    pub garment_vertices: usize,
+    pub body_vertices: usize,
+}
+
+impl Default for CaseSize {
+    fn default() -> Self {
+        CaseSize {
+            garment_vertices: 1500,
+            body_vertices: 4000,
+        }
+    }
+}
+
+/// The outcome of a case: its main fit (the one the case is about) and every fit it ran.
+#[derive(serde::Serialize)]
+pub struct CaseReport {
+    pub case: String,
+    pub description: String,
+    /// Set when the case could not run here (e.g. `../shared/data` absent).
+    pub skipped: Option<String>,
+    #[serde(flatten)]
+    pub main: FitReport,
+    pub fits: Vec<FitReport>,
+    /// `grades`: the grade with the least mean strain among those that fit.
+    pub best_grade: Option<String>,
+    /// `loop`: RMS distance of the garment back on the first body to its first state (m).
+    pub loop_rms_m: Option<f32>,
+    pub loop_within_5mm: Option<bool>,
+    #[serde(skip)]
+    pub outcomes: Vec<(String, FitOutcome)>,
+}
+
+/// `../shared/data` relative to the crate root.
+pub fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+}
+
+fn body(p: Preset, size: CaseSize) -> Result<Body> {
+    let spec = BodySpec::Parametric(Measurements::preset(p));
+    Ok(Body::at_rest(&spec.name(), spec.build(size.body_vertices)?))
+}
+
+fn tshirt(grade: Grade, size: CaseSize) -> Result<Garment> {
+    Ok(build(
+        GarmentKind::Tshirt,
+        grade,
+        &Measurements::preset(Preset::Standard),
+        size.garment_vertices,
+    )?)
+}
+
+fn opts(progress: bool) -> FitOptions {
+    FitOptions {
+        progress,
+        ..FitOptions::default()
+    }
+}
+
+fn single(name: &str, desc: &str, outcome: FitOutcome) -> CaseReport {
+    CaseReport {
+        case: name.into(),
+        description: desc.into(),
+        skipped: None,
+        main: outcome.report.clone(),
+        fits: vec![outcome.report.clone()],
+        best_grade: None,
+        loop_rms_m: None,
+        loop_within_5mm: None,
+        outcomes: vec![(name.into(), outcome)],
+    }
+}
+
+/// Runs case `name`.
+pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
+    let desc = CASES
+        .iter()
+        .find(|c| c.0 == name)
+        .ok_or_else(|| FitError::UnknownCase(name.into()))?
+        .1;
+    let o = opts(progress);
+    match name {
+        "body-slim" | "body-standard" | "body-strong" | "child" => {
+            let p = match name {
+                "body-slim" => Preset::Slim,
+                "body-standard" => Preset::Standard,
+                "body-strong" => Preset::Strong,
+                _ => Preset::Child,
+            };
+            let r = body(Preset::Standard, size)?;
+            let t = body(p, size)?;
+            let g = tshirt(Grade::M, size)?;
+            Ok(single(name, desc, fit(&g, &r, &t, &o)?))
+        }
+        "pose-standing" | "pose-fight" | "pose-gym" => {
+            let file = format!("{}01.bvh", name.trim_start_matches("pose-"));
+            let path = data_dir().join("mocap/bvh/makehuman_poses").join(&file);
+            if !path.is_file() {
+                let why = format!("{} is absent", path.display());
+                return Ok(CaseReport {
+                    case: name.into(),
+                    description: desc.into(),
+                    skipped: Some(why),
+                    main: FitReport::default(),
+                    fits: vec![],
+                    best_grade: None,
+                    loop_rms_m: None,
+                    loop_within_5mm: None,
+                    outcomes: vec![],
+                });
+            }
+            let r = body(Preset::Standard, size)?;
+            let g = tshirt(Grade::M, size)?;
+            // First onto the T-pose (the paper's source pose), then onto the BVH pose.
+            let tp = r.clone().posed(PoseSpec::TPose.resolve(&r.rest)?);
+            let first = fit(&g, &r, &tp, &o)?;
+            let pose = PoseSpec::Bvh { path, frame: 0 }.resolve(&r.rest)?;
+            let t = r.clone().posed(pose);
+            let second = fit(&first.garment, &tp, &t, &o)?;
+            Ok(CaseReport {
+                case: name.into(),
+                description: desc.into(),
+                skipped: None,
+                main: second.report.clone(),
+                fits: vec![first.report.clone(), second.report.clone()],
+                best_grade: None,
+                loop_rms_m: None,
+                loop_within_5mm: None,
+                outcomes: vec![("tpose".into(), first), (name.into(), second)],
+            })
+        }
+        "grades" => {
+            let r = body(Preset::Standard, size)?;
+            let t = body(Preset::Strong, size)?;
+            let mut outcomes = Vec::new();
+            for grade in [Grade::S, Grade::M, Grade::L, Grade::XL] {
+                let g = tshirt(grade, size)?;
+                let out = fit(&g, &r, &t, &o)?;
+                outcomes.push((format!("{grade:?}"), out));
+            }
+            let best = outcomes
+                .iter()
+                .filter(|(_, o)| o.report.fitted)
+                .min_by(|a, b| a.1.report.mean_strain.total_cmp(&b.1.report.mean_strain))
+                .or_else(|| {
+                    outcomes.iter().min_by(|a, b| {
+                        (1.0 - a.1.report.within_limits_fraction)
+                            .total_cmp(&(1.0 - b.1.report.within_limits_fraction))
+                    })
+                });
+            let (best_name, main) = best
+                .map(|(n, o)| (n.clone(), o.report.clone()))
+                .expect("four grades ran");
+            if progress {
+                eprintln!("fit: best fit on the strong body: grade {best_name}");
+            }
+            Ok(CaseReport {
+                case: name.into(),
+                description: desc.into(),
+                skipped: None,
+                main,
+                fits: outcomes.iter().map(|(_, o)| o.report.clone()).collect(),
+                best_grade: Some(best_name),
+                loop_rms_m: None,
+                loop_within_5mm: None,
+                outcomes,
+            })
+        }
+        "loop" => {
+            let a = body(Preset::Standard, size)?;
+            let b = body(Preset::Slim, size)?;
+            let c = body(Preset::Strong, size)?;
+            let g = tshirt(Grade::M, size)?;
+            let first = fit(&g, &a, &a, &o)?;
+            let on_b = fit(&first.garment, &a, &b, &o)?;
+            let on_c = fit(&on_b.garment, &b, &c, &o)?;
+            let back = fit(&on_c.garment, &c, &a, &o)?;
+            let rms = rms_distance(&first.garment.positions, &back.garment.positions);
+            if progress {
+                eprintln!("fit: loop back on the standard body: RMS {:.2} mm", rms * 1e3);
+            }
+            let mut main = back.report.clone();
+            if rms > 0.005 {
+                main.fitted = false;
+                let why = format!("the loop returned {:.1} mm RMS from the first state", rms * 1e3);
+                main.failure = Some(match main.failure {
+                    Some(f) => format!("{f}; {why}"),
+                    None => why,
+                });
+            }
+            Ok(CaseReport {
+                case: name.into(),
+                description: desc.into(),
+                skipped: None,
+                main,
+                fits: [&first, &on_b, &on_c, &back]
+                    .iter()
+                    .map(|o| o.report.clone())
+                    .collect(),
+                best_grade: None,
+                loop_rms_m: Some(rms),
+                loop_within_5mm: Some(rms <= 0.005),
+                outcomes: vec![
+                    ("A".into(), first),
+                    ("B".into(), on_b),
+                    ("C".into(), on_c),
+                    ("A-again".into(), back),
+                ],
+            })
+        }
+        _ => Err(FitError::UnknownCase(name.into())),
+    }
+}

@@ -1,0 +1,120 @@
+//! Fit outputs: the fitted garment as OBJ keeping its material coordinates (`vt` per
+//! corner = the pattern's (u, v) in metres, `g` per panel), the stress-map PNG, the report.
+
+use super::{FitError, FitOutcome, Result};
+use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame, Renderer};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Writes `g` as OBJ: `v` world positions (metres, Y up), `vt` material coordinates of
+/// each triangle corner (metres), faces `v/vt`, one group per panel.
+pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
+    let mut s = String::with_capacity(g.positions.len() * 40 + g.triangles.len() * 90);
+    let _ = writeln!(
+        s,
+        "# tryon fitted garment `{}`: v = world (m, Y up), vt = material (pattern) coordinates (m)",
+        g.name
+    );
+    for p in &g.positions {
+        let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    for uv in &g.tri_uv {
+        for c in uv {
+            let _ = writeln!(s, "vt {:.6} {:.6}", c.x, c.y);
+        }
+    }
+    let mut panel = u16::MAX;
+    for (t, tri) in g.triangles.iter().enumerate() {
+        let p = g.tri_panel.get(t).copied().unwrap_or(0);
+        if p != panel {
+            panel = p;
+            let name = g.panels.get(p as usize).map(String::as_str).unwrap_or("panel");
+            let _ = writeln!(s, "g {name}");
+        }
+        let k = 3 * t + 1;
+        let _ = writeln!(
+            s,
+            "f {}/{} {}/{} {}/{}",
+            tri[0] + 1,
+            k,
+            tri[1] + 1,
+            k + 1,
+            tri[2] + 1,
+            k + 2
+        );
+    }
+    std::fs::write(path, s).map_err(|e| FitError::Output {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    })
+}
+
+/// Renders the stress map of a fit (headless) to `path`; `acknowledgment` is stamped
+/// at the bottom (the Berkeley line for Berkeley garments).
+pub fn write_stress_png(
+    outcome: &FitOutcome,
+    path: &Path,
+    acknowledgment: Option<String>,
+) -> Result<()> {
+    let err = |what: String| FitError::Output {
+        path: path.display().to_string(),
+        what,
+    };
+    let mut r = Renderer::new_headless(800, 800).map_err(|e| err(e.to_string()))?;
+    let limit = outcome.report.strain_limit[1].max(-outcome.report.strain_limit[0]);
+    r.update(&RenderFrame {
+        body: Some(MeshData {
+            positions: outcome.body.positions.clone(),
+            normals: outcome.body_normals.clone(),
+            triangles: outcome.body.triangles.clone(),
+        }),
+        garment: Some(GarmentData {
+            positions: outcome.garment.positions.clone(),
+            triangles: outcome.garment.triangles.clone(),
+            shading: GarmentShading::Strain {
+                eta: outcome.eta.clone(),
+                limit: if limit > 0.0 { limit } else { 0.1 },
+            },
+        }),
+        overlay: format!(
+            "{} on {}: {:.1}% within limits, area {:+.2}%",
+            outcome.report.garment,
+            outcome.report.target,
+            100.0 * outcome.report.within_limits_fraction,
+            100.0 * outcome.report.area_change
+        ),
+        acknowledgment,
+        ..Default::default()
+    });
+    let img = r
+        .render()
+        .map_err(|e| err(e.to_string()))?
+        .ok_or_else(|| err("the renderer returned no image".into()))?;
+    crate::render::write_png(path, &img).map_err(|e| err(e.to_string()))
+}
+
+/// Writes `DIR/<stem>.obj`, `DIR/<stem>-stress.png` (a failure to render is reported on
+/// stderr, not fatal: the fit itself is done) and `DIR/<stem>.json`.
+pub fn write_all(outcome: &FitOutcome, dir: &Path, stem: &str) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).map_err(|e| FitError::Output {
+        path: dir.display().to_string(),
+        what: e.to_string(),
+    })?;
+    let mut files = Vec::new();
+    let obj = dir.join(format!("{stem}.obj"));
+    write_obj(&outcome.garment, &obj)?;
+    files.push(obj.display().to_string());
+    let png = dir.join(format!("{stem}-stress.png"));
+    match write_stress_png(outcome, &png, None) {
+        Ok(()) => files.push(png.display().to_string()),
+        Err(e) => eprintln!("fit: stress map not written: {e}"),
+    }
+    let json = dir.join(format!("{stem}.json"));
+    let text = serde_json::to_string_pretty(&outcome.report).expect("the report serializes");
+    std::fs::write(&json, text).map_err(|e| FitError::Output {
+        path: json.display().to_string(),
+        what: e.to_string(),
+    })?;
+    files.push(json.display().to_string());
+    Ok(files)
+}
