@@ -60,6 +60,10 @@ pub struct SolverSettings {
     pub self_collision: bool,
     /// Self-collision proximity radius as a fraction of the mean rest edge length.
     pub self_radius: f32,
+    /// Shock propagation in the strain-limit rounds, 0..1: the share of a correction
+    /// shifted so that a triangle's highest corner stays put (support reaches the hem in
+    /// one top-down sweep). 0 = plain mass-weighted projection.
+    pub shock: f32,
 }
 
 impl Default for SolverSettings {
@@ -78,6 +82,7 @@ impl Default for SolverSettings {
             thickness: 0.004,
             self_collision: false,
             self_radius: 0.5,
+            shock: 0.5,
         }
     }
 }
@@ -118,9 +123,6 @@ impl SolverSettings {
         (self, c)
     }
 }
-
-/// Strength of the height bias of inverse masses in the triangle sweeps (0 = none).
-const SHOCK: f32 = 0.0;
 
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
@@ -201,6 +203,14 @@ pub struct Cloth {
     /// as heavier there, so the cloth gives way around a contact instead of pulling the
     /// contact back into the body (fewer contact/strain fights).
     w_solve: Vec<f32>,
+    /// Vertex → triangles (CSR), for the active-set strain limiting.
+    vert_tri_start: Vec<u32>,
+    vert_tris: Vec<u32>,
+    stamp: Vec<u32>,
+    stamp_gen: u32,
+    active: Vec<u32>,
+    next_active: Vec<u32>,
+    last_substep: bool,
 }
 
 impl Cloth {
@@ -294,6 +304,23 @@ impl Cloth {
             self_collision::SelfCollision::new(n, &tris, settings.self_radius * mean_edge)
         });
         let ntri = tris.len();
+        let mut vert_tri_start = vec![0u32; n + 1];
+        for t in &tris {
+            for &i in t {
+                vert_tri_start[i as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            vert_tri_start[i + 1] += vert_tri_start[i];
+        }
+        let mut fill = vert_tri_start.clone();
+        let mut vert_tris = vec![0u32; ntri * 3];
+        for (k, t) in tris.iter().enumerate() {
+            for &i in t {
+                vert_tris[fill[i as usize] as usize] = k as u32;
+                fill[i as usize] += 1;
+            }
+        }
         let long_edges = edge_list
             .iter()
             .zip(&lens)
@@ -331,6 +358,13 @@ impl Cloth {
             counts: CollisionCounts::default(),
             mean_edge,
             w_solve: vec![0.0; n],
+            vert_tri_start,
+            vert_tris,
+            stamp: vec![0; ntri],
+            stamp_gen: 0,
+            active: Vec::with_capacity(ntri),
+            next_active: Vec::with_capacity(ntri),
+            last_substep: false,
         }
     }
 
@@ -411,6 +445,7 @@ impl Cloth {
                     s.thickness,
                 ));
             }
+            self.last_substep = k + 1 == nsub;
             self.time(0, |c| c.predict(h));
             self.time(1, |c| c.collide_body(s1, true));
             self.time(2, |c| c.project_constraints(s1));
@@ -631,7 +666,6 @@ impl Cloth {
                 lo,
                 hi,
                 k_mem,
-                0.0,
             );
             if k_bend > 0.0 {
                 for hg in &self.hinges {
@@ -651,21 +685,70 @@ impl Cloth {
                 }
             }
             // Contact last in each sweep, so the sweep ends collision-free; the last
-            // sweep re-limits strain first so both hold at the end of the substep.
+            // sweep first re-limits strain on the violating triangles and their
+            // neighbours until none is left (bounded), so both hold at the end.
             if it + 1 == self.settings.iterations {
-                project_triangles(
-                    &mut self.x,
-                    &self.w_solve,
-                    &self.tris,
-                    &self.rest,
-                    lo,
-                    hi,
-                    0.0,
-                    SHOCK,
-                );
+                let rounds = if self.last_substep { 48 } else { 12 };
+                self.limit_strain_active(rounds);
             }
             self.collide_body(s1, false);
         }
+    }
+
+    /// Strain limiting on the violating triangles only: a check pass over all triangles,
+    /// then up to `rounds` Gauss-Seidel rounds over the violators, each round adding the
+    /// neighbours that its projections pushed over the limits. Returns those left.
+    pub fn limit_strain_active(&mut self, rounds: u32) -> usize {
+        let lim = self.settings.strain_limit;
+        let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
+        // Aim a little inside the limits so contact corrections do not tip triangles over.
+        let (lo_t, hi_t) = (lo + 0.002 * lim[0].abs().min(0.5), hi - 0.002 * lim[1].min(0.5));
+        let tol = 1e-4;
+        self.active.clear();
+        for (k, (t, r)) in self.tris.iter().zip(&self.rest).enumerate() {
+            if violates(&self.x, t, r, lo, hi, tol) {
+                self.active.push(k as u32);
+            }
+        }
+        let shock = self.settings.shock;
+        for _ in 0..rounds {
+            if self.active.is_empty() {
+                break;
+            }
+            self.active.sort_unstable(); // solver order: top to bottom
+            for &k in &self.active {
+                let k = k as usize;
+                project_one_biased(
+                    &mut self.x,
+                    &self.w_solve,
+                    &self.tris[k],
+                    &self.rest[k],
+                    lo_t,
+                    hi_t,
+                    0.0,
+                    shock,
+                );
+            }
+            self.stamp_gen = self.stamp_gen.wrapping_add(1);
+            self.next_active.clear();
+            for &k in &self.active {
+                for &v in &self.tris[k as usize] {
+                    let v = v as usize;
+                    for &u in &self.vert_tris[self.vert_tri_start[v] as usize..self.vert_tri_start[v + 1] as usize] {
+                        let uu = u as usize;
+                        if self.stamp[uu] == self.stamp_gen {
+                            continue;
+                        }
+                        self.stamp[uu] = self.stamp_gen;
+                        if violates(&self.x, &self.tris[uu], &self.rest[uu], lo, hi, tol) {
+                            self.next_active.push(u);
+                        }
+                    }
+                }
+            }
+            std::mem::swap(&mut self.active, &mut self.next_active);
+        }
+        self.active.len()
     }
 
     /// Stage 4: self-collision.
@@ -731,6 +814,7 @@ impl Cloth {
 }
 
 /// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
+#[allow(clippy::too_many_arguments)]
 fn project_triangles(
     x: &mut [Vec3],
     w: &[f32],
@@ -739,60 +823,99 @@ fn project_triangles(
     lo: f32,
     hi: f32,
     k_mem: f32,
-    shock: f32,
 ) {
     for (t, r) in tris.iter().zip(rest) {
-        let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);
-        let (p0, p1, p2) = (x[i0], x[i1], x[i2]);
-        let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
-        let (s1, s2, v1) = strain::svd32(f0, f1);
-        let c1 = s1.clamp(lo, hi);
-        let c2 = s2.clamp(lo, hi);
-        let t1 = c1 + k_mem * (1.0 - c1);
-        let t2 = c2 + k_mem * (1.0 - c2);
-        if (t1 - s1).abs() < 1e-5 && (t2 - s2).abs() < 1e-5 {
-            continue;
-        }
-        if s1 < 1e-6 {
-            continue; // collapsed to a point: nothing to orient by
-        }
-        let v2 = v1.perp();
-        // U columns: u1 = F v1 / σ1, u2 = F v2 / σ2 (or ⟂ u1 when σ2 vanishes).
-        let fv1 = f0 * v1.x + f1 * v1.y;
-        let fv2 = f0 * v2.x + f1 * v2.y;
-        let u1 = fv1 / s1;
-        let mut u2 = fv2 - u1 * u1.dot(fv2);
-        let l2 = u2.length();
-        u2 = if l2 > 1e-7 * s1 {
-            u2 / l2
+        project_one(x, w, t, r, lo, hi, k_mem);
+    }
+}
+
+/// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`.
+#[inline(always)]
+fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
+    let (s1, s2) = strain::principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+    s1 > hi + tol || s2 < lo - tol
+}
+
+/// One triangle: F' = U clamp(Σ) Vᵀ pulled toward the rotation by `k_mem`, positions
+/// rebuilt about the mass-weighted centroid. Pinned corners (w = 0) do not move.
+#[inline(always)]
+fn project_one(x: &mut [Vec3], w: &[f32], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, k_mem: f32) {
+    project_one_biased(x, w, t, r, lo, hi, k_mem, 0.0)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn project_one_biased(
+    x: &mut [Vec3],
+    w: &[f32],
+    t: &[u32; 3],
+    r: &TriRest,
+    lo: f32,
+    hi: f32,
+    k_mem: f32,
+    shock: f32,
+) {
+    let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);
+    let (p0, p1, p2) = (x[i0], x[i1], x[i2]);
+    let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
+    let (s1, s2, v1) = strain::svd32(f0, f1);
+    let c1 = s1.clamp(lo, hi);
+    let c2 = s2.clamp(lo, hi);
+    let t1 = c1 + k_mem * (1.0 - c1);
+    let t2 = c2 + k_mem * (1.0 - c2);
+    if (t1 - s1).abs() < 1e-6 && (t2 - s2).abs() < 1e-6 {
+        return;
+    }
+    if s1 < 1e-6 {
+        return; // collapsed to a point: nothing to orient by
+    }
+    let v2 = v1.perp();
+    // U columns: u1 = F v1 / σ1, u2 = F v2 / σ2 (or ⟂ u1 when σ2 vanishes).
+    let fv1 = f0 * v1.x + f1 * v1.y;
+    let fv2 = f0 * v2.x + f1 * v2.y;
+    let u1 = fv1 / s1;
+    let mut u2 = fv2 - u1 * u1.dot(fv2);
+    let l2 = u2.length();
+    u2 = if l2 > 1e-7 * s1 {
+        u2 / l2
+    } else {
+        u1.any_orthonormal_vector()
+    };
+    // F' = t1 u1 v1ᵀ + t2 u2 v2ᵀ; goal_i = c + F' (X_i - X̄), mass-weighted.
+    let a1 = u1 * t1;
+    let a2 = u2 * t2;
+    let fp = |m: Vec2| a1 * (v1.dot(m)) + a2 * (v2.dot(m));
+    let (w0, w1, w2) = (w[i0], w[i1], w[i2]);
+    let m0 = if w0 > 0.0 { 1.0 / w0 } else { 1e8 };
+    let m1 = if w1 > 0.0 { 1.0 / w1 } else { 1e8 };
+    let m2 = if w2 > 0.0 { 1.0 / w2 } else { 1e8 };
+    let mt = 1.0 / (m0 + m1 + m2);
+    let c = (p0 * m0 + p1 * m1 + p2 * m2) * mt;
+    let xb = (r.x1 * m1 + r.x2 * m2) * mt;
+    let (g0, g1, g2) = (c + fp(-xb), c + fp(r.x1 - xb), c + fp(r.x2 - xb));
+    // Shock propagation along gravity: shift the goal shape (a rigid translation, so the
+    // shape is unchanged) toward keeping the highest corner in place, so a top-down sweep
+    // carries a hanging garment's support to the hem instead of halving it per row.
+    let shift = if shock > 0.0 && r.quality > 0.25 {
+        let (gt, xt) = if p0.y >= p1.y && p0.y >= p2.y {
+            (g0, p0)
+        } else if p1.y >= p2.y {
+            (g1, p1)
         } else {
-            u1.any_orthonormal_vector()
+            (g2, p2)
         };
-        // F' = t1 u1 v1ᵀ + t2 u2 v2ᵀ; goal_i = c + F' (X_i - X̄), mass-weighted.
-        let a1 = u1 * t1;
-        let a2 = u2 * t2;
-        let fp = |m: Vec2| a1 * (v1.dot(m)) + a2 * (v2.dot(m));
-        // Shock propagation along gravity: within the sweep the upper corners count as
-        // heavier, so a hanging garment's support reaches the hem in one top-down sweep.
-        let yc = (p0.y + p1.y + p2.y) * (1.0 / 3.0);
-        let inv_l = shock / r.area.sqrt().max(1e-6);
-        let bias = |y: f32| (-(y - yc) * inv_l).clamp(-3.0, 3.0).exp();
-        let (w0, w1, w2) = (w[i0] * bias(p0.y), w[i1] * bias(p1.y), w[i2] * bias(p2.y));
-        let m0 = if w0 > 0.0 { 1.0 / w0 } else { 1e8 };
-        let m1 = if w1 > 0.0 { 1.0 / w1 } else { 1e8 };
-        let m2 = if w2 > 0.0 { 1.0 / w2 } else { 1e8 };
-        let mt = 1.0 / (m0 + m1 + m2);
-        let c = (p0 * m0 + p1 * m1 + p2 * m2) * mt;
-        let xb = (r.x1 * m1 + r.x2 * m2) * mt;
-        if w0 > 0.0 {
-            x[i0] = c + fp(-xb);
-        }
-        if w1 > 0.0 {
-            x[i1] = c + fp(r.x1 - xb);
-        }
-        if w2 > 0.0 {
-            x[i2] = c + fp(r.x2 - xb);
-        }
+        (gt - xt) * shock
+    } else {
+        Vec3::ZERO
+    };
+    if w0 > 0.0 {
+        x[i0] = g0 - shift;
+    }
+    if w1 > 0.0 {
+        x[i1] = g1 - shift;
+    }
+    if w2 > 0.0 {
+        x[i2] = g2 - shift;
     }
 }
 
@@ -861,5 +984,31 @@ mod tests {
         let (s, c) = s.sanitized();
         assert_eq!(s.dt, 1.0 / 30.0);
         assert!(c.contains(&"dt") && c.contains(&"iterations"));
+    }
+}
+
+#[cfg(test)]
+mod kernel_tests {
+    use super::*;
+
+    #[test]
+    fn one_projection_brings_any_deformed_triangle_inside_the_limits() {
+        let r = TriRest::new([Vec2::ZERO, Vec2::new(0.02, 0.0), Vec2::new(0.007, 0.018)]).unwrap();
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        for _ in 0..2000 {
+            let mut x = vec![
+                Vec3::new(rnd(), rnd(), rnd()) * 0.05,
+                Vec3::new(rnd(), rnd(), rnd()) * 0.05,
+                Vec3::new(rnd(), rnd(), rnd()) * 0.05,
+            ];
+            let w = [1.0, 2.0, 0.5];
+            project_one(&mut x, &w, &[0, 1, 2], &r, 0.9, 1.1, 0.0);
+            let (s1, s2) = strain::principal_stretches(&r, x[0], x[1], x[2]);
+            assert!(s1 <= 1.1 + 1e-3 && s2 >= 0.9 - 1e-3, "{s1} {s2}");
+        }
     }
 }

@@ -16,6 +16,8 @@ pub struct TriRest {
     pub x2: Vec2,
     /// Material area, m².
     pub area: f32,
+    /// Shape quality: 2·area / (longest edge)² (equilateral ≈ 0.87, sliver → 0).
+    pub quality: f32,
 }
 
 impl TriRest {
@@ -28,7 +30,9 @@ impl TriRest {
             return None;
         }
         let inv = 1.0 / det;
+        let lmax2 = x1.length_squared().max(x2.length_squared()).max((x2 - x1).length_squared());
         Some(TriRest {
+            quality: det.abs() / lmax2,
             dm_inv: [x2.y * inv, -x2.x * inv, -x1.y * inv, x1.x * inv],
             x1,
             x2,

@@ -304,28 +304,6 @@ fn ellipse_a_for_b(p: f32, b: f32) -> f32 {
     0.5 * (lo + hi)
 }
 
-/// Body girth at height y from the landmarks (hip → waist → chest), metres.
-fn girth_at(m: &Measurements, y: f32) -> f32 {
-    let l = m.landmarks();
-    let pts = [
-        (l.crotch_y, m.hip * 0.98),
-        (l.hip_y, m.hip),
-        (l.waist_y, m.waist),
-        (l.chest_y, m.chest),
-        (l.chest_y + 0.15, m.chest),
-    ];
-    if y <= pts[0].0 {
-        return pts[0].1;
-    }
-    for w in pts.windows(2) {
-        if y <= w[1].0 {
-            let t = (y - w[0].0) / (w[1].0 - w[0].0);
-            return w[0].1 + (w[1].1 - w[0].1) * t;
-        }
-    }
-    pts[pts.len() - 1].1
-}
-
 const DEPTH_RATIO: f32 = 0.72;
 const BODY_Z: f32 = -0.015;
 
@@ -539,16 +517,38 @@ fn sleeve_tapered(
     let sense = if turn >= 0.0 { 1.0 } else { -1.0 };
     let phi0 = ang(p(hole[0]));
     let r0 = circ / (2.0 * PI);
-    let rows = ((length - s0).max(2.0 * h) / h).ceil() as usize;
+    // Start the tube just past the opening's farthest point along the axis.
+    let s_far = hole
+        .iter()
+        .map(|&i| (p(i) - origin).dot(dir))
+        .fold(s0, f32::max);
+    let s1 = s_far + 0.5 * h;
+    let rows = ((length - s1).max(2.0 * h) / h).ceil() as usize;
+    // Unwrapped angle of each opening vertex around the axis (continuous, in `sense`).
+    let mut phi_open = vec![phi0; n];
+    for k in 1..n {
+        let mut d = ang(p(hole[k])) - ang(p(hole[k - 1]));
+        if d > PI {
+            d -= 2.0 * PI;
+        }
+        if d < -PI {
+            d += 2.0 * PI;
+        }
+        phi_open[k] = phi_open[k - 1] + d;
+    }
     let mut rings = vec![hole.to_vec()];
     for r in 1..=rows {
-        let t = r as f32 / rows as f32;
-        let s = s0 + (length - s0).max(2.0 * h) * t;
+        let t = (r - 1) as f32 / (rows - 1).max(1) as f32;
+        let s = s1 + (length - s1).max(h) * t;
         let rad = r0 * (1.0 + (end_scale - 1.0) * t);
         let c = origin + dir * s;
+        // The first rings follow the opening's own angles (no slivers at the seam band),
+        // then blend to an even spacing by arc length.
+        let blend = ((r - 1) as f32 / 2.0).min(1.0);
         let pts: Vec<Vec3> = (0..n)
             .map(|k| {
-                let phi = phi0 + sense * 2.0 * PI * arc[k] / circ;
+                let even = phi0 + sense * 2.0 * PI * arc[k] / circ;
+                let phi = phi_open[k] + (even - phi_open[k]) * blend;
                 c + (e1 * phi.cos() + e2 * phi.sin()) * rad
             })
             .collect();
@@ -556,9 +556,9 @@ fn sleeve_tapered(
     }
     let pid = b.panel(pname);
     let range = b.tube(&rings, &[(0, pid)], &|_, _| true, true);
-    // The cap band joining the (non-planar) opening to the first ring takes its placed
-    // shape as rest (an eased seam band); the rest of the tube is its straight pattern.
-    for t in range.start..range.start + 2 * n {
+    // The cap band joining the (non-planar) opening to the tube (the first three rows)
+    // takes its placed shape as rest (an eased seam band); the rest is its straight pattern.
+    for t in range.start..(range.start + 6 * n).min(range.end) {
         let p = b.g.triangles[t].map(|i| b.g.positions[i as usize]);
         b.g.tri_uv[t] = super::flatten_triangle(p);
     }

@@ -1,0 +1,159 @@
+//! Cloth solver behaviour on small meshes, few frames.
+
+use glam::Vec3;
+use tryon::cloth::collision::Colliders;
+use tryon::cloth::{Cloth, SolverSettings};
+use tryon::garment::procedural::{build, sheet, GarmentKind};
+use tryon::garment::Grade;
+use tryon::geometry::Capsule;
+use tryon::measurements::{Measurements, Preset};
+use tryon::scene::{BodyMotion, WalkingCapsules};
+
+fn sphere(c: Vec3, r: f32) -> Colliders {
+    Colliders {
+        capsules: vec![Capsule { a: c, b: c, ra: r, rb: r }],
+        mesh: None,
+    }
+}
+
+/// A vertical sheet hanging from its pinned top row.
+fn hanging_sheet(limit: f32) -> Cloth {
+    let mut g = sheet(16, 0.5, Vec3::ZERO);
+    for p in &mut g.positions {
+        let z = p.z;
+        p.z = 0.0;
+        p.y = 1.0 - z;
+    }
+    let s = SolverSettings {
+        strain_limit: [-limit, limit],
+        ..Default::default()
+    };
+    let mut c = Cloth::new(&g, 0.2, s);
+    let top = c.x.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+    for i in 0..c.x.len() {
+        if c.x[i].y > top - 1e-4 {
+            c.w[i] = 0.0;
+        }
+    }
+    c
+}
+
+#[test]
+fn a_sheet_draped_on_a_sphere_comes_to_rest() {
+    let g = sheet(20, 0.8, Vec3::new(0.0, 0.35, 0.0));
+    let s = SolverSettings {
+        friction: 0.8,
+        ..Default::default()
+    };
+    let mut c = Cloth::new(&g, 0.2, s);
+    let body = sphere(Vec3::ZERO, 0.25);
+    let mut speed = f32::MAX;
+    for _ in 0..90 {
+        c.step(&body, &body, false);
+        speed = c.v.iter().map(|v| v.length()).sum::<f32>() / c.v.len() as f32;
+    }
+    assert!(!c.has_nan());
+    assert!(speed < 0.05, "mean speed {speed} m/s after 3 s");
+    assert_eq!(c.penetrating_vertices(&body, 0.001), 0);
+    // It hangs on the sphere rather than falling past it.
+    let centre = c.x[c.x.len() / 2];
+    assert!(centre.y > 0.2, "the sheet's centre fell to {centre}");
+}
+
+#[test]
+fn the_strain_limit_holds_at_ten_percent() {
+    let mut c = hanging_sheet(0.10);
+    let mut worst = (0.0f32, 0.0f32);
+    for _ in 0..40 {
+        let f = c.step(&Colliders::default(), &Colliders::default(), true).fit;
+        worst = (worst.0.max(f.max_stretch), worst.1.min(f.max_compression));
+    }
+    assert!(worst.0 <= 0.10 + 2e-3, "stretch {}", worst.0);
+    assert!(worst.1 >= -0.10 - 2e-3, "compression {}", worst.1);
+}
+
+#[test]
+fn the_strain_limit_holds_at_one_percent_without_blowing_up() {
+    let mut c = hanging_sheet(0.01);
+    let mut worst = 0.0f32;
+    for _ in 0..40 {
+        let f = c.step(&Colliders::default(), &Colliders::default(), true).fit;
+        worst = worst.max(f.max_stretch).max(-f.max_compression);
+    }
+    assert!(!c.has_nan());
+    assert!(worst <= 0.01 + 1e-3, "strain {worst}");
+}
+
+#[test]
+fn stiff_settings_and_large_steps_give_no_nan() {
+    let g = sheet(12, 0.6, Vec3::new(0.0, 0.3, 0.0));
+    let s = SolverSettings {
+        dt: 0.1,
+        substeps: 1,
+        max_substeps: 1,
+        iterations: 1,
+        membrane_stiffness: 1.0,
+        bending_stiffness: 1.0,
+        strain_limit: [-0.01, 0.01],
+        gravity: [0.0, -30.0, 0.0],
+        ..Default::default()
+    };
+    let mut c = Cloth::new(&g, 0.2, s);
+    for f in 0..30 {
+        // A sphere swinging fast through the cloth's region.
+        let x = (f as f32 * 0.7).sin() * 0.4;
+        let body = sphere(Vec3::new(x, 0.0, 0.0), 0.2);
+        c.step(&body, &body, true);
+        assert!(!c.has_nan(), "NaN at frame {f}");
+    }
+}
+
+#[test]
+fn a_300_vertex_garment_started_2cm_inside_the_body_ends_with_no_penetrating_vertex() {
+    let m = Measurements::preset(Preset::Standard);
+    let g = build(GarmentKind::Tshirt, Grade::M, &m, 300).unwrap();
+    assert!((200..=420).contains(&g.vertex_count()), "{}", g.vertex_count());
+    // The same capsule body, every capsule 4 cm thicker: much of the shirt starts inside.
+    let mut body = Colliders::default();
+    WalkingCapsules::new(m, false, false).colliders_at(0.0, &mut body);
+    for c in &mut body.capsules {
+        c.ra += 0.04;
+        c.rb += 0.04;
+    }
+    let mut cloth = Cloth::new(&g, 0.15, SolverSettings::default());
+    let inside0 = cloth.penetrating_vertices(&body, 0.02);
+    assert!(inside0 > 30, "only {inside0} vertices start 2 cm inside");
+    for _ in 0..20 {
+        cloth.step(&body, &body, false);
+    }
+    assert!(!cloth.has_nan());
+    assert_eq!(cloth.penetrating_vertices(&body, 0.001), 0);
+}
+
+#[test]
+fn a_fast_moving_capsule_does_not_tunnel_through_cloth() {
+    // A horizontal sheet; a sphere rises through its plane at 8 m/s (27 cm per frame).
+    let g = sheet(24, 0.6, Vec3::new(0.0, 0.5, 0.0));
+    let s = SolverSettings {
+        gravity: [0.0, 0.0, 0.0],
+        ..Default::default()
+    };
+    let mut c = Cloth::new(&g, 0.2, s);
+    let r = 0.06;
+    let at = |f: usize| Vec3::new(0.0, 0.2 + 8.0 * f as f32 / 30.0, 0.0);
+    for f in 0..4 {
+        let prev = sphere(at(f), r);
+        let cur = sphere(at(f + 1), r);
+        c.step(&prev, &cur, false);
+    }
+    let centre = at(4);
+    assert!(centre.y > 0.9, "the sphere passed the sheet's plane: {centre}");
+    // Nothing of the sheet right above the sphere was left behind below it.
+    let left_behind = c
+        .x
+        .iter()
+        .filter(|p| (p.x * p.x + p.z * p.z).sqrt() < r * 0.5 && p.y < centre.y)
+        .count();
+    assert_eq!(left_behind, 0);
+    assert!(!c.has_nan());
+}
