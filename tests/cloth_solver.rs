@@ -56,7 +56,13 @@ fn a_sheet_draped_on_a_sphere_comes_to_rest() {
     assert!(speed < 0.05, "mean speed {speed} m/s after 3 s");
     assert_eq!(c.penetrating_vertices(&body, 0.001), 0);
     // It hangs on the sphere rather than falling past it.
-    let centre = c.x[c.x.len() / 2];
+    let mid = (0..g.positions.len())
+        .min_by(|&a, &b| {
+            let d = |i: usize| g.positions[i].x.powi(2) + g.positions[i].z.powi(2);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    let centre = c.x[mid];
     assert!(centre.y > 0.2, "the sheet's centre fell to {centre}");
 }
 

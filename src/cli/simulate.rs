@@ -195,6 +195,7 @@ pub fn run_scene(
         "collisions": counts,
         "clamped_settings": p.cloth.clamped_settings,
         "bad_collider_frames": p.cloth.bad_collider_frames,
+        "speed_clamps": p.cloth.speed_clamps,
         "per_frame": per_frame,
     });
     Ok(RunResult {

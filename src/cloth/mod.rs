@@ -64,6 +64,10 @@ pub struct SolverSettings {
     /// shifted so that a triangle's highest corner stays put (support reaches the hem in
     /// one top-down sweep). 0 = plain mass-weighted projection.
     pub shock: f32,
+    /// Active-set strain-limit rounds per substep (twice that in a frame's last substep).
+    pub limit_rounds: u32,
+    /// Speed cap (m/s): a safety net against blow-ups; clamped vertices are counted.
+    pub max_speed: f32,
 }
 
 impl Default for SolverSettings {
@@ -83,6 +87,8 @@ impl Default for SolverSettings {
             self_collision: false,
             self_radius: 0.5,
             shock: 0.5,
+            limit_rounds: 4,
+            max_speed: 8.0,
         }
     }
 }
@@ -109,6 +115,9 @@ impl SolverSettings {
         fix!(friction, |v: f32| v.is_finite() && v >= 0.0);
         fix!(thickness, |v: f32| v.is_finite() && (0.0..0.1).contains(&v));
         fix!(self_radius, |v: f32| v.is_finite() && v > 0.0 && v < 2.0);
+        fix!(shock, |v: f32| (0.0..=1.0).contains(&v));
+        fix!(limit_rounds, |v: u32| v <= 1000);
+        fix!(max_speed, |v: f32| v.is_finite() && v > 0.0);
         fix!(gravity, |v: [f32; 3]| v.iter().all(|x| x.is_finite()));
         fix!(strain_limit, |v: [f32; 2]| v[0].is_finite()
             && v[1].is_finite()
@@ -184,6 +193,8 @@ pub struct Cloth {
     pub nan_rollbacks: u64,
     pub clamped_settings: Vec<&'static str>,
     pub bad_collider_frames: u64,
+    /// Vertex velocities capped at `max_speed` since the start.
+    pub speed_clamps: u64,
     x0: Vec<Vec3>,
     last_good_x: Vec<Vec3>,
     last_good_v: Vec<Vec3>,
@@ -343,6 +354,7 @@ impl Cloth {
             nan_rollbacks: 0,
             clamped_settings: clamped,
             bad_collider_frames: 0,
+            speed_clamps: 0,
             x0: g.positions.clone(),
             last_good_x: g.positions.clone(),
             last_good_v: vec![Vec3::ZERO; n],
@@ -688,7 +700,11 @@ impl Cloth {
             // sweep first re-limits strain on the violating triangles and their
             // neighbours until none is left (bounded), so both hold at the end.
             if it + 1 == self.settings.iterations {
-                let rounds = if self.last_substep { 48 } else { 12 };
+                let rounds = if self.last_substep {
+                    self.settings.limit_rounds * 2
+                } else {
+                    self.settings.limit_rounds
+                };
                 self.limit_strain_active(rounds);
             }
             self.collide_body(s1, false);
@@ -761,15 +777,24 @@ impl Cloth {
     /// Stage 5: velocities from positions; rolls back a non-finite substep.
     pub fn update_velocities(&mut self, h: f32) -> bool {
         let inv = 1.0 / h;
+        let vmax = self.settings.max_speed;
         let mut ok = true;
+        let mut clamped = 0u64;
         for i in 0..self.x.len() {
-            let v = (self.x[i] - self.x0[i]) * inv;
+            let mut v = (self.x[i] - self.x0[i]) * inv;
             if !v.is_finite() {
                 ok = false;
                 break;
             }
+            let s2 = v.length_squared();
+            if s2 > vmax * vmax {
+                v *= vmax / s2.sqrt();
+                self.x[i] = self.x0[i] + v * h;
+                clamped += 1;
+            }
             self.v[i] = v;
         }
+        self.speed_clamps += clamped;
         if ok {
             self.last_good_x.copy_from_slice(&self.x);
             self.last_good_v.copy_from_slice(&self.v);
