@@ -54,7 +54,8 @@ fn the_berkeley_tshirt_loads_with_material_coordinates_in_both_forms() {
     let Some(d) = data() else { return };
     let base = d.join("garments/berkeley/Garments/tshirt/coarse");
     let combined = obj::load_berkeley_combined(&base.join("tshirt.obj")).unwrap();
-    let pair = obj::load_berkeley_pair(&base.join("tshirt-m.obj"), &base.join("tshirt-w.obj")).unwrap();
+    let pair =
+        obj::load_berkeley_pair(&base.join("tshirt-m.obj"), &base.join("tshirt-w.obj")).unwrap();
     assert_eq!(combined.vertex_count(), 330);
     assert_eq!(combined.triangles.len(), 604);
     assert_eq!(pair.triangles.len(), 604);
@@ -79,7 +80,10 @@ fn a_makehuman_garment_is_placed_by_its_binding_on_the_base_mesh() {
     assert_eq!(g.vertex_count(), 1696);
     let h = g.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max)
         - g.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
-    assert!((1.0..2.0).contains(&h), "a suit {h} m tall (decimetres not converted?)");
+    assert!(
+        (1.0..2.0).contains(&h),
+        "a suit {h} m tall (decimetres not converted?)"
+    );
 }
 
 #[test]

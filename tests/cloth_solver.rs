@@ -11,7 +11,12 @@ use tryon::scene::{BodyMotion, WalkingCapsules};
 
 fn sphere(c: Vec3, r: f32) -> Colliders {
     Colliders {
-        capsules: vec![Capsule { a: c, b: c, ra: r, rb: r }],
+        capsules: vec![Capsule {
+            a: c,
+            b: c,
+            ra: r,
+            rb: r,
+        }],
         mesh: None,
     }
 }
@@ -71,7 +76,9 @@ fn the_strain_limit_holds_at_ten_percent() {
     let mut c = hanging_sheet(0.10);
     let mut worst = (0.0f32, 0.0f32);
     for _ in 0..40 {
-        let f = c.step(&Colliders::default(), &Colliders::default(), true).fit;
+        let f = c
+            .step(&Colliders::default(), &Colliders::default(), true)
+            .fit;
         worst = (worst.0.max(f.max_stretch), worst.1.min(f.max_compression));
     }
     assert!(worst.0 <= 0.10 + 2e-3, "stretch {}", worst.0);
@@ -83,7 +90,9 @@ fn the_strain_limit_holds_at_one_percent_without_blowing_up() {
     let mut c = hanging_sheet(0.01);
     let mut worst = 0.0f32;
     for _ in 0..40 {
-        let f = c.step(&Colliders::default(), &Colliders::default(), true).fit;
+        let f = c
+            .step(&Colliders::default(), &Colliders::default(), true)
+            .fit;
         worst = worst.max(f.max_stretch).max(-f.max_compression);
     }
     assert!(!c.has_nan());
@@ -118,7 +127,11 @@ fn stiff_settings_and_large_steps_give_no_nan() {
 fn a_300_vertex_garment_started_2cm_inside_the_body_ends_with_no_penetrating_vertex() {
     let m = Measurements::preset(Preset::Standard);
     let g = build(GarmentKind::Tshirt, Grade::M, &m, 300).unwrap();
-    assert!((200..=420).contains(&g.vertex_count()), "{}", g.vertex_count());
+    assert!(
+        (200..=420).contains(&g.vertex_count()),
+        "{}",
+        g.vertex_count()
+    );
     // The same capsule body, every capsule 4 cm thicker: much of the shirt starts inside.
     let mut body = Colliders::default();
     WalkingCapsules::new(m, false, false).colliders_at(0.0, &mut body);
@@ -153,13 +166,15 @@ fn a_fast_moving_capsule_does_not_tunnel_through_cloth() {
         c.step(&prev, &cur, false);
     }
     let centre = at(4);
-    assert!(centre.y > 0.9, "the sphere passed the sheet's plane: {centre}");
+    assert!(
+        centre.y > 0.9,
+        "the sphere passed the sheet's plane: {centre}"
+    );
     // Nothing of the sheet right above the sphere was left behind below it.
-    let left_behind = c
-        .x
-        .iter()
-        .filter(|p| (p.x * p.x + p.z * p.z).sqrt() < r * 0.5 && p.y < centre.y)
-        .count();
+    let left_behind =
+        c.x.iter()
+            .filter(|p| (p.x * p.x + p.z * p.z).sqrt() < r * 0.5 && p.y < centre.y)
+            .count();
     assert_eq!(left_behind, 0);
     assert!(!c.has_nan());
 }

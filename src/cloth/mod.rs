@@ -87,8 +87,8 @@ impl Default for SolverSettings {
             self_collision: false,
             self_radius: 0.5,
             shock: 0.5,
-            limit_rounds: 4,
-            max_speed: 8.0,
+            limit_rounds: 12,
+            max_speed: 50.0,
         }
     }
 }
@@ -701,7 +701,7 @@ impl Cloth {
             // neighbours until none is left (bounded), so both hold at the end.
             if it + 1 == self.settings.iterations {
                 let rounds = if self.last_substep {
-                    self.settings.limit_rounds * 2
+                    self.settings.limit_rounds * 4
                 } else {
                     self.settings.limit_rounds
                 };
@@ -718,7 +718,10 @@ impl Cloth {
         let lim = self.settings.strain_limit;
         let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
         // Aim a little inside the limits so contact corrections do not tip triangles over.
-        let (lo_t, hi_t) = (lo + 0.002 * lim[0].abs().min(0.5), hi - 0.002 * lim[1].min(0.5));
+        let (lo_t, hi_t) = (
+            lo + 0.002 * lim[0].abs().min(0.5),
+            hi - 0.002 * lim[1].min(0.5),
+        );
         let tol = 1e-4;
         self.active.clear();
         for (k, (t, r)) in self.tris.iter().zip(&self.rest).enumerate() {
@@ -750,7 +753,9 @@ impl Cloth {
             for &k in &self.active {
                 for &v in &self.tris[k as usize] {
                     let v = v as usize;
-                    for &u in &self.vert_tris[self.vert_tri_start[v] as usize..self.vert_tri_start[v + 1] as usize] {
+                    for &u in &self.vert_tris
+                        [self.vert_tri_start[v] as usize..self.vert_tri_start[v + 1] as usize]
+                    {
                         let uu = u as usize;
                         if self.stamp[uu] == self.stamp_gen {
                             continue;
@@ -857,7 +862,8 @@ fn project_triangles(
 /// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`.
 #[inline(always)]
 fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
-    let (s1, s2) = strain::principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+    let (s1, s2) =
+        strain::principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
     s1 > hi + tol || s2 < lo - tol
 }
 

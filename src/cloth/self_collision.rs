@@ -75,8 +75,8 @@ impl SelfCollision {
     pub fn solve(&mut self, x: &mut [Vec3], x0: &[Vec3], w: &[f32]) -> u64 {
         let n = x.len();
         self.start.fill(0);
-        for i in 0..n {
-            let h = self.hash(self.coords(x[i]));
+        for (i, p) in x.iter().enumerate() {
+            let h = self.hash(self.coords(*p));
             self.cell_of[i] = h;
             self.start[h as usize + 1] += 1;
         }

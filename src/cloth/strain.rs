@@ -30,7 +30,10 @@ impl TriRest {
             return None;
         }
         let inv = 1.0 / det;
-        let lmax2 = x1.length_squared().max(x2.length_squared()).max((x2 - x1).length_squared());
+        let lmax2 = x1
+            .length_squared()
+            .max(x2.length_squared())
+            .max((x2 - x1).length_squared());
         Some(TriRest {
             quality: det.abs() / lmax2,
             dm_inv: [x2.y * inv, -x2.x * inv, -x1.y * inv, x1.x * inv],

@@ -565,6 +565,7 @@ fn sleeve_tapered(
     b.orient_outward(range, (origin, origin + dir * length));
 }
 
+#[allow(clippy::too_many_arguments)]
 fn waist_tube(
     b: &mut Builder,
     m: &Measurements,
@@ -644,10 +645,7 @@ fn pants(b: &mut Builder, m: &Measurements, h: f32, gs: f32, ls: f32) {
         k = (k + n - 1) % n;
     }
     left.extend(chord.iter());
-    let mut right = Vec::new();
-    for k in n / 4..=3 * n / 4 {
-        right.push(last[k]);
-    }
+    let mut right: Vec<u32> = last[n / 4..=3 * n / 4].to_vec();
     right.extend(chord.iter());
     let leg_len = (y_crotch - j[Joint::AnkleLeft.index()].y - 0.02) * ls;
     for (ring, hip, knee, pname) in [

@@ -86,10 +86,13 @@ impl Embedding {
             let g = (p / cell).floor();
             (g.x as i32, g.y as i32, g.z as i32)
         };
-        let mut buckets: std::collections::BTreeMap<(i32, i32, i32), Vec<u32>> =
-            Default::default();
+        let mut buckets: std::collections::BTreeMap<(i32, i32, i32), Vec<u32>> = Default::default();
         for (t, tri) in coarse.triangles.iter().enumerate() {
-            let c = tri.iter().map(|&i| coarse.positions[i as usize]).sum::<Vec3>() / 3.0;
+            let c = tri
+                .iter()
+                .map(|&i| coarse.positions[i as usize])
+                .sum::<Vec3>()
+                / 3.0;
             buckets.entry(key(c)).or_default().push(t as u32);
         }
         for &p in &fine.positions {
@@ -101,8 +104,8 @@ impl Embedding {
                         for dz in -r..=r {
                             if let Some(ts) = buckets.get(&(kx + dx, ky + dy, kz + dz)) {
                                 for &t in ts {
-                                    let [a, b, c] =
-                                        coarse.triangles[t as usize].map(|i| coarse.positions[i as usize]);
+                                    let [a, b, c] = coarse.triangles[t as usize]
+                                        .map(|i| coarse.positions[i as usize]);
                                     let w = closest_on_triangle(p, a, b, c);
                                     let q = a * w[0] + b * w[1] + c * w[2];
                                     let d = q.distance_squared(p);
