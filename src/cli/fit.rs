@@ -88,7 +88,10 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
         body_vertices: a.body_vertices,
     };
     if let Some(case) = &a.case {
-        let out = a.out.clone().unwrap_or_else(|| PathBuf::from("fit-out").join(case));
+        let out = a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("fit-out").join(case));
         let rep = cases::run(case, size, true)?;
         if let Some(why) = &rep.skipped {
             eprintln!("fit: case {case} skipped: {why}");
@@ -117,7 +120,11 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
     let r_spec = BodySpec::parse(&a.reference_body)?;
     let t_spec = BodySpec::parse(target)?;
-    eprintln!("fit: building bodies {} and {}", r_spec.name(), t_spec.name());
+    eprintln!(
+        "fit: building bodies {} and {}",
+        r_spec.name(),
+        t_spec.name()
+    );
     let r_av = r_spec.build(a.body_vertices)?;
     let t_av = t_spec.build(a.body_vertices)?;
     let r = Body::at_rest(&r_spec.name(), r_av);

@@ -8,8 +8,8 @@
 
 use crate::avatar::lbs::JointPose;
 use crate::pose::PoseFrame;
-use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter, STREAM_TO_AVATAR};
 use crate::skeleton::joints::topological_order;
+use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter, STREAM_TO_AVATAR};
 use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Quat, Vec3};
 
@@ -134,11 +134,13 @@ pub fn align(
 ) -> Alignment {
     let r_joints = r_pose.joint_positions(r_rest, &[1.0; JOINT_COUNT]);
     let r_world = r_pose.world_rotations();
-    let mut frame = PoseFrame::from_positions(0, 0, &r_joints.map(|p| STREAM_TO_AVATAR.conjugate() * p));
+    let mut frame =
+        PoseFrame::from_positions(0, 0, &r_joints.map(|p| STREAM_TO_AVATAR.conjugate() * p));
     for j in Joint::ALL {
         if let (Some(p), false) = (j.parent(), j.is_leaf()) {
             let o = r_world[p.index()] * bind(r_rest, j);
-            frame.joints[j.index()].orientation = Some((STREAM_TO_AVATAR.conjugate() * o).normalize());
+            frame.joints[j.index()].orientation =
+                Some((STREAM_TO_AVATAR.conjugate() * o).normalize());
         }
     }
     let mut rt = Retargeter::new(
@@ -206,21 +208,21 @@ mod tests {
         let e = Joint::ElbowLeft.index();
         let c = Joint::WristLeft.index();
         let want = r[c].distance(r[e]) / t[c].distance(t[e]);
-        assert!((a.length[e] - want).abs() < 1e-5 && want < 0.9);
+        assert!((a.length[e] - want).abs() < 1e-5 && want > 1.2, "{want}");
         // The twist about the forearm survives the alignment.
         let w_t = a.pose.world_rotations()[e];
         let w_r = rp.world_rotations()[e];
-        let tw = crate::skeleton::swing_twist::twist_angle(
-            w_r.conjugate() * w_t,
-            fore,
-        );
+        let tw = crate::skeleton::swing_twist::twist_angle(w_r.conjugate() * w_t, fore);
         assert!(tw.abs() < 0.05, "twist off by {tw}");
         // Single-child bones end where R's do (the rest differ only by thickness offsets).
         let got = a.pose.joint_positions(&t, &a.length);
         let want_r = rp.joint_positions(&r, &[1.0; JOINT_COUNT]);
         let hand = Joint::HandLeft.index();
         assert!(
-            (got[hand] - got[e]).normalize().dot((want_r[hand] - want_r[e]).normalize()) > 0.999
+            (got[hand] - got[e])
+                .normalize()
+                .dot((want_r[hand] - want_r[e]).normalize())
+                > 0.999
         );
     }
 }

@@ -14,15 +14,42 @@ use std::path::PathBuf;
 
 /// (name, what it shows). The first is the quick one.
 pub const CASES: &[(&str, &str)] = &[
-    ("body-slim", "same pose, different body: standard → slim (T-shirt M)"),
-    ("body-standard", "same pose, same body: standard → standard (the identity transfer)"),
-    ("body-strong", "same pose, different body: standard → strong (T-shirt M, slenderized)"),
-    ("pose-standing", "same body, different pose: T-pose → MakeHuman standing01 (BVH)"),
-    ("pose-fight", "same body, different pose: T-pose → MakeHuman fight01 (BVH)"),
-    ("pose-gym", "same body, different pose: T-pose → MakeHuman gym01 (BVH)"),
-    ("grades", "grades S, M, L, XL on the strong body; the best fit named from the strain"),
-    ("loop", "loop transfer standard → slim → strong → standard: RMS back to the first state"),
-    ("child", "a child-sized body wearing the adult T-shirt M (the paper's Fig. 5)"),
+    (
+        "body-slim",
+        "same pose, different body: standard → slim (T-shirt M)",
+    ),
+    (
+        "body-standard",
+        "same pose, same body: standard → standard (the identity transfer)",
+    ),
+    (
+        "body-strong",
+        "same pose, different body: standard → strong (T-shirt M, slenderized)",
+    ),
+    (
+        "pose-standing",
+        "same body, different pose: T-pose → MakeHuman standing01 (BVH)",
+    ),
+    (
+        "pose-fight",
+        "same body, different pose: T-pose → MakeHuman fight01 (BVH)",
+    ),
+    (
+        "pose-gym",
+        "same body, different pose: T-pose → MakeHuman gym01 (BVH)",
+    ),
+    (
+        "grades",
+        "grades S, M, L, XL on the strong body; the best fit named from the strain",
+    ),
+    (
+        "loop",
+        "loop transfer standard → slim → strong → standard: RMS back to the first state",
+    ),
+    (
+        "child",
+        "a child-sized body wearing the adult T-shirt M (the paper's Fig. 5)",
+    ),
 ];
 
 /// Resolution of the case runs (kept small: a case runs in seconds to a minute).
@@ -206,12 +233,18 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
             let back = fit(&on_c.garment, &c, &a, &o)?;
             let rms = rms_distance(&first.garment.positions, &back.garment.positions);
             if progress {
-                eprintln!("fit: loop back on the standard body: RMS {:.2} mm", rms * 1e3);
+                eprintln!(
+                    "fit: loop back on the standard body: RMS {:.2} mm",
+                    rms * 1e3
+                );
             }
             let mut main = back.report.clone();
             if rms > 0.005 {
                 main.fitted = false;
-                let why = format!("the loop returned {:.1} mm RMS from the first state", rms * 1e3);
+                let why = format!(
+                    "the loop returned {:.1} mm RMS from the first state",
+                    rms * 1e3
+                );
                 main.failure = Some(match main.failure {
                     Some(f) => format!("{f}; {why}"),
                     None => why,

@@ -107,23 +107,30 @@ impl<'a> InsideProbe<'a> {
         self.mesh.triangles[t as usize].map(|i| self.mesh.positions[i as usize])
     }
 
-    /// Parities of the +Z and −Z rays from `q` (true = odd = inside).
-    fn parities(&self, q: Vec3) -> (bool, bool) {
+    /// Parity of the vertical ray from `q` (up: +Z, else −Z), true = odd = inside.
+    fn parity(&self, q: Vec3, up: bool) -> bool {
         let Some(c) = self.cell_of(q.truncate()) else {
-            return (false, false);
+            return false;
         };
-        let (mut up, mut down) = (false, false);
+        let mut odd = false;
         for &t in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
             let [a, b, cc] = self.tri(t);
             if let Some(z) = vertical_hit(a, b, cc, q.truncate()) {
-                if z > q.z {
-                    up = !up;
-                } else {
-                    down = !down;
+                if (z > q.z) == up {
+                    odd = !odd;
                 }
             }
         }
-        (up, down)
+        odd
+    }
+
+    /// Parities of the +Z and −Z rays, cast a hair apart so that a symmetric mesh cannot
+    /// make both graze matching edges.
+    fn parities(&self, q: Vec3) -> (bool, bool) {
+        (
+            self.parity(q + Vec3::new(3.1e-6, 1.3e-6, 0.0), true),
+            self.parity(q - Vec3::new(1.7e-6, 2.9e-6, 0.0), false),
+        )
     }
 
     /// Whether some body triangle is within `r` of `q`.
@@ -178,6 +185,71 @@ impl<'a> InsideProbe<'a> {
         p
     }
 
+    /// Closest point on the mesh to `q` and that triangle's unit outward normal: rings of
+    /// cells around q's cell until no nearer triangle can exist (at most 32 rings).
+    pub fn closest(&self, q: Vec3) -> Option<(Vec3, Vec3)> {
+        let c = ((q.truncate() - self.lo) / self.cell).floor();
+        let (cx, cy) = (c.x as i64, c.y as i64);
+        let mut best: Option<(f32, Vec3, u32)> = None;
+        for r in 0..32i64 {
+            for y in (cy - r)..=(cy + r) {
+                for x in (cx - r)..=(cx + r) {
+                    if (y - cy).abs() != r && (x - cx).abs() != r {
+                        continue; // inner cells were done in earlier rings
+                    }
+                    if x < 0 || y < 0 || x >= self.nx as i64 || y >= self.ny as i64 {
+                        continue;
+                    }
+                    let cell = y as usize * self.nx + x as usize;
+                    for &t in &self.items[self.start[cell] as usize..self.start[cell + 1] as usize]
+                    {
+                        let [a, b, cc] = self.tri(t);
+                        let p = closest_on_triangle(q, a, b, cc);
+                        let d = p.distance_squared(q);
+                        if best.is_none_or(|bb| d < bb.0) {
+                            best = Some((d, p, t));
+                        }
+                    }
+                }
+            }
+            // Anything in ring r + 1 is at least r · cell away in (x, y).
+            if let Some((d, _, _)) = best {
+                let reach = r as f32 * self.cell;
+                if d <= reach * reach {
+                    break;
+                }
+            }
+        }
+        best.map(|(_, p, t)| {
+            let [a, b, c] = self.tri(t);
+            (p, (b - a).cross(c - a).normalize_or_zero())
+        })
+    }
+
+    /// Untangling by orientation (paper §5): every point inside the mesh deeper than `tol`
+    /// goes to its closest surface point plus `offset` along the outward normal, and loses
+    /// the inward part of its velocity. Returns how many were moved.
+    pub fn push_out(&self, x: &mut [Vec3], v: &mut [Vec3], tol: f32, offset: f32) -> usize {
+        let mut moved = 0;
+        for (p, vel) in x.iter_mut().zip(v.iter_mut()) {
+            if self.inside(*p, tol) != Some(true) {
+                continue;
+            }
+            if let Some((c, n)) = self.closest(*p) {
+                if n == Vec3::ZERO {
+                    continue;
+                }
+                *p = c + n * offset;
+                let vn = vel.dot(n);
+                if vn < 0.0 {
+                    *vel -= n * vn;
+                }
+                moved += 1;
+            }
+        }
+        moved
+    }
+
     /// The points inside deeper than `tol` (indices).
     pub fn penetrating(&self, points: &[Vec3], tol: f32) -> Vec<u32> {
         (0..points.len() as u32)
@@ -197,7 +269,7 @@ fn vertical_hit(a: Vec3, b: Vec3, c: Vec3, q: Vec2) -> Option<f32> {
     let w0 = (b2 - q).perp_dot(c2 - q) / d;
     let w1 = (c2 - q).perp_dot(a2 - q) / d;
     let w2 = 1.0 - w0 - w1;
-    (w0 >= 0.0 && w1 >= 0.0 && w2 > 0.0).then(|| w0 * a.z + w1 * b.z + w2 * c.z)
+    (w0 >= 0.0 && w1 >= 0.0 && w2 > 0.0).then_some(w0 * a.z + w1 * b.z + w2 * c.z)
 }
 
 /// Closest point to `p` on triangle abc (Ericson, Real-Time Collision Detection 5.1.5).
@@ -311,9 +383,31 @@ mod tests {
         let inside: Vec<_> = pts.iter().map(|&q| probe.inside(q, 0.002)).collect();
         assert_eq!(
             inside,
-            vec![Some(true), Some(false), Some(false), Some(true), Some(false)]
+            vec![
+                Some(true),
+                Some(false),
+                Some(false),
+                Some(true),
+                Some(false)
+            ]
         );
         assert_eq!(probe.count(&pts, 0.0).penetrating, 4);
+    }
+
+    #[test]
+    fn a_point_inside_is_pushed_out_through_the_nearest_face() {
+        let m = cube(0.1);
+        let probe = InsideProbe::new(&m);
+        let mut x = vec![Vec3::new(0.0, 0.09, 0.02), Vec3::new(0.3, 0.0, 0.0)];
+        let mut v = vec![Vec3::new(0.0, -1.0, 0.5), Vec3::ZERO];
+        assert_eq!(probe.push_out(&mut x, &mut v, 0.0, 0.004), 1);
+        assert!(
+            x[0].distance(Vec3::new(0.0, 0.104, 0.02)) < 1e-5,
+            "{}",
+            x[0]
+        );
+        assert_eq!(v[0], Vec3::new(0.0, 0.0, 0.5));
+        assert_eq!(x[1], Vec3::new(0.3, 0.0, 0.0));
     }
 
     #[test]
@@ -324,9 +418,7 @@ mod tests {
             closest_on_triangle(Vec3::new(0.5, -1., 0.3), a, b, c),
             Vec3::new(0.5, 0., 0.)
         );
-        assert_eq!(
-            closest_on_triangle(Vec3::new(0.2, 0.2, 0.7), a, b, c),
-            Vec3::new(0.2, 0.2, 0.)
-        );
+        let p = closest_on_triangle(Vec3::new(0.2, 0.2, 0.7), a, b, c);
+        assert!(p.distance(Vec3::new(0.2, 0.2, 0.)) < 1e-6, "{p}");
     }
 }

@@ -113,6 +113,10 @@ pub struct FitOptions {
     pub slenderize: bool,
     /// Vertices of the collision mesh (the body is decimated to about this).
     pub collision_vertices: usize,
+    /// Before each cloth step, move garment vertices inside the full skinned body out
+    /// through the nearest skin (the paper's orientation-based untangling, done on the
+    /// full mesh; the solver's own collision sees a decimated one).
+    pub untangle_by_orientation: bool,
     /// Print stage progress to stderr.
     pub progress: bool,
 }
@@ -135,6 +139,7 @@ impl Default for FitOptions {
             settle_speed: 0.01,
             slenderize: true,
             collision_vertices: 3000,
+            untangle_by_orientation: true,
             progress: false,
         }
     }
@@ -209,6 +214,8 @@ pub struct FitReport {
     pub garment_triangles: usize,
     pub body_vertices: usize,
     pub nan_rollbacks: u64,
+    /// Garment vertices moved out of the body by the untangling before a step (total).
+    pub untangled_vertices: u64,
     pub clamped_settings: Vec<&'static str>,
 }
 
@@ -313,9 +320,7 @@ impl BodyDriver {
                 m.triangles.clone_from(&self.collision.mesh.triangles);
                 n.clone_from(&self.collision.normals);
             }
-            None => {
-                out.mesh = Some((self.collision.mesh.clone(), self.collision.normals.clone()))
-            }
+            None => out.mesh = Some((self.collision.mesh.clone(), self.collision.normals.clone())),
         }
     }
 
@@ -334,6 +339,10 @@ struct Simulation {
     driver: BodyDriver,
     prev: Colliders,
     cur: Colliders,
+    /// Untangle by orientation against the full body before each step.
+    push_out: bool,
+    /// Vertices moved by that, in total.
+    pushed: u64,
 }
 
 impl Simulation {
@@ -342,12 +351,31 @@ impl Simulation {
         self.driver.apply(st);
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
+        self.untangle();
         self.cloth.step(&self.prev, &self.cur, false);
     }
 
     /// One frame on the body standing still.
     fn step_static(&mut self) {
+        self.untangle();
         self.cloth.step(&self.cur, &self.cur, false);
+    }
+
+    /// Before a step: garment vertices inside the (full, skinned) body go out through
+    /// the nearest skin, so the solver starts every frame untangled; the step's result
+    /// (what is measured) is the solver's own.
+    fn untangle(&mut self) {
+        if !self.push_out {
+            return;
+        }
+        let mesh = self.driver.mesh();
+        let th = self.cloth.settings.thickness;
+        self.pushed += InsideProbe::new(&mesh).push_out(
+            &mut self.cloth.x,
+            &mut self.cloth.v,
+            PENETRATION_TOLERANCE * 0.5,
+            th,
+        ) as u64;
     }
 
     fn rms_speed(&self) -> f32 {
@@ -369,10 +397,13 @@ impl Simulation {
         while k < max {
             self.step_static();
             k += 1;
-            if k >= min && k % 5 == 0 && self.rms_speed() < speed && !self.cloth.has_nan() {
-                if !clear || self.penetrating() == 0 {
-                    return (k, true);
-                }
+            if k >= min
+                && k % 5 == 0
+                && self.rms_speed() < speed
+                && !self.cloth.has_nan()
+                && (!clear || self.penetrating() == 0)
+            {
+                return (k, true);
             }
         }
         let ok = self.rms_speed() < speed && (!clear || self.penetrating() == 0);
@@ -538,6 +569,8 @@ pub fn fit(
         driver,
         prev: Colliders::default(),
         cur: Colliders::default(),
+        push_out: opts.untangle_by_orientation,
+        pushed: 0,
     };
     sim.driver.colliders(&mut sim.cur);
     sim.prev.copy_from(&sim.cur);
@@ -560,7 +593,8 @@ pub fn fit(
         let steps = opts
             .restore_steps
             .unwrap_or_else(|| auto_restore_steps(&alignment, &target.pose));
-        let schedule = RestoreSchedule::new(alignment, report.slenderize.thickness, target.pose, steps);
+        let schedule =
+            RestoreSchedule::new(alignment, report.slenderize.thickness, target.pose, steps);
         report.restore_steps = schedule.len();
         let per = opts.frames_per_restore_step.max(1);
         for k in 1..=schedule.len() {
@@ -587,7 +621,12 @@ pub fn fit(
         report.frames_drape = frames;
     }
     times.drape = t0.elapsed().as_secs_f64();
-    say(opts, || format!("drape: {} frames ({:.2} s)", report.frames_drape, times.drape));
+    say(opts, || {
+        format!(
+            "drape: {} frames ({:.2} s)",
+            report.frames_drape, times.drape
+        )
+    });
 
     // 6. measure
     let t0 = Instant::now();
@@ -614,6 +653,7 @@ pub fn fit(
     report.penetrating_vertices = pen.penetrating;
     report.ambiguous_vertices = pen.ambiguous;
     report.nan_rollbacks = sim.cloth.nan_rollbacks;
+    report.untangled_vertices = sim.pushed;
     times.measure = t0.elapsed().as_secs_f64();
     report.stages = times;
 
@@ -678,11 +718,7 @@ pub fn fit_default_scene(
     let standard = crate::measurements::Measurements::preset(crate::measurements::Preset::Standard);
     let reference = Body::at_rest(
         "standard",
-        crate::avatar::body::build_parametric(
-            &standard,
-            crate::measurements::RestPose::A,
-            4000,
-        )?,
+        crate::avatar::body::build_parametric(&standard, crate::measurements::RestPose::A, 4000)?,
     );
     let garment = crate::garment::procedural::build(
         crate::garment::procedural::GarmentKind::Tshirt,

@@ -28,7 +28,11 @@ pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
         let p = g.tri_panel.get(t).copied().unwrap_or(0);
         if p != panel {
             panel = p;
-            let name = g.panels.get(p as usize).map(String::as_str).unwrap_or("panel");
+            let name = g
+                .panels
+                .get(p as usize)
+                .map(String::as_str)
+                .unwrap_or("panel");
             let _ = writeln!(s, "g {name}");
         }
         let k = 3 * t + 1;

@@ -118,7 +118,11 @@ mod tests {
         assert!((e.angle_between(Quat::IDENTITY) - 0.5).abs() < 1e-4);
         assert!((mid.length[3] - 1.1).abs() < 1e-6);
         let end = s.state(10);
-        assert!(end.pose.local.iter().all(|q| q.angle_between(Quat::IDENTITY) < 1e-4));
+        assert!(end
+            .pose
+            .local
+            .iter()
+            .all(|q| q.angle_between(Quat::IDENTITY) < 1e-4));
         assert_eq!((end.length[0], end.pose.root), (1.0, to.root));
     }
 }

@@ -89,12 +89,20 @@ impl BodySpec {
     pub fn name(&self) -> String {
         match self {
             BodySpec::Parametric(m) => {
-                for p in [Preset::Slim, Preset::Standard, Preset::Strong, Preset::Child] {
+                for p in [
+                    Preset::Slim,
+                    Preset::Standard,
+                    Preset::Strong,
+                    Preset::Child,
+                ] {
                     if Measurements::preset(p) == *m {
                         return format!("{p:?}").to_lowercase();
                     }
                 }
-                format!("measurements(height {:.2} m, chest {:.2} m)", m.height, m.chest)
+                format!(
+                    "measurements(height {:.2} m, chest {:.2} m)",
+                    m.height, m.chest
+                )
             }
             BodySpec::MakeHuman(_) => "makehuman".into(),
             BodySpec::Gltf(p) => p.display().to_string(),
@@ -201,11 +209,21 @@ pub fn t_pose(rest: &[Vec3; JOINT_COUNT]) -> KinectPose {
     for (side, chain) in [
         (
             1.0f32,
-            [Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft, Joint::HandLeft],
+            [
+                Joint::ShoulderLeft,
+                Joint::ElbowLeft,
+                Joint::WristLeft,
+                Joint::HandLeft,
+            ],
         ),
         (
             -1.0,
-            [Joint::ShoulderRight, Joint::ElbowRight, Joint::WristRight, Joint::HandRight],
+            [
+                Joint::ShoulderRight,
+                Joint::ElbowRight,
+                Joint::WristRight,
+                Joint::HandRight,
+            ],
         ),
     ] {
         for w in chain.windows(2) {
@@ -241,7 +259,9 @@ mod tests {
             panic!()
         };
         assert_eq!((m.height, m.chest), (1.6, 0.9));
-        let e = BodySpec::parse("measurements:height=abc").unwrap_err().to_string();
+        let e = BodySpec::parse("measurements:height=abc")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("abc"), "{e}");
         assert!(BodySpec::parse("giant").is_err());
         assert_eq!(

@@ -1,0 +1,82 @@
+//! The fitting pipeline end to end on small meshes (a few hundred garment vertices).
+
+use tryon::fit::measure::rms_distance;
+use tryon::fit::{fit, Body, FitOptions};
+use tryon::garment::procedural::{build, GarmentKind};
+use tryon::garment::{Garment, Grade};
+use tryon::measurements::{Measurements, Preset, RestPose};
+
+fn body(p: Preset) -> Body {
+    let m = Measurements::preset(p);
+    let av = tryon::avatar::body::build_parametric(&m, RestPose::A, 1500).unwrap();
+    Body::at_rest(&format!("{p:?}"), av)
+}
+
+fn tshirt(grade: Grade, cut_for: Preset) -> Garment {
+    build(
+        GarmentKind::Tshirt,
+        grade,
+        &Measurements::preset(cut_for),
+        400,
+    )
+    .unwrap()
+}
+
+fn quick() -> FitOptions {
+    FitOptions {
+        restore_steps: Some(15),
+        untangle_frames: (10, 90),
+        drape_frames: (10, 90),
+        collision_vertices: 1500,
+        ..FitOptions::default()
+    }
+}
+
+#[test]
+fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_area_within_one_percent(
+) {
+    let (r, t) = (body(Preset::Standard), body(Preset::Slim));
+    let out = fit(&tshirt(Grade::M, Preset::Standard), &r, &t, &quick()).unwrap();
+    let rep = &out.report;
+    assert_eq!(rep.penetrating_vertices, 0, "{rep:?}");
+    assert!(rep.area_change.abs() <= 0.01, "{rep:?}");
+    assert!(rep.within_limits_fraction >= 0.99, "{rep:?}");
+    assert!(rep.fitted, "{:?}", rep.failure);
+    // The grade is kept: the rest state is the one the garment came with.
+    let g = tshirt(Grade::M, Preset::Standard);
+    assert_eq!(out.garment.tri_uv, g.tri_uv);
+    assert!(out.garment.positions.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn the_loop_transfer_returns_within_5_mm() {
+    let (a, b, c) = (
+        body(Preset::Standard),
+        body(Preset::Slim),
+        body(Preset::Strong),
+    );
+    let o = quick();
+    let first = fit(&tshirt(Grade::L, Preset::Standard), &a, &a, &o).unwrap();
+    let on_b = fit(&first.garment, &a, &b, &o).unwrap();
+    let on_c = fit(&on_b.garment, &b, &c, &o).unwrap();
+    let back = fit(&on_c.garment, &c, &a, &o).unwrap();
+    let rms = rms_distance(&first.garment.positions, &back.garment.positions);
+    assert!(rms <= 0.005, "loop RMS {:.2} mm", rms * 1e3);
+}
+
+#[test]
+fn a_garment_far_too_small_ends_with_a_clear_report_not_a_hang() {
+    let (r, t) = (body(Preset::Child), body(Preset::Strong));
+    let start = std::time::Instant::now();
+    let out = fit(&tshirt(Grade::S, Preset::Child), &r, &t, &quick()).unwrap();
+    let rep = &out.report;
+    assert!(!rep.fitted);
+    let why = rep.failure.as_deref().unwrap_or("");
+    assert!(
+        why.contains("too small") || why.contains("inside the body") || why.contains("strain"),
+        "{why}"
+    );
+    // Bounded: the stages stop at their frame limits.
+    assert!(rep.frames_untangle <= 90 && rep.frames_drape <= 90);
+    assert!(start.elapsed().as_secs() < 120);
+}
