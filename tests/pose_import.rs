@@ -120,3 +120,17 @@ fn a_makehuman_bvh_pose_imports_too() {
     let h = f.joint(Joint::Head).position.y - f.joint(Joint::FootLeft).position.y;
     assert!((1.2..2.0).contains(&h), "height {h}");
 }
+
+#[test]
+fn no_cmu_bone_collapses_to_zero_length() {
+    let Some(p) = mocap("bvh/cmu/131_02.bvh") else {
+        return;
+    };
+    let imp = import::bvh::import(&p, 30.0, None).unwrap();
+    let f = &imp.frames[0];
+    for j in Joint::ALL {
+        let Some(pj) = j.parent() else { continue };
+        let l = f.joint(j).position.distance(f.joint(pj).position);
+        assert!(l > 0.01, "{j:?} is {l} m from {pj:?}");
+    }
+}

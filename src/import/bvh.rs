@@ -424,6 +424,22 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
             found: found.join(", "),
         });
     }
+    // A joint that sits on its Kinect parent's joint (CMU's `lhand` is on the wrist) stands
+    // for nothing of its own: take its first child instead.
+    let (rp, rr, re) = bvh.fk(None);
+    for kj in crate::skeleton::joints::topological_order() {
+        let (Some(kp), (mut i, false)) = (kj.parent(), map[kj.index()]) else {
+            continue;
+        };
+        let parent_pos = rp[map[kp.index()].0];
+        while rp[i].distance(parent_pos) < 1e-6 {
+            match bvh.joints.iter().position(|j| j.parent == Some(i)) {
+                Some(c) => i = c,
+                None => break,
+            }
+        }
+        map[kj.index()].0 = i;
+    }
     let pick = |pos: &[Vec3], ends: &[Option<Vec3>], kj: usize| {
         let (i, use_end) = map[kj];
         match (use_end, ends[i]) {
@@ -433,7 +449,6 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
         }
     };
     // Rest pose (offsets only): unit guess and bind frames.
-    let (rp, rr, re) = bvh.fk(None);
     let rest: Vec<Vec3> = (0..JOINT_COUNT).map(|k| pick(&rp, &re, k)).collect();
     let leg = rest[Joint::HipLeft.index()].distance(rest[Joint::KneeLeft.index()])
         + rest[Joint::KneeLeft.index()].distance(rest[Joint::AnkleLeft.index()]);
