@@ -91,7 +91,7 @@ impl Iterator for Replay {
         self.i += 1;
         if let Pace::Speed(s) = self.pace {
             let (wall0, st0) = *self.start.get_or_insert((Instant::now(), f.timestamp_ns));
-            let due = Duration::from_nanos(((f.timestamp_ns - st0) as f64 / s) as u64);
+            let due = Duration::from_nanos((f.timestamp_ns.saturating_sub(st0) as f64 / s) as u64);
             let now = wall0.elapsed();
             if due > now {
                 std::thread::sleep(due - now);
