@@ -3,8 +3,7 @@
 //! A notification (futex, socket) costs tens of microseconds to wake a sleeping process,
 //! more than the whole zero-copy hop. Frames arrive at a steady rate (30 Hz sensor, or as
 //! fast as the sim runs), so the poller learns the inter-arrival period and sleeps until
-//! shortly before the next frame is due, then spins (yielding the core to anyone else
-//! runnable) until it arrives. A stream that stalls falls back to 1 ms sleeps.
+//! shortly before the next frame is due, then spins until it arrives. A stream that stalls falls back to 1 ms sleeps.
 
 use std::time::{Duration, Instant};
 
@@ -56,7 +55,6 @@ impl Poller {
     pub fn idle(&mut self) {
         if self.spin_only {
             std::hint::spin_loop();
-            std::thread::yield_now();
             return;
         }
         let Some(last) = self.last_arrival else {
@@ -66,12 +64,14 @@ impl Poller {
         let since = last.elapsed();
         let period = Duration::from_secs_f64(self.period_s);
         let guard = self.guard.max(period / 10);
-        if period > guard && since + guard < period {
-            // Early: sleep in steps of at most 1 ms, so a frame that comes early waits little.
-            let left = period - guard - since;
-            std::thread::sleep(left.min(Duration::from_millis(1)));
+        // Sleep only while the spin window is still more than a sleep's own overshoot away.
+        let spin_from = period.saturating_sub(guard);
+        if since + Duration::from_micros(300) < spin_from {
+            std::thread::sleep((spin_from - since).min(Duration::from_millis(1)));
         } else if since < 3 * period + guard {
-            std::thread::yield_now(); // due now: spin
+            // Due now: spin. No yield_now: on a busy machine a yield hands the core away
+            // for a whole time slice, which is exactly the latency tail we avoid.
+            std::hint::spin_loop();
         } else {
             std::thread::sleep(Duration::from_millis(1)); // stalled
         }
