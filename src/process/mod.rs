@@ -78,6 +78,9 @@ pub enum SourcePoll {
 }
 
 /// The capture stage: a recording replay or a live sensor, with cleaning applied.
+/// Every joint must carry finite values (cleaning holds the last good value of a joint
+/// that dropped out and marks it `TRACKING_INFERRED`/`NOT_TRACKED`): the sim rejects a
+/// pose with a NaN anywhere. Quaternions x y z w, unit length where marked valid.
 pub trait PoseSource {
     fn poll(&mut self) -> std::result::Result<SourcePoll, StageError>;
 }
