@@ -663,6 +663,7 @@ pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
     let period = Duration::from_secs_f64(1.0 / a.rate.max(1.0));
     let mut next = Instant::now();
     let stop = stop_flag();
+    let mut send_ns = Vec::with_capacity(a.frames as usize);
     for seq in 0..a.frames {
         if stop.load(Ordering::Relaxed) {
             break;
@@ -677,6 +678,7 @@ pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
         };
         h.stamps.sim_published_ns = monotonic_ns();
         publisher.send(&h, &[&data])?;
+        send_ns.push(monotonic_ns() - h.stamps.sim_published_ns);
     }
     std::thread::sleep(Duration::from_millis(20));
     let eos = FrameHeader {
@@ -697,6 +699,8 @@ pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
     let sub: serde_json::Value = serde_json::from_str(text.trim()).context("subscriber output")?;
     let out = serde_json::json!({
         "hops": {"sim->render": sub["hop"]},
+        // Publisher side alone: loan + copy of the frame into shared memory + send.
+        "publisher_send": percentiles(&send_ns),
         "received": sub["received"],
         "sent": a.frames,
         "bytes": len * 4,

@@ -183,15 +183,22 @@ pub fn run_sim<T: Transport>(
         h.vertex_count = nv as u32;
         h.triangle_count = nt as u32;
         h.topology_id = topo;
-        scratch.clear();
-        scratch.extend(out.positions.iter().take(nv).flat_map(|p| p.to_array()));
-        scratch.extend(out.strain.iter().take(nt).flat_map(|s| s.to_array()));
-        // A stage that returned short slices is a bug; pad so the frame stays well-formed
-        // and the renderer's checks (finite, counts) still pass or reject it visibly.
-        scratch.resize(garment_slice_len(nv, nt), f32::NAN);
         h.stamps.sim_published_ns = monotonic_ns();
         body_pub.send(&h, &[std::slice::from_ref(&out.body)])?;
-        garment_pub.send(&h, &[&scratch])?;
+        if out.positions.len() == nv && out.strain.len() == nt {
+            // Straight from the stages' buffers into shared memory: one copy.
+            garment_pub.send(&h, &[flat3(out.positions), flat2(out.strain)])?;
+        } else {
+            // A stage that returned slices of the wrong length is a bug; send a frame of
+            // the right size with NaN where data is missing, so the renderer rejects it
+            // visibly (and counts it) instead of drawing garbage.
+            scratch.clear();
+            scratch.extend(out.positions.iter().take(nv).flat_map(|p| p.to_array()));
+            scratch.resize(3 * nv, f32::NAN);
+            scratch.extend(out.strain.iter().take(nt).flat_map(|s| s.to_array()));
+            scratch.resize(garment_slice_len(nv, nt), f32::NAN);
+            garment_pub.send(&h, &[&scratch])?;
+        }
         report.frames_published += 1;
         if report.frames_published.is_multiple_of(300) {
             eprintln!("sim: {} frames published", report.frames_published);
@@ -202,4 +209,18 @@ pub fn run_sim<T: Transport>(
         report.step_ms_mean = step_total * 1e3 / report.frames_published as f64;
     }
     Ok(report)
+}
+
+/// glam's `Vec3` is a `#[repr(C)]` struct of three `f32`, so its slice is a float slice.
+fn flat3(v: &[glam::Vec3]) -> &[f32] {
+    const _: () = assert!(std::mem::size_of::<glam::Vec3>() == 12);
+    // SAFETY: repr(C) {x, y, z: f32}, size 12, align 4: `len * 3` initialised floats.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f32>(), v.len() * 3) }
+}
+
+/// glam's `Vec2` is a `#[repr(C)]` struct of two `f32`.
+fn flat2(v: &[glam::Vec2]) -> &[f32] {
+    const _: () = assert!(std::mem::size_of::<glam::Vec2>() == 8);
+    // SAFETY: repr(C) {x, y: f32}, size 8, align 4: `len * 2` initialised floats.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f32>(), v.len() * 2) }
 }
