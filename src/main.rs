@@ -130,8 +130,11 @@ fn main() -> ExitCode {
     // Two-word commands ("bench sim") first, then one-word ones.
     let found = COMMANDS.iter().find_map(|(name, _, run)| {
         let words: Vec<&str> = name.split(' ').collect();
-        (args.len() >= words.len() && args.iter().zip(&words).all(|(a, w)| a == w))
-            .then(|| (words.len(), *name, *run))
+        (args.len() >= words.len() && args.iter().zip(&words).all(|(a, w)| a == w)).then_some((
+            words.len(),
+            *name,
+            *run,
+        ))
     });
     let Some((n, name, run)) = found else {
         eprintln!("error: unknown command '{}'\n\n{}", args.join(" "), usage());
