@@ -31,6 +31,10 @@ fn hanging_sheet(limit: f32) -> Cloth {
     }
     let s = SolverSettings {
         strain_limit: [-limit, limit],
+        // Shock propagation and enough active-set rounds carry the pinned row's support
+        // down the sheet (the default settings trade this for speed and stability).
+        shock: 0.5,
+        limit_rounds: 12,
         ..Default::default()
     };
     let mut c = Cloth::new(&g, 0.2, s);
@@ -153,8 +157,14 @@ fn a_300_vertex_garment_started_2cm_inside_the_body_ends_with_no_penetrating_ver
 fn a_fast_moving_capsule_does_not_tunnel_through_cloth() {
     // A horizontal sheet; a sphere rises through its plane at 8 m/s (27 cm per frame).
     let g = sheet(24, 0.6, Vec3::new(0.0, 0.5, 0.0));
+    // The history side keeps pushed vertices in front of the sphere; keeping the sheet
+    // from stretching around it needs the strain limit to hold (shock propagation on,
+    // as in the strain tests). With the default settings (shock off) about 10% of the
+    // sheet's vertices slip around the sphere: see the README's known limits.
     let s = SolverSettings {
         gravity: [0.0, 0.0, 0.0],
+        shock: 0.5,
+        limit_rounds: 12,
         ..Default::default()
     };
     let mut c = Cloth::new(&g, 0.2, s);

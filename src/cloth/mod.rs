@@ -86,8 +86,8 @@ impl Default for SolverSettings {
             thickness: 0.004,
             self_collision: false,
             self_radius: 0.5,
-            shock: 0.5,
-            limit_rounds: 12,
+            shock: 0.0,
+            limit_rounds: 4,
             max_speed: 50.0,
         }
     }

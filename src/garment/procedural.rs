@@ -522,7 +522,7 @@ fn sleeve_tapered(
         .iter()
         .map(|&i| (p(i) - origin).dot(dir))
         .fold(s0, f32::max);
-    let s1 = s_far + 0.5 * h;
+    let s1 = s_far + h;
     let rows = ((length - s1).max(2.0 * h) / h).ceil() as usize;
     // Unwrapped angle of each opening vertex around the axis (continuous, in `sense`).
     let mut phi_open = vec![phi0; n];
@@ -537,19 +537,23 @@ fn sleeve_tapered(
         phi_open[k] = phi_open[k - 1] + d;
     }
     let mut rings = vec![hole.to_vec()];
+    let loop_pts: Vec<Vec3> = hole.iter().map(|&i| p(i)).collect();
     for r in 1..=rows {
         let t = (r - 1) as f32 / (rows - 1).max(1) as f32;
         let s = s1 + (length - s1).max(h) * t;
         let rad = r0 * (1.0 + (end_scale - 1.0) * t);
         let c = origin + dir * s;
-        // The first rings follow the opening's own angles (no slivers at the seam band),
-        // then blend to an even spacing by arc length.
-        let blend = ((r - 1) as f32 / 2.0).min(1.0);
+        // Loft: the first rings blend the opening's own shape (moved along the axis) into
+        // the circle, so the seam band has no slivers; angles blend to an even spacing.
+        let blend = (r as f32 / 3.0).min(1.0);
         let pts: Vec<Vec3> = (0..n)
             .map(|k| {
                 let even = phi0 + sense * 2.0 * PI * arc[k] / circ;
                 let phi = phi_open[k] + (even - phi_open[k]) * blend;
-                c + (e1 * phi.cos() + e2 * phi.sin()) * rad
+                let circle = c + (e1 * phi.cos() + e2 * phi.sin()) * rad;
+                let ak = (loop_pts[k] - origin).dot(dir);
+                let moved = loop_pts[k] + dir * (s - ak);
+                moved.lerp(circle, blend)
             })
             .collect();
         rings.push(b.ring(&pts));
@@ -766,6 +770,32 @@ mod tests {
                     g.vertex_count()
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_shirts_have_no_sliver_triangles_worse_than_a_quality_of_0_08() {
+        let m = Measurements::preset(Preset::Standard);
+        for kind in [GarmentKind::Tshirt, GarmentKind::LongSleeve] {
+            let g = build(kind, Grade::M, &m, 2000).unwrap();
+            let worst = (0..g.triangles.len())
+                .map(|t| {
+                    let [a, b, c] = g.tri_uv[t];
+                    let l2 = (b - a)
+                        .length_squared()
+                        .max((c - b).length_squared())
+                        .max((a - c).length_squared());
+                    (2.0 * g.material_area_of(t).abs() / l2, t)
+                })
+                .fold((f32::MAX, 0), |a, b| if b.0 < a.0 { b } else { a });
+            let p = g.triangles[worst.1].map(|i| g.positions[i as usize]);
+            assert!(
+                worst.0 > 0.08,
+                "{kind:?}: quality {} in {} at {}",
+                worst.0,
+                g.panels[g.tri_panel[worst.1] as usize],
+                (p[0] + p[1] + p[2]) / 3.0
+            );
         }
     }
 
