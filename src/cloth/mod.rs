@@ -935,7 +935,14 @@ fn project_one_biased(
         } else {
             (g2, p2)
         };
-        (gt - xt) * shock
+        // Only where the support is pulled down by the hanging cloth (a stretched
+        // triangle whose top corner would be dragged downward).
+        let d = gt - xt;
+        if s1 > hi && d.y < 0.0 {
+            d * shock
+        } else {
+            Vec3::ZERO
+        }
     } else {
         Vec3::ZERO
     };
