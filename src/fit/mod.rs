@@ -33,7 +33,7 @@ use crate::avatar::Avatar;
 use crate::cloth::collision::Colliders;
 use crate::cloth::{Cloth, SolverSettings};
 use crate::garment::Garment;
-use crate::geometry::{Capsule, TriMesh};
+use crate::geometry::TriMesh;
 use crate::skeleton::{BodyPart, Joint, JOINT_COUNT};
 use align::{Alignment, KinectPose};
 use glam::Vec3;
@@ -125,21 +125,28 @@ impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
             settings: SolverSettings {
-                // Quasi-static: more damping settles faster; low friction lets the
-                // garment slide into place as the body changes under it.
-                damping: 2.0,
-                friction: 0.1,
+                // Measured on a T-shirt hanging on the standard body (90 frames): 4
+                // substeps x 2 sweeps let it sag 15 cm (+10% area); 24 x 4 keep the
+                // triangles within the limits and the area within 0.6%; through the
+                // whole pipeline (slim target) 24 x 6 kept 97% of the triangles within.
+                substeps: 24,
+                max_substeps: 24,
+                iterations: 6,
                 ..SolverSettings::default()
             },
             density: 0.15,
             restore_steps: None,
             frames_per_restore_step: 1,
-            untangle_frames: (10, 150),
-            drape_frames: (15, 150),
-            settle_speed: 0.01,
+            // The solver creeps under a garment's weight (the strain limit gives a
+            // little every frame): long settles lose more than they gain.
+            untangle_frames: (10, 45),
+            drape_frames: (10, 30),
+            settle_speed: 0.02,
             slenderize: true,
             collision_vertices: 3000,
-            untangle_by_orientation: true,
+            // Measured harmful with the present solver (a vertex moved to the skin gets
+            // pulled back by the strain limit and drags its neighbours): off.
+            untangle_by_orientation: false,
             progress: false,
         }
     }
@@ -236,13 +243,7 @@ struct BodyDriver {
     rest: [Vec3; JOINT_COUNT],
     /// Bone of each Kinect joint.
     bones: [Option<usize>; JOINT_COUNT],
-    /// Collision capsules used (limb bones: round, so a capsule is close to the skin).
-    limb_capsules: Vec<usize>,
 }
-
-/// Capsule radius factor: a little inside the skin, so the mesh decides the contact
-/// surface and the capsules only stop a limb from passing through a sleeve.
-const CAPSULE_SHRINK: f32 = 0.85;
 
 impl BodyDriver {
     fn new(body: &Body, collision_vertices: usize) -> Result<BodyDriver> {
@@ -257,29 +258,11 @@ impl BodyDriver {
         ];
         let collision = CollisionBody::build(&body.avatar, &parts, collision_vertices)?;
         let bones = Joint::ALL.map(|j| skinner.bone_of(j));
-        let limbs = [
-            Joint::ShoulderLeft,
-            Joint::ElbowLeft,
-            Joint::ShoulderRight,
-            Joint::ElbowRight,
-            Joint::HipLeft,
-            Joint::KneeLeft,
-            Joint::HipRight,
-            Joint::KneeRight,
-        ];
-        let limb_capsules = (0..collision.capsules.len())
-            .filter(|&k| {
-                limbs
-                    .iter()
-                    .any(|j| bones[j.index()] == Some(collision.capsule_bones[k]))
-            })
-            .collect();
         Ok(BodyDriver {
             skinner,
             collision,
             rest: body.rest,
             bones,
-            limb_capsules,
         })
     }
 
@@ -304,16 +287,11 @@ impl BodyDriver {
         self.collision.update(&self.skinner);
     }
 
+    /// The solver's colliders: the decimated body mesh only. The avatar's capsules (one
+    /// mean radius per bone) stand off a flat torso, and with them the shirt was
+    /// measured to slide off the body; the fit moves slowly, so the mesh suffices.
     fn colliders(&self, out: &mut Colliders) {
         out.capsules.clear();
-        for &k in &self.limb_capsules {
-            let c = self.collision.capsules[k];
-            out.capsules.push(Capsule {
-                ra: c.ra * CAPSULE_SHRINK,
-                rb: c.rb * CAPSULE_SHRINK,
-                ..c
-            });
-        }
         match &mut out.mesh {
             Some((m, n)) => {
                 m.positions.clone_from(&self.collision.mesh.positions);
