@@ -132,6 +132,9 @@ impl Default for FitOptions {
                 substeps: 24,
                 max_substeps: 24,
                 iterations: 6,
+                // Skin holds a jersey (μ ≈ 0.8): with 0.4 the shirt crept down the slim
+                // body (+1.4% area), with 0.8 it stayed (+0.8%, 99.9% within limits).
+                friction: 0.8,
                 ..SolverSettings::default()
             },
             density: 0.15,
