@@ -187,7 +187,8 @@ pub struct FitReport {
     pub garment: String,
     pub reference: String,
     pub target: String,
-    /// No penetrating vertex, ≥ 99% of triangles within the strain limits, area within 1%.
+    /// No penetrating vertex, ≥ 99% of triangles within the strain limits, area within
+    /// 1%, and the garment still on the body (≤ 2% of its vertices off it).
     pub fitted: bool,
     /// Why not, when not.
     pub failure: Option<String>,
@@ -214,6 +215,8 @@ pub struct FitReport {
     pub penetrating_vertices: usize,
     pub ambiguous_vertices: usize,
     pub penetration_tolerance_m: f32,
+    /// Garment vertices farther than [`OFF_BODY`] from T's skin at the end.
+    pub off_body_vertices: usize,
     /// Garment vertices inside the tr-body before untangling and after it.
     pub penetrating_before_untangle: usize,
     pub penetrating_after_untangle: usize,
@@ -391,6 +394,10 @@ impl Simulation {
         (k, ok)
     }
 }
+
+/// A garment vertex farther than this from T's skin (m) is off the body; more than 2% of
+/// them means the garment slid or was pushed off (a fit that cannot be judged by strain).
+pub const OFF_BODY: f32 = 0.15;
 
 /// Depth (m) past which a garment vertex inside the tr-body asks for slenderizing.
 const DEEP: f32 = 0.01;
@@ -633,6 +640,13 @@ pub fn fit(
     let pen = InsideProbe::new(&body).count(&sim.cloth.x, PENETRATION_TOLERANCE);
     report.penetrating_vertices = pen.penetrating;
     report.ambiguous_vertices = pen.ambiguous;
+    let probe = InsideProbe::new(&body);
+    report.off_body_vertices = sim
+        .cloth
+        .x
+        .iter()
+        .filter(|&&p| probe.closest(p).is_none_or(|(c, _)| c.distance(p) > OFF_BODY))
+        .count();
     report.nan_rollbacks = sim.cloth.nan_rollbacks;
     report.untangled_vertices = sim.pushed;
     times.measure = t0.elapsed().as_secs_f64();
@@ -645,6 +659,14 @@ pub fn fit(
             report.penetrating_after_untangle,
             garment.vertex_count(),
             report.frames_untangle
+        ));
+    }
+    if report.off_body_vertices > garment.vertex_count() / 50 {
+        why.push(format!(
+            "the garment came off the body ({} of {} vertices end more than {:.0} cm from the skin)",
+            report.off_body_vertices,
+            garment.vertex_count(),
+            OFF_BODY * 100.0
         ));
     }
     if report.penetrating_vertices > 0 {
