@@ -645,7 +645,11 @@ pub fn fit(
         .cloth
         .x
         .iter()
-        .filter(|&&p| probe.closest(p).is_none_or(|(c, _)| c.distance(p) > OFF_BODY))
+        .filter(|&&p| {
+            probe
+                .closest(p)
+                .is_none_or(|(c, _)| c.distance(p) > OFF_BODY)
+        })
         .count();
     report.nan_rollbacks = sim.cloth.nan_rollbacks;
     report.untangled_vertices = sim.pushed;
