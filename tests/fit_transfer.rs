@@ -81,3 +81,18 @@ fn a_garment_far_too_small_ends_with_a_clear_report_not_a_hang() {
     assert!(rep.frames_untangle <= o.untangle_frames.1 && rep.frames_drape <= o.drape_frames.1);
     assert!(start.elapsed().as_secs() < 120);
 }
+
+#[test]
+fn the_demo_fast_path_puts_the_default_shirt_on_the_users_avatar_without_resizing_it() {
+    let user = body(Preset::Slim);
+    let out = tryon::fit::fit_default_scene(&user.avatar, "user", 600).unwrap();
+    let rep = &out.report;
+    assert_eq!(rep.garment, "tshirt-M");
+    assert_eq!(rep.penetrating_vertices, 0, "{rep:?}");
+    assert_eq!(rep.off_body_vertices, 0, "{rep:?}");
+    assert_eq!(
+        out.garment.tri_uv,
+        tshirt(Grade::M, Preset::Standard).tri_uv
+    );
+    assert!(rep.frames_untangle <= 60 && rep.frames_drape <= 60);
+}
