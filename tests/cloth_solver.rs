@@ -188,3 +188,53 @@ fn a_fast_moving_capsule_does_not_tunnel_through_cloth() {
     assert_eq!(left_behind, 0);
     assert!(!c.has_nan());
 }
+
+#[test]
+fn the_edge_membrane_holds_the_strain_limit_on_a_hanging_sheet() {
+    let mut c = hanging_sheet(0.10);
+    c.settings.membrane = tryon::cloth::Membrane::Edges;
+    c.settings.membrane_stiffness = 1.0;
+    let mut worst = 0.0f32;
+    for _ in 0..40 {
+        let f = c
+            .step(&Colliders::default(), &Colliders::default(), true)
+            .fit;
+        worst = worst.max(f.max_stretch).max(-f.max_compression);
+    }
+    assert!(!c.has_nan());
+    assert!(worst <= 0.10 + 2e-3, "strain {worst}");
+}
+
+#[test]
+fn a_tshirt_on_the_avatar_mesh_with_the_edge_membrane_settles_without_blowing_up() {
+    let m = Measurements::preset(Preset::Standard);
+    let avatar =
+        tryon::avatar::body::build_parametric(&m, tryon::measurements::RestPose::A, 2000).unwrap();
+    let normals = avatar.mesh.vertex_normals();
+    let body = Colliders {
+        capsules: vec![],
+        mesh: Some((avatar.mesh.clone(), normals)),
+    };
+    let g = build(GarmentKind::Tshirt, Grade::M, &m, 300).unwrap();
+    let s = SolverSettings {
+        membrane: tryon::cloth::Membrane::Edges,
+        membrane_stiffness: 1.0,
+        substeps: 12,
+        max_substeps: 48,
+        iterations: 1,
+        ..Default::default()
+    };
+    let mut cloth = Cloth::new(&g, 0.15, s);
+    let mut last = None;
+    for _ in 0..30 {
+        last = Some(cloth.step(&body, &body, true).fit);
+    }
+    let fit = last.unwrap();
+    assert!(!cloth.has_nan());
+    let vmax = cloth.v.iter().map(|v| v.length()).fold(0.0, f32::max);
+    assert!(
+        vmax < 5.0,
+        "a vertex still moves at {vmax} m/s on a static body"
+    );
+    assert!(fit.area_over_limit < 0.05, "{:?}", fit);
+}

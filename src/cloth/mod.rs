@@ -15,10 +15,12 @@
 //!
 //! and once per frame [`Cloth::measure_strain`] (η1, η2 per triangle, fit statistics).
 //!
-//! Membrane: each triangle's world shape is pulled toward its material rest shape (its
-//! F toward the closest rotation, by `membrane_stiffness` per sweep) and its singular
-//! values are clamped hard to the strain limits: F' = U clamp(Σ) Vᵀ, positions rebuilt
-//! about the mass-weighted centroid. Bending: distance constraints across each interior
+//! Membrane ([`Membrane`]): each triangle's world shape pulled toward its material rest
+//! shape (F toward the closest rotation, by `membrane_stiffness` per sweep) with its
+//! singular values clamped to the strain limits, or distance constraints on every edge
+//! toward its material rest length. Either way, per substep, the triangles still outside
+//! the strain limits get F' = U clamp(Σ) Vᵀ, positions rebuilt about the mass-weighted
+//! centroid (an active set: violators and their neighbours). Bending: distance constraints across each interior
 //! edge toward the flat (material) opposite-vertex distance.
 
 pub mod collision;
@@ -30,6 +32,20 @@ use collision::{CapsuleQ, Colliders, CollisionCounts, MeshGrid};
 use glam::{Vec2, Vec3};
 use std::time::Instant;
 use strain::{FitStats, TriRest};
+
+/// How the membrane (stretch/shear) is projected in each sweep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Membrane {
+    /// Per triangle: F pulled toward its closest rotation and clamped to the strain limits
+    /// every sweep (fast convergence on free cloth).
+    #[default]
+    Triangles,
+    /// Distance constraints on every edge, strain limits per substep on the violators:
+    /// robust where the cloth is pressed between body parts (a crushed triangle's rotation
+    /// fit can fling its corners; an edge cannot). Used on the skinned-avatar body.
+    Edges,
+}
 
 /// Solver settings (a scene's `[solver]` table).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -48,6 +64,8 @@ pub struct SolverSettings {
     pub strain_limit: [f32; 2],
     /// Fraction (0..1) of the way to the rest shape per sweep (membrane stiffness).
     pub membrane_stiffness: f32,
+    /// Membrane model (see [`Membrane`]).
+    pub membrane: Membrane,
     /// Fraction (0..1) per sweep of the flat-distance bending correction.
     pub bending_stiffness: f32,
     /// Velocity damping, 1/s.
@@ -80,6 +98,7 @@ impl Default for SolverSettings {
             gravity: [0.0, -9.81, 0.0],
             strain_limit: [-0.1, 0.1],
             membrane_stiffness: 0.5,
+            membrane: Membrane::Triangles,
             bending_stiffness: 0.05,
             damping: 0.8,
             friction: 0.4,
@@ -182,6 +201,10 @@ pub struct Cloth {
     pub tri_source: Vec<u32>,
     pub rest: Vec<TriRest>,
     hinges: Vec<Hinge>,
+    /// Every mesh edge with its material rest length (top-down order): the stretch/shear
+    /// distance constraints.
+    edges: Vec<[u32; 2]>,
+    edge_rest: Vec<f32>,
     /// Edges whose length can let a thin capsule pass between their ends.
     long_edges: Vec<[u32; 2]>,
     /// (η1, η2) per triangle from the last `measure_strain`.
@@ -332,6 +355,11 @@ impl Cloth {
                 fill[i as usize] += 1;
             }
         }
+        let mut edge_order: Vec<usize> = (0..edge_list.len()).collect();
+        let ey = |e: &[u32; 2]| g.positions[e[0] as usize].y + g.positions[e[1] as usize].y;
+        edge_order.sort_by(|&a, &b| ey(&edge_list[b]).total_cmp(&ey(&edge_list[a])));
+        let edges: Vec<[u32; 2]> = edge_order.iter().map(|&k| edge_list[k]).collect();
+        let edge_rest: Vec<f32> = edge_order.iter().map(|&k| lens[k]).collect();
         let long_edges = edge_list
             .iter()
             .zip(&lens)
@@ -346,6 +374,8 @@ impl Cloth {
             tri_source: order,
             rest,
             hinges,
+            edges,
+            edge_rest,
             long_edges,
             eta: vec![[1.0, 1.0]; ntri],
             settings,
@@ -540,6 +570,7 @@ impl Cloth {
     /// Stage 1: gravity, damping, prediction.
     pub fn predict(&mut self, h: f32) {
         self.w_solve.copy_from_slice(&self.w);
+
         let g = Vec3::from(self.settings.gravity) * h;
         let damp = (-self.settings.damping * h).exp();
         self.x0.copy_from_slice(&self.x);
@@ -670,15 +701,24 @@ impl Cloth {
         let k_mem = self.settings.membrane_stiffness;
         let k_bend = self.settings.bending_stiffness;
         for it in 0..self.settings.iterations {
-            project_triangles(
-                &mut self.x,
-                &self.w_solve,
-                &self.tris,
-                &self.rest,
-                lo,
-                hi,
-                k_mem,
-            );
+            match self.settings.membrane {
+                Membrane::Triangles => project_triangles(
+                    &mut self.x,
+                    &self.w_solve,
+                    &self.tris,
+                    &self.rest,
+                    lo,
+                    hi,
+                    k_mem,
+                ),
+                Membrane::Edges => project_edges(
+                    &mut self.x,
+                    &self.w_solve,
+                    &self.edges,
+                    &self.edge_rest,
+                    k_mem,
+                ),
+            }
             if k_bend > 0.0 {
                 for hg in &self.hinges {
                     let (c, d) = (hg.c as usize, hg.d as usize);
@@ -791,6 +831,7 @@ impl Cloth {
                 ok = false;
                 break;
             }
+
             let s2 = v.length_squared();
             if s2 > vmax * vmax {
                 v *= vmax / s2.sqrt();
@@ -845,6 +886,28 @@ impl Cloth {
 
 /// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
 #[allow(clippy::too_many_arguments)]
+/// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
+/// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).
+fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k: f32) {
+    for (e, &l0) in edges.iter().zip(rest) {
+        let (i, j) = (e[0] as usize, e[1] as usize);
+        let ws = w[i] + w[j];
+        if ws <= 0.0 {
+            continue;
+        }
+        let d = x[j] - x[i];
+        let l = d.length();
+        if l < 1e-9 {
+            continue;
+        }
+        let corr = d * (k * (l - l0) / (l * ws));
+        x[i] += corr * w[i];
+        x[j] -= corr * w[j];
+    }
+}
+
+/// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
+#[allow(clippy::too_many_arguments)]
 fn project_triangles(
     x: &mut [Vec3],
     w: &[f32],
@@ -859,19 +922,19 @@ fn project_triangles(
     }
 }
 
+/// One triangle: F' = U clamp(Σ) Vᵀ pulled toward the rotation by `k_mem`, positions
+/// rebuilt about the mass-weighted centroid. Pinned corners (w = 0) do not move.
+#[inline(always)]
+fn project_one(x: &mut [Vec3], w: &[f32], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, k_mem: f32) {
+    project_one_biased(x, w, t, r, lo, hi, k_mem, 0.0)
+}
+
 /// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`.
 #[inline(always)]
 fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
     let (s1, s2) =
         strain::principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
     s1 > hi + tol || s2 < lo - tol
-}
-
-/// One triangle: F' = U clamp(Σ) Vᵀ pulled toward the rotation by `k_mem`, positions
-/// rebuilt about the mass-weighted centroid. Pinned corners (w = 0) do not move.
-#[inline(always)]
-fn project_one(x: &mut [Vec3], w: &[f32], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, k_mem: f32) {
-    project_one_biased(x, w, t, r, lo, hi, k_mem, 0.0)
 }
 
 #[inline(always)]
