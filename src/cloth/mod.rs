@@ -230,6 +230,8 @@ pub struct Cloth {
     mesh_p0: Vec<Vec3>,
     mesh_p1: Vec<Vec3>,
     mesh_n: Vec<Vec3>,
+    /// Per cloth vertex: nearest body-mesh vertex found at the substep's start (MAX: none).
+    mesh_near: Vec<u32>,
     mesh_cell: f32,
     counts: CollisionCounts,
     mean_edge: f32,
@@ -396,6 +398,7 @@ impl Cloth {
             mesh_p0: Vec::new(),
             mesh_p1: Vec::new(),
             mesh_n: Vec::new(),
+            mesh_near: vec![u32::MAX; n],
             mesh_cell: 0.03,
             counts: CollisionCounts::default(),
             mean_edge,
@@ -631,7 +634,17 @@ impl Cloth {
                     continue;
                 }
                 let x = self.x[i];
-                if let Some(j) = self.grid.nearest(&self.mesh_p1, x) {
+                // The nearest body vertex is searched once per substep (the first call,
+                // with friction) and reused by the sweeps' contact passes.
+                let near = if friction {
+                    let j = self.grid.nearest(&self.mesh_p1, x);
+                    self.mesh_near[i] = j.unwrap_or(u32::MAX);
+                    j
+                } else {
+                    let j = self.mesh_near[i];
+                    (j != u32::MAX).then_some(j)
+                };
+                if let Some(j) = near {
                     let j = j as usize;
                     let p = self.mesh_p0[j].lerp(self.mesh_p1[j], s1);
                     let n = self.mesh_n[j];
