@@ -125,15 +125,17 @@ impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
             settings: SolverSettings {
-                // Measured on a T-shirt hanging on the standard body (90 frames): 4
-                // substeps x 2 sweeps let it sag 15 cm (+10% area); 24 x 4 keep the
-                // triangles within the limits and the area within 0.6%; through the
-                // whole pipeline (slim target) 24 x 6 kept 97% of the triangles within.
+                // Measured through the pipeline (standard → slim, T-shirt M 1386
+                // vertices): the edge membrane (the solver's choice on an avatar mesh)
+                // at 24 substeps x 6 sweeps kept 99.97% of the triangles within the
+                // limits and the area within +0.3% in 3.6 s; the triangle membrane
+                // 79.5% and +2.5%. 4 x 2 let a hanging shirt sag 15 cm (+10% area).
+                membrane: crate::cloth::Membrane::Edges,
                 substeps: 24,
                 max_substeps: 24,
                 iterations: 6,
                 // Skin holds a jersey (μ ≈ 0.8): with 0.4 the shirt crept down the slim
-                // body (+1.4% area), with 0.8 it stayed (+0.8%, 99.9% within limits).
+                // body.
                 friction: 0.8,
                 ..SolverSettings::default()
             },
