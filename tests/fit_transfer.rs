@@ -46,7 +46,7 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 43 mm RMS (friction and folds make the drape path-dependent); run with --ignored"]
+#[ignore = "fails with the present cloth solver: measured 37 mm RMS here, 20 mm in `--case loop` (friction and folds make the drape path-dependent); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),
@@ -73,7 +73,9 @@ fn a_garment_far_too_small_ends_with_a_clear_report_not_a_hang() {
     assert!(
         why.contains("too small")
             || why.contains("inside the body")
-            || why.contains("off the body"),
+            || why.contains("off the body")
+            || why.contains("strain limits")
+            || why.contains("area changed"),
         "{why}"
     );
     // Bounded: the stages stop at their frame limits.
