@@ -9,6 +9,7 @@
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
 pub mod avatar;
+pub mod bench;
 pub mod capture;
 pub mod clean;
 pub mod cli;

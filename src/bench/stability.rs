@@ -1,0 +1,684 @@
+//! `tryon bench stability`: named stiff and extreme cases, each judged by the same five
+//! criteria (issue 8):
+//!
+//! 1. no NaN or Inf, ever (positions, velocities; solver rollbacks are counted too);
+//! 2. vertex speeds stay bounded: the per-frame speed |Δx|/dt of every vertex stays below
+//!    `2 × (fastest body point that frame) + 5 m/s`;
+//! 3. kinetic energy returns near its baseline within one second (30 frames) after the
+//!    event ends: KE ≤ 2·baseline + ½·M·(0.1 m/s)², baseline = median KE of the 10 frames
+//!    before the event (0 when the event is the start);
+//! 4. penetrating vertices (deeper than 1 mm inside a capsule) fall below 1% within 30
+//!    frames after the event ends and are below 1% on the last frame;
+//! 5. on the last frame at least 99% of the triangles are inside the strain limits
+//!    (1e-3 tolerance, as `cloth::strain::measure`).
+//!
+//! Every case runs the same timeline: the body stands in the A pose (`settle`), the event
+//! happens, then the body holds its last pose for the recovery window. Bodies come from
+//! joint trajectories through the cleaner and the retargeter ([`super::body`]).
+
+use super::body::{self, aim_arm, rotate_subtree, Joints, PoseDriven, StreamStats};
+use crate::cloth::collision::{CapsuleQ, Colliders};
+use crate::cloth::{Cloth, SolverSettings};
+use crate::garment::procedural::{build, GarmentKind};
+use crate::garment::{Garment, Grade};
+use crate::measurements::{Measurements, Preset, RestPose};
+use crate::scene::{Prepared, WalkingCapsules};
+use crate::skeleton::Joint;
+use glam::{Quat, Vec2, Vec3};
+use serde_json::{json, Value};
+use std::time::Instant;
+
+/// Frame rate of every case (the sensor's).
+pub const RATE_HZ: f32 = 30.0;
+/// Recovery window after an event, frames (one second).
+pub const RECOVERY_FRAMES: usize = 30;
+
+/// Sizes of a stability run.
+#[derive(Clone, Copy, Debug)]
+pub struct StabilityPlan {
+    pub vertices: usize,
+    /// Frames standing still before the event.
+    pub settle: usize,
+    /// Frames of walking (walk-based cases).
+    pub walk: usize,
+    /// Frames of a pose transition (crossed arms, squat, arms overhead).
+    pub transition: usize,
+}
+
+impl StabilityPlan {
+    pub fn quick() -> Self {
+        StabilityPlan {
+            vertices: 500,
+            settle: 15,
+            walk: 20,
+            transition: 15,
+        }
+    }
+    pub fn full() -> Self {
+        StabilityPlan {
+            vertices: 2000,
+            settle: 30,
+            walk: 60,
+            transition: 30,
+        }
+    }
+}
+
+/// The names of the cases, in run order.
+pub const CASES: [&str; 12] = [
+    "inextensible-1pct",
+    "very-stiff-bending",
+    "one-substep-per-frame",
+    "arm-swing-4x-speed",
+    "body-jumps-1m-in-one-frame",
+    "turn-180-in-one-frame",
+    "crossed-arms-pinch",
+    "deep-squat",
+    "arms-overhead",
+    "garment-starts-3cm-inside",
+    "degenerate-triangles",
+    "bad-stream-nan-zero-quat-1s-lost",
+];
+
+/// One case, ready to run.
+pub struct Case {
+    pub name: &'static str,
+    pub what: &'static str,
+    pub settings: SolverSettings,
+    pub garment: Garment,
+    /// Retargeted joints per frame (index = frame, time = index / RATE_HZ).
+    pub joints: Vec<Joints>,
+    pub stream: StreamStats,
+    /// Event frames [start, end).
+    pub event: (usize, usize),
+    pub frames: usize,
+}
+
+fn smooth(s: f32) -> f32 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+fn lerp_dir(a: Vec3, b: Vec3, s: f32) -> Vec3 {
+    a.normalize().lerp(b.normalize(), s).normalize_or_zero()
+}
+
+fn limb_dirs(r: &Joints, left: bool) -> (Vec3, Vec3) {
+    let (s, e, w) = if left {
+        (Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft)
+    } else {
+        (Joint::ShoulderRight, Joint::ElbowRight, Joint::WristRight)
+    };
+    (
+        r[e.index()] - r[s.index()],
+        r[w.index()] - r[e.index()],
+    )
+}
+
+/// Aims both arms toward mirrored targets (given for the left arm) by `s` of the way.
+fn arms_toward(j: &mut Joints, r: &Joints, up_l: Vec3, fore_l: Vec3, right_lift: f32, s: f32) {
+    for left in [true, false] {
+        let (u0, f0) = limb_dirs(r, left);
+        let mir = |v: Vec3| if left { v } else { Vec3::new(-v.x, v.y + right_lift, v.z) };
+        aim_arm(j, r, left, lerp_dir(u0, mir(up_l), s), lerp_dir(f0, mir(fore_l), s));
+    }
+}
+
+/// Bends a leg: thigh and shin toward the given directions.
+fn aim_leg(j: &mut Joints, left: bool, thigh: Vec3, shin: Vec3) {
+    let (h, k, a) = if left {
+        (Joint::HipLeft, Joint::KneeLeft, Joint::AnkleLeft)
+    } else {
+        (Joint::HipRight, Joint::KneeRight, Joint::AnkleRight)
+    };
+    let cur = j[k.index()] - j[h.index()];
+    rotate_subtree(j, h, Quat::from_rotation_arc(cur.normalize(), thigh.normalize()));
+    let cur = j[a.index()] - j[k.index()];
+    rotate_subtree(j, k, Quat::from_rotation_arc(cur.normalize(), shin.normalize()));
+}
+
+/// Builds every case of the plan (garment, settings, body).
+pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
+    let m = Measurements::preset(Preset::Standard);
+    let rest = m.rest_joints(RestPose::A);
+    let g0 = build(GarmentKind::Tshirt, Grade::M, &m, plan.vertices)?;
+    let s0 = SolverSettings::default();
+    let dt = 1.0 / RATE_HZ;
+    let st = plan.settle;
+    let walker = WalkingCapsules::new(m, false, true);
+    let walk_at = |f: usize, end: usize| -> Joints {
+        if f < st {
+            rest
+        } else {
+            walker.joints_at((f.min(end) - st) as f32 * dt)
+        }
+    };
+    let rec = RECOVERY_FRAMES + 5;
+    let mut out = Vec::new();
+    let mut push = |name: &'static str,
+                    what: &'static str,
+                    settings: SolverSettings,
+                    garment: Garment,
+                    event: (usize, usize),
+                    traj: &dyn Fn(usize) -> Joints,
+                    corrupt: &dyn Fn(usize, &mut crate::pose::PoseFrame)| {
+        let frames = event.1 + rec;
+        let stream: Vec<_> = (0..=frames)
+            .map(|f| {
+                let mut p = body::to_stream_frame(f as u64, RATE_HZ, &traj(f));
+                corrupt(f, &mut p);
+                p
+            })
+            .collect();
+        let (joints, stream) = body::clean_and_retarget(&m, &stream);
+        out.push(Case {
+            name,
+            what,
+            settings,
+            garment,
+            joints,
+            stream,
+            event,
+            frames,
+        });
+    };
+    let none = |_: usize, _: &mut crate::pose::PoseFrame| {};
+    let we = st + plan.walk;
+    let walk_traj = |f: usize| walk_at(f, we);
+    push(
+        CASES[0],
+        "near-inextensible fabric: strain limit ±1%, walking",
+        SolverSettings {
+            strain_limit: [-0.01, 0.01],
+            ..s0
+        },
+        g0.clone(),
+        (st, we),
+        &walk_traj,
+        &none,
+    );
+    push(
+        CASES[1],
+        "very stiff bending (bending stiffness 1.0 per sweep), walking",
+        SolverSettings {
+            bending_stiffness: 1.0,
+            ..s0
+        },
+        g0.clone(),
+        (st, we),
+        &walk_traj,
+        &none,
+    );
+    push(
+        CASES[2],
+        "one substep per 1/30 s frame (adaptive substeps off), walking",
+        SolverSettings {
+            substeps: 1,
+            max_substeps: 1,
+            ..s0
+        },
+        g0.clone(),
+        (st, we),
+        &walk_traj,
+        &none,
+    );
+    // Arm swing at 4x speed: 2 Hz, ±0.9 rad, whole periods so it ends at rest.
+    let swing_end = st + plan.walk.div_ceil(15) * 15;
+    push(
+        CASES[3],
+        "arms swinging forward and back at 4x speed (2 Hz, ±0.9 rad)",
+        s0,
+        g0.clone(),
+        (st, swing_end),
+        &|f| {
+            let mut j = rest;
+            if f >= st && f < swing_end {
+                let t = (f - st) as f32 * dt;
+                let a = 0.9 * (2.0 * std::f32::consts::TAU * t).sin() * (t / 0.1).min(1.0);
+                rotate_subtree(&mut j, Joint::ShoulderLeft, Quat::from_rotation_x(a));
+                rotate_subtree(&mut j, Joint::ShoulderRight, Quat::from_rotation_x(-a));
+            }
+            j
+        },
+        &none,
+    );
+    push(
+        CASES[4],
+        "tracking lost and regained: the whole body 1 m to the side in one frame",
+        s0,
+        g0.clone(),
+        (st, st + 1),
+        &|f| {
+            let mut j = rest;
+            if f >= st {
+                j.iter_mut().for_each(|p| *p += Vec3::new(1.0, 0.0, 0.0));
+            }
+            j
+        },
+        &none,
+    );
+    push(
+        CASES[5],
+        "the body turns 180° about the vertical in one frame",
+        s0,
+        g0.clone(),
+        (st, st + 1),
+        &|f| {
+            let mut j = rest;
+            if f >= st {
+                let o = j[Joint::SpineBase.index()];
+                let q = Quat::from_rotation_y(std::f32::consts::PI);
+                j.iter_mut().for_each(|p| *p = o + q * (*p - o));
+            }
+            j
+        },
+        &none,
+    );
+    let te = st + plan.transition;
+    let ramp = move |f: usize| smooth((f as f32 - st as f32) / plan.transition as f32);
+    push(
+        CASES[6],
+        "arms crossed over the chest: forearms press into the torso and each other",
+        s0,
+        g0.clone(),
+        (st, te),
+        &|f| {
+            let mut j = rest;
+            arms_toward(
+                &mut j,
+                &rest,
+                Vec3::new(-0.15, -0.85, 0.5),
+                Vec3::new(-1.0, 0.2, -0.1),
+                0.06,
+                ramp(f),
+            );
+            j
+        },
+        &none,
+    );
+    push(
+        CASES[7],
+        "deep squat (pelvis ~35 cm down), torso tilted forward, arms forward",
+        s0,
+        g0.clone(),
+        (st, te),
+        &|f| {
+            let s = ramp(f);
+            let mut j = rest;
+            for left in [true, false] {
+                let (h, k, a) = if left {
+                    (Joint::HipLeft, Joint::KneeLeft, Joint::AnkleLeft)
+                } else {
+                    (Joint::HipRight, Joint::KneeRight, Joint::AnkleRight)
+                };
+                let t0 = rest[k.index()] - rest[h.index()];
+                let s0 = rest[a.index()] - rest[k.index()];
+                aim_leg(
+                    &mut j,
+                    left,
+                    lerp_dir(t0, Vec3::new(0.0, -0.25, 1.0), s),
+                    lerp_dir(s0, Vec3::new(0.0, -1.0, -0.25), s),
+                );
+            }
+            rotate_subtree(&mut j, Joint::SpineMid, Quat::from_rotation_x(0.5 * s));
+            let r = j;
+            arms_toward(
+                &mut j,
+                &r,
+                Vec3::new(0.1, -0.1, 1.0),
+                Vec3::new(0.1, -0.1, 1.0),
+                0.0,
+                s,
+            );
+            let dy = rest[Joint::AnkleLeft.index()].y - j[Joint::AnkleLeft.index()].y;
+            j.iter_mut().for_each(|p| p.y += dy);
+            j
+        },
+        &none,
+    );
+    push(
+        CASES[8],
+        "both arms raised overhead",
+        s0,
+        g0.clone(),
+        (st, te),
+        &|f| {
+            let mut j = rest;
+            arms_toward(
+                &mut j,
+                &rest,
+                Vec3::new(0.2, 1.0, 0.05),
+                Vec3::new(0.1, 1.0, 0.05),
+                0.0,
+                ramp(f),
+            );
+            j
+        },
+        &none,
+    );
+    push(
+        CASES[9],
+        "garment started 3 cm inside the body (standing)",
+        s0,
+        inside_body(&g0, &m, &rest, 0.03),
+        (0, 1),
+        &|_| rest,
+        &none,
+    );
+    push(
+        CASES[10],
+        "every 40th triangle split off a near-zero-area sliver (area ratio 1e-4), walking",
+        s0,
+        with_slivers(&g0, 40, 1e-4),
+        (st, we),
+        &walk_traj,
+        &none,
+    );
+    let lost = (st + 20, st + 20 + RATE_HZ as usize);
+    push(
+        CASES[11],
+        "stream: 3 NaN joints for 10 frames, zero quaternions for 10, then 1 s untracked",
+        s0,
+        g0.clone(),
+        (st, lost.1),
+        &|f| walk_at(f, lost.1),
+        &|f, p| {
+            if (st..st + 10).contains(&f) {
+                for j in [Joint::ElbowLeft, Joint::WristRight, Joint::Head] {
+                    p.joints[j.index()].position = Vec3::NAN;
+                }
+            } else if (st + 10..st + 20).contains(&f) {
+                for (k, s) in p.joints.iter_mut().enumerate() {
+                    if !Joint::from_index(k).is_some_and(|j| j.is_leaf()) {
+                        s.orientation = Some(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
+                    }
+                }
+            } else if (lost.0..lost.1).contains(&f) {
+                body::drop_tracking(p);
+            }
+        },
+    );
+    Ok(out)
+}
+
+/// The garment moved so that every vertex near the body sits `depth` inside its nearest
+/// capsule surface (the body of the rest pose).
+pub fn inside_body(g: &Garment, m: &Measurements, rest: &Joints, depth: f32) -> Garment {
+    let mut caps = Vec::new();
+    let mut tmp = Vec::new();
+    body::body_capsules(m, rest, rest, false, &mut tmp, &mut caps);
+    let qs: Vec<CapsuleQ> = caps.iter().map(|c| CapsuleQ::new(c, 0.0)).collect();
+    let mut out = g.clone();
+    for p in &mut out.positions {
+        let best = qs
+            .iter()
+            .map(|q| {
+                let (_, c, r) = q.closest(*p);
+                ((*p - c).length() - r, c, r)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((d, c, r)) = best {
+            let n = (*p - c).normalize_or_zero();
+            if d < 0.05 && n != Vec3::ZERO {
+                *p = c + n * (r - depth).max(0.005);
+            }
+        }
+    }
+    out
+}
+
+/// Splits every `every`-th triangle into three around a point `eps` of the way from its
+/// first edge to the opposite corner: one near-zero-area sliver (area ratio `eps`) and two
+/// ordinary triangles, rest and world shapes consistent (no T-junctions).
+pub fn with_slivers(g: &Garment, every: usize, eps: f32) -> Garment {
+    let mut out = g.clone();
+    out.triangles.clear();
+    out.tri_uv.clear();
+    out.tri_panel.clear();
+    let w = [(1.0 - eps) * 0.5, (1.0 - eps) * 0.5, eps];
+    for (t, &[a, b, c]) in g.triangles.iter().enumerate() {
+        let uv = g.tri_uv[t];
+        let pan = g.tri_panel[t];
+        if t % every.max(1) != every.max(1) / 2 {
+            out.triangles.push([a, b, c]);
+            out.tri_uv.push(uv);
+            out.tri_panel.push(pan);
+            continue;
+        }
+        let p = g.positions[a as usize] * w[0]
+            + g.positions[b as usize] * w[1]
+            + g.positions[c as usize] * w[2];
+        out.positions.push(p);
+        let d = (out.positions.len() - 1) as u32;
+        let ud: Vec2 = uv[0] * w[0] + uv[1] * w[1] + uv[2] * w[2];
+        for (tri, tuv) in [
+            ([a, b, d], [uv[0], uv[1], ud]),
+            ([b, c, d], [uv[1], uv[2], ud]),
+            ([c, a, d], [uv[2], uv[0], ud]),
+        ] {
+            out.triangles.push(tri);
+            out.tri_uv.push(tuv);
+            out.tri_panel.push(pan);
+        }
+    }
+    out
+}
+
+/// Largest speed of a capsule end point between two frames, m/s.
+fn body_speed(prev: &Colliders, cur: &Colliders, dt: f32) -> f32 {
+    prev.capsules
+        .iter()
+        .zip(&cur.capsules)
+        .map(|(p, c)| p.a.distance(c.a).max(p.b.distance(c.b)) / dt)
+        .fold(0.0, f32::max)
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    if s.is_empty() {
+        0.0
+    } else {
+        s[s.len() / 2]
+    }
+}
+
+/// Share of triangles whose (η1, η2) are inside the limits (1e-3 tolerance).
+pub fn strain_ok_fraction(cloth: &Cloth) -> f32 {
+    let [lo, hi] = cloth.settings.strain_limit;
+    let ok = cloth
+        .eta
+        .iter()
+        .filter(|e| e[0] - 1.0 <= hi + 1e-3 && e[1] - 1.0 >= lo - 1e-3)
+        .count();
+    ok as f32 / cloth.eta.len().max(1) as f32
+}
+
+/// Stage names with their milliseconds per frame and share of the solver time.
+pub fn stage_report(cloth: &Cloth, frames: usize) -> Value {
+    let total: f64 = cloth.timers.seconds.iter().sum();
+    let v: Vec<Value> = crate::cloth::STAGES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| cloth.stages_ran[*i])
+        .map(|(i, s)| {
+            json!({
+                "stage": s,
+                "ms_per_frame": cloth.timers.seconds[i] * 1e3 / frames.max(1) as f64,
+                "share": if total > 0.0 { cloth.timers.seconds[i] / total } else { 0.0 },
+            })
+        })
+        .collect();
+    Value::Array(v)
+}
+
+/// Runs one case and judges it; returns the case's JSON object.
+pub fn run_case(c: Case) -> Value {
+    let dt = 1.0 / RATE_HZ;
+    let m = Measurements::preset(Preset::Standard);
+    let settings = SolverSettings { dt, ..c.settings };
+    let cloth = Cloth::new(&c.garment, 0.15, settings);
+    let mut p = Prepared {
+        garment: c.garment,
+        cloth,
+        motion: Box::new(PoseDriven::new(m, c.joints, dt, false)),
+        prev: Colliders::default(),
+        cur: Colliders::default(),
+        frame: 0,
+        strain_map: true,
+    };
+    let n = p.cloth.vertex_count();
+    let mass: Vec<f32> = p
+        .cloth
+        .w
+        .iter()
+        .map(|&w| if w > 0.0 { 1.0 / w } else { 0.0 })
+        .collect();
+    let total_mass: f32 = mass.iter().sum();
+    let eps = 0.5 * total_mass * 0.1 * 0.1;
+    let mut last = p.cloth.x.clone();
+    let mut ke = Vec::with_capacity(c.frames);
+    let mut pen = Vec::with_capacity(c.frames);
+    let mut ms = Vec::with_capacity(c.frames);
+    let (mut nan, mut rollbacks, mut max_sub) = (false, 0u32, 0u32);
+    let (mut vmax, mut over_speed_frames, mut worst_ratio) = (0.0f32, 0usize, 0.0f32);
+    let mut bound_at_max = 0.0f32;
+    for _ in 0..c.frames {
+        let t = Instant::now();
+        let r = p.step();
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        rollbacks += r.nan_rollbacks;
+        max_sub = max_sub.max(r.substeps);
+        nan |= p.cloth.has_nan() || !r.fit.max_stretch.is_finite();
+        let bound = 2.0 * body_speed(&p.prev, &p.cur, dt) + 5.0;
+        let mut e = 0.0f64;
+        let mut fmax = 0.0f32;
+        for i in 0..n {
+            let v = (p.cloth.x[i] - last[i]).length() / dt;
+            fmax = fmax.max(if v.is_finite() { v } else { f32::INFINITY });
+            e += 0.5 * (mass[i] * v * v) as f64;
+        }
+        if fmax > vmax {
+            vmax = fmax;
+            bound_at_max = bound;
+        }
+        worst_ratio = worst_ratio.max(fmax / bound);
+        if fmax > bound {
+            over_speed_frames += 1;
+        }
+        last.copy_from_slice(&p.cloth.x);
+        ke.push(e);
+        pen.push(p.cloth.penetrating_vertices(&p.cur, 0.001) as f32 / n.max(1) as f32);
+    }
+    let (s, e) = c.event;
+    // Frame f of the loop above is the state after f + 1 steps, at time (f + 1)·dt.
+    let baseline = if s >= 10 {
+        median(&ke[s - 10..s])
+    } else {
+        0.0
+    };
+    let ke_threshold = 2.0 * baseline + eps as f64;
+    let window = e..(e + RECOVERY_FRAMES).min(ke.len());
+    let ke_recovered = window.clone().find(|&f| ke[f] <= ke_threshold).map(|f| f + 1 - e);
+    let pen_recovered = window.clone().find(|&f| pen[f] < 0.01).map(|f| f + 1 - e);
+    let pen_last = *pen.last().unwrap_or(&0.0);
+    let fit = p.cloth.measure_strain();
+    let ok_frac = strain_ok_fraction(&p.cloth);
+    let mut failures = Vec::new();
+    if nan || rollbacks > 0 {
+        failures.push(format!("non-finite values (rollbacks {rollbacks})"));
+    }
+    if over_speed_frames > 0 {
+        failures.push(format!(
+            "vertex speed {vmax:.1} m/s over its bound {bound_at_max:.1} m/s in {over_speed_frames} frames"
+        ));
+    }
+    if ke_recovered.is_none() {
+        failures.push(format!(
+            "kinetic energy not back under {:.2e} J within 30 frames (lowest {:.2e} J)",
+            ke_threshold,
+            window.clone().map(|f| ke[f]).fold(f64::MAX, f64::min)
+        ));
+    }
+    if pen_recovered.is_none() || pen_last >= 0.01 {
+        failures.push(format!(
+            "penetrating vertices {:.1}% (last frame {:.1}%)",
+            100.0 * window.clone().map(|f| pen[f]).fold(f32::MAX, f32::min),
+            100.0 * pen_last
+        ));
+    }
+    if ok_frac < 0.99 {
+        failures.push(format!(
+            "{:.1}% of triangles inside the strain limits (need 99%)",
+            100.0 * ok_frac
+        ));
+    }
+    json!({
+        "name": c.name,
+        "what": c.what,
+        "passed": failures.is_empty(),
+        "failures": failures,
+        "vertices": n,
+        "triangles": p.cloth.tris.len(),
+        "frames": c.frames,
+        "event_frames": [s, e],
+        "strain_limit": p.cloth.settings.strain_limit,
+        "nan_or_inf": nan,
+        "nan_rollbacks": rollbacks,
+        "speed_clamps": p.cloth.speed_clamps,
+        "max_vertex_speed_m_s": vmax,
+        "speed_bound_m_s": bound_at_max,
+        "worst_speed_to_bound": worst_ratio,
+        "baseline_ke_j": baseline,
+        "ke_threshold_j": ke_threshold,
+        "peak_ke_j": ke.iter().cloned().fold(0.0, f64::max),
+        "ke_recovered_after_frames": ke_recovered,
+        "peak_penetrating_fraction": pen.iter().cloned().fold(0.0, f32::max),
+        "penetration_below_1pct_after_frames": pen_recovered,
+        "penetrating_fraction_last": pen_last,
+        "strain_ok_fraction_last": ok_frac,
+        "max_stretch_last": fit.max_stretch,
+        "max_compression_last": fit.max_compression,
+        "median_ms_per_frame": median(&ms),
+        "substeps_max": max_sub,
+        "stages": stage_report(&p.cloth, c.frames),
+        "stream": c.stream,
+        "ke_per_frame_j": ke,
+    })
+}
+
+/// Runs every case of the plan (progress on stderr); returns the report object.
+pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
+    let t = Instant::now();
+    let mut out = Vec::new();
+    for c in cases(plan)? {
+        let name = c.name;
+        let r = run_case(c);
+        eprintln!(
+            "  {name}: {} {}",
+            if r["passed"].as_bool() == Some(true) {
+                "passed"
+            } else {
+                "FAILED"
+            },
+            r["failures"]
+        );
+        out.push(r);
+    }
+    let passed = out.iter().filter(|c| c["passed"] == true).count();
+    Ok(json!({
+        "bench": "stability",
+        "vertices": plan.vertices,
+        "rate_hz": RATE_HZ,
+        "cases_passed": passed,
+        "cases_total": out.len(),
+        "seconds": t.elapsed().as_secs_f64(),
+        "criteria": {
+            "speed_bound": "2 x fastest body point + 5 m/s, every frame",
+            "ke": "<= 2 x baseline + KE of the garment at 0.1 m/s, within 30 frames after the event",
+            "penetration": "< 1% of vertices deeper than 1 mm within 30 frames and on the last frame",
+            "strain": ">= 99% of triangles inside the limits (1e-3 tolerance) on the last frame",
+        },
+        "cases": out,
+    }))
+}
