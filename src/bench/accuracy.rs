@@ -44,7 +44,7 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
-    fn ours(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
+    pub fn ours(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
         RunConfig {
             label: label.into(),
             solver: Solver::Tryon,
@@ -55,12 +55,12 @@ impl RunConfig {
             legs: false,
         }
     }
-    fn with(mut self, self_collision: bool, legs: bool) -> RunConfig {
+    pub fn with(mut self, self_collision: bool, legs: bool) -> RunConfig {
         self.self_collision = self_collision;
         self.legs = legs;
         self
     }
-    fn peer(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
+    pub fn peer(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
         RunConfig {
             solver: Solver::RapierClothCore,
             ..RunConfig::ours(label, vertices, substeps, iterations)
@@ -141,7 +141,7 @@ impl AccuracyPlan {
         }
     }
 
-    fn sample_frames(&self) -> Vec<usize> {
+    pub fn sample_frames(&self) -> Vec<usize> {
         let mut v: Vec<usize> = (1..=self.frames)
             .filter(|f| f % self.sample_every.max(1) == 0)
             .collect();
@@ -394,7 +394,11 @@ pub fn mark_pareto(runs: &mut [Value]) {
 
 /// The leave-out comparison: a T-shirt without leg colliders and self-collision against
 /// the same run with them, cost and result difference (same mesh, vertex by vertex).
-fn leave_out_report(plan: &AccuracyPlan, runs: &[Value], sims: &[(String, Vec<Vec<Vec3>>)]) -> Value {
+fn leave_out_report(
+    plan: &AccuracyPlan,
+    runs: &[Value],
+    sims: &[(String, Vec<Vec<Vec3>>)],
+) -> Value {
     let find = |l: &str| runs.iter().find(|r| r["label"] == l);
     let samples = |l: &str| sims.iter().find(|s| s.0 == l).map(|s| &s.1);
     let [a, b, c] = &plan.leave_out;

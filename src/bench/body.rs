@@ -107,7 +107,11 @@ pub fn clean_and_retarget(m: &Measurements, frames: &[PoseFrame]) -> (Vec<Joints
 /// Avatar-space joints → a tracked stream frame (camera space, no orientations).
 pub fn to_stream_frame(seq: u64, rate_hz: f32, j: &Joints) -> PoseFrame {
     let cam = j.map(crate::synth::avatar_to_camera);
-    PoseFrame::from_positions(seq, (seq as f64 * 1e9 / rate_hz as f64).round() as u64, &cam)
+    PoseFrame::from_positions(
+        seq,
+        (seq as f64 * 1e9 / rate_hz as f64).round() as u64,
+        &cam,
+    )
 }
 
 /// A body replaying one joint set per frame (sample and hold between frames).
@@ -145,7 +149,14 @@ impl PoseDriven {
 impl BodyMotion for PoseDriven {
     fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
         let j = self.joints_at(t);
-        body_capsules(&self.m, &self.rest, &j, self.legs, &mut self.tmp, &mut out.capsules);
+        body_capsules(
+            &self.m,
+            &self.rest,
+            &j,
+            self.legs,
+            &mut self.tmp,
+            &mut out.capsules,
+        );
         out.mesh = None;
     }
 }

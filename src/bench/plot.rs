@@ -41,7 +41,12 @@ fn line(img: &mut Image, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: [u8; 3],
         let (x, y) = (x0 + (x1 - x0) * t, y0 + (y1 - y0) * t);
         for dx in 0..w {
             for dy in 0..w {
-                put(img, x.round() as i32 + dx - w / 2, y.round() as i32 + dy - w / 2, c);
+                put(
+                    img,
+                    x.round() as i32 + dx - w / 2,
+                    y.round() as i32 + dy - w / 2,
+                    c,
+                );
             }
         }
     }
@@ -121,7 +126,14 @@ pub fn scatter_loglog(
                     if m == 1.0 || hi - lo <= 2.0 {
                         let s = decade_label(v);
                         let tw = text_width(&s, 2) as f64;
-                        stamp_text(&mut img, &s, (x - tw / 2.0) as i32, (t + ph + 8.0) as i32, 2, TEXT);
+                        stamp_text(
+                            &mut img,
+                            &s,
+                            (x - tw / 2.0) as i32,
+                            (t + ph + 8.0) as i32,
+                            2,
+                            TEXT,
+                        );
                     }
                 } else {
                     let y = py(v);
@@ -129,7 +141,14 @@ pub fn scatter_loglog(
                     if m == 1.0 || hi - lo <= 2.0 {
                         let s = decade_label(v);
                         let tw = text_width(&s, 2) as f64;
-                        stamp_text(&mut img, &s, (l - tw - 8.0) as i32, (y - 7.0) as i32, 2, TEXT);
+                        stamp_text(
+                            &mut img,
+                            &s,
+                            (l - tw - 8.0) as i32,
+                            (y - 7.0) as i32,
+                            2,
+                            TEXT,
+                        );
                     }
                 }
             }
@@ -139,17 +158,37 @@ pub fn scatter_loglog(
     line(&mut img, (l, t), (l, t + ph), AXIS, 2);
     stamp_text(&mut img, title, l as i32, 14, 2, TEXT);
     let xw = text_width(x_label, 2) as f64;
-    stamp_text(&mut img, x_label, (l + pw / 2.0 - xw / 2.0) as i32, (t + ph + 32.0) as i32, 2, TEXT);
-    stamp_text(&mut img, y_label, 8, (t - 22.0) as i32 + 0, 1, TEXT);
+    stamp_text(
+        &mut img,
+        x_label,
+        (l + pw / 2.0 - xw / 2.0) as i32,
+        (t + ph + 32.0) as i32,
+        2,
+        TEXT,
+    );
+    stamp_text(&mut img, y_label, 8, (t - 22.0) as i32, 1, TEXT);
     let mut front: Vec<&&Point> = ok.iter().filter(|p| p.front).collect();
     front.sort_by(|a, b| a.x.total_cmp(&b.x));
     for w2 in front.windows(2) {
-        line(&mut img, (px(w2[0].x), py(w2[0].y)), (px(w2[1].x), py(w2[1].y)), [150, 150, 150], 2);
+        line(
+            &mut img,
+            (px(w2[0].x), py(w2[0].y)),
+            (px(w2[1].x), py(w2[1].y)),
+            [150, 150, 150],
+            2,
+        );
     }
     for p in &ok {
         let c = COLOURS[p.series.min(COLOURS.len() - 1)];
         disc(&mut img, px(p.x), py(p.y), if p.front { 6 } else { 4 }, c);
-        stamp_text(&mut img, &p.label, px(p.x) as i32 + 8, py(p.y) as i32 - 10, 1, c);
+        stamp_text(
+            &mut img,
+            &p.label,
+            px(p.x) as i32 + 8,
+            py(p.y) as i32 - 10,
+            1,
+            c,
+        );
     }
     for (k, name) in legend.iter().enumerate() {
         let y = t as i32 + 10 + 18 * k as i32;
@@ -175,8 +214,22 @@ pub fn bars(title: &str, unit: &str, items: &[(String, f64, usize)]) -> Image {
         let lw = text_width(label, 1) as i32;
         stamp_text(&mut img, label, l as i32 - lw - 8, y + 5, 1, TEXT);
         let bw = ((v / max) * pw).max(1.0) as i32;
-        rect(&mut img, l as i32, y, bw, row as i32 - 6, COLOURS[(*s).min(2)]);
-        stamp_text(&mut img, &format!("{v:.3} {unit}"), l as i32 + bw + 6, y + 5, 1, TEXT);
+        rect(
+            &mut img,
+            l as i32,
+            y,
+            bw,
+            row as i32 - 6,
+            COLOURS[(*s).min(2)],
+        );
+        stamp_text(
+            &mut img,
+            &format!("{v:.3} {unit}"),
+            l as i32 + bw + 6,
+            y + 5,
+            1,
+            TEXT,
+        );
     }
     img
 }

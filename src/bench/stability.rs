@@ -65,7 +65,8 @@ impl StabilityPlan {
 }
 
 /// The names of the cases, in run order.
-pub const CASES: [&str; 12] = [
+pub const CASES: [&str; 13] = [
+    "control-standing-still",
     "inextensible-1pct",
     "very-stiff-bending",
     "one-substep-per-frame",
@@ -109,18 +110,27 @@ fn limb_dirs(r: &Joints, left: bool) -> (Vec3, Vec3) {
     } else {
         (Joint::ShoulderRight, Joint::ElbowRight, Joint::WristRight)
     };
-    (
-        r[e.index()] - r[s.index()],
-        r[w.index()] - r[e.index()],
-    )
+    (r[e.index()] - r[s.index()], r[w.index()] - r[e.index()])
 }
 
 /// Aims both arms toward mirrored targets (given for the left arm) by `s` of the way.
 fn arms_toward(j: &mut Joints, r: &Joints, up_l: Vec3, fore_l: Vec3, right_lift: f32, s: f32) {
     for left in [true, false] {
         let (u0, f0) = limb_dirs(r, left);
-        let mir = |v: Vec3| if left { v } else { Vec3::new(-v.x, v.y + right_lift, v.z) };
-        aim_arm(j, r, left, lerp_dir(u0, mir(up_l), s), lerp_dir(f0, mir(fore_l), s));
+        let mir = |v: Vec3| {
+            if left {
+                v
+            } else {
+                Vec3::new(-v.x, v.y + right_lift, v.z)
+            }
+        };
+        aim_arm(
+            j,
+            r,
+            left,
+            lerp_dir(u0, mir(up_l), s),
+            lerp_dir(f0, mir(fore_l), s),
+        );
     }
 }
 
@@ -132,9 +142,17 @@ fn aim_leg(j: &mut Joints, left: bool, thigh: Vec3, shin: Vec3) {
         (Joint::HipRight, Joint::KneeRight, Joint::AnkleRight)
     };
     let cur = j[k.index()] - j[h.index()];
-    rotate_subtree(j, h, Quat::from_rotation_arc(cur.normalize(), thigh.normalize()));
+    rotate_subtree(
+        j,
+        h,
+        Quat::from_rotation_arc(cur.normalize(), thigh.normalize()),
+    );
     let cur = j[a.index()] - j[k.index()];
-    rotate_subtree(j, k, Quat::from_rotation_arc(cur.normalize(), shin.normalize()));
+    rotate_subtree(
+        j,
+        k,
+        Quat::from_rotation_arc(cur.normalize(), shin.normalize()),
+    );
 }
 
 /// Builds every case of the plan (garment, settings, body).
@@ -187,6 +205,15 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     let walk_traj = |f: usize| walk_at(f, we);
     push(
         CASES[0],
+        "control: the default T-shirt on the body standing still (baseline for the rest)",
+        s0,
+        g0.clone(),
+        (st, st + 1),
+        &|_| rest,
+        &none,
+    );
+    push(
+        CASES[1],
         "near-inextensible fabric: strain limit ±1%, walking",
         SolverSettings {
             strain_limit: [-0.01, 0.01],
@@ -198,7 +225,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[1],
+        CASES[2],
         "very stiff bending (bending stiffness 1.0 per sweep), walking",
         SolverSettings {
             bending_stiffness: 1.0,
@@ -210,7 +237,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[2],
+        CASES[3],
         "one substep per 1/30 s frame (adaptive substeps off), walking",
         SolverSettings {
             substeps: 1,
@@ -225,7 +252,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     // Arm swing at 4x speed: 2 Hz, ±0.9 rad, whole periods so it ends at rest.
     let swing_end = st + plan.walk.div_ceil(15) * 15;
     push(
-        CASES[3],
+        CASES[4],
         "arms swinging forward and back at 4x speed (2 Hz, ±0.9 rad)",
         s0,
         g0.clone(),
@@ -243,7 +270,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[4],
+        CASES[5],
         "tracking lost and regained: the whole body 1 m to the side in one frame",
         s0,
         g0.clone(),
@@ -258,7 +285,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[5],
+        CASES[6],
         "the body turns 180° about the vertical in one frame",
         s0,
         g0.clone(),
@@ -277,7 +304,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     let te = st + plan.transition;
     let ramp = move |f: usize| smooth((f as f32 - st as f32) / plan.transition as f32);
     push(
-        CASES[6],
+        CASES[7],
         "arms crossed over the chest: forearms press into the torso and each other",
         s0,
         g0.clone(),
@@ -297,7 +324,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[7],
+        CASES[8],
         "deep squat (pelvis ~35 cm down), torso tilted forward, arms forward",
         s0,
         g0.clone(),
@@ -337,7 +364,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[8],
+        CASES[9],
         "both arms raised overhead",
         s0,
         g0.clone(),
@@ -357,7 +384,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[9],
+        CASES[10],
         "garment started 3 cm inside the body (standing)",
         s0,
         inside_body(&g0, &m, &rest, 0.03),
@@ -366,7 +393,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         &none,
     );
     push(
-        CASES[10],
+        CASES[11],
         "every 40th triangle split off a near-zero-area sliver (area ratio 1e-4), walking",
         s0,
         with_slivers(&g0, 40, 1e-4),
@@ -376,7 +403,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     );
     let lost = (st + 20, st + 20 + RATE_HZ as usize);
     push(
-        CASES[11],
+        CASES[12],
         "stream: 3 NaN joints for 10 frames, zero quaternions for 10, then 1 s untracked",
         s0,
         g0.clone(),
@@ -572,14 +599,13 @@ pub fn run_case(c: Case) -> Value {
     }
     let (s, e) = c.event;
     // Frame f of the loop above is the state after f + 1 steps, at time (f + 1)·dt.
-    let baseline = if s >= 10 {
-        median(&ke[s - 10..s])
-    } else {
-        0.0
-    };
+    let baseline = if s >= 10 { median(&ke[s - 10..s]) } else { 0.0 };
     let ke_threshold = 2.0 * baseline + eps as f64;
     let window = e..(e + RECOVERY_FRAMES).min(ke.len());
-    let ke_recovered = window.clone().find(|&f| ke[f] <= ke_threshold).map(|f| f + 1 - e);
+    let ke_recovered = window
+        .clone()
+        .find(|&f| ke[f] <= ke_threshold)
+        .map(|f| f + 1 - e);
     let pen_recovered = window.clone().find(|&f| pen[f] < 0.01).map(|f| f + 1 - e);
     let pen_last = *pen.last().unwrap_or(&0.0);
     let fit = p.cloth.measure_strain();

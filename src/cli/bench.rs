@@ -9,7 +9,9 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 #[derive(Parser, Debug)]
-#[command(about = "Error against run time: resolution, substeps, iterations, self-collision, legs; ours and the peer")]
+#[command(
+    about = "Error against run time: resolution, substeps, iterations, self-collision, legs; ours and the peer"
+)]
 struct AccuracyArgs {
     /// A small sweep (≤ 2K vertices, 20 frames), fit for the test suite.
     #[arg(long)]
@@ -68,7 +70,10 @@ fn accuracy_plan(quick: bool, frames: Option<usize>) -> anyhow::Result<accuracy:
         accuracy::AccuracyPlan::full()
     };
     if let Some(f) = frames {
-        anyhow::ensure!((1..=10_000).contains(&f), "--frames {f} is outside 1..10000");
+        anyhow::ensure!(
+            (1..=10_000).contains(&f),
+            "--frames {f} is outside 1..10000"
+        );
         plan.frames = f;
     }
     Ok(plan)
@@ -94,7 +99,10 @@ fn accuracy_table(r: &Value) -> String {
     );
     for x in r["runs"].as_array().into_iter().flatten() {
         if let Some(e) = x["error"].as_str().filter(|_| x["ms_per_frame"].is_null()) {
-            s.push_str(&format!("| {} | failed: {e} |||||||\n", x["label"].as_str().unwrap_or("?")));
+            s.push_str(&format!(
+                "| {} | failed: {e} |||||||\n",
+                x["label"].as_str().unwrap_or("?")
+            ));
             continue;
         }
         s.push_str(&format!(
@@ -129,7 +137,11 @@ fn stability_table(r: &Value) -> String {
             100.0 * c["strain_ok_fraction_last"].as_f64().unwrap_or(f64::NAN),
             c["failures"]
                 .as_array()
-                .map(|f| f.iter().filter_map(|x| x.as_str()).collect::<Vec<_>>().join("; "))
+                .map(|f| f
+                    .iter()
+                    .filter_map(|x| x.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; "))
                 .unwrap_or_default(),
         ));
     }
@@ -160,10 +172,17 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
         stability::StabilityPlan::full()
     };
     if let Some(v) = a.vertices {
-        anyhow::ensure!((300..=40_000).contains(&v), "--vertices {v} is outside 300..40000");
+        anyhow::ensure!(
+            (300..=40_000).contains(&v),
+            "--vertices {v} is outside 300..40000"
+        );
         plan.vertices = v;
     }
-    eprintln!("bench stability: {} cases, {} vertices", stability::CASES.len(), plan.vertices);
+    eprintln!(
+        "bench stability: {} cases, {} vertices",
+        stability::CASES.len(),
+        plan.vertices
+    );
     let mut r = stability::run(&plan)?;
     r["machine"] = bench::machine();
     if let Some(dir) = &a.out {
@@ -204,8 +223,12 @@ fn child_json(args: &[&str], limit: Duration) -> Result<Value, String> {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
-        let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
-        return Err(format!("exit {}: {last}", out.status));
+        let last = stderr
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
+        return Err(format!("{}: {last}", out.status));
     }
     stdout
         .lines()
@@ -238,7 +261,9 @@ pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     let lat_dir_s = lat_dir.to_string_lossy().to_string();
     let lat_frames = if a.quick { "60" } else { "300" };
     match child_json(
-        &["bench", "latency", "--json", "--frames", lat_frames, "--out", &lat_dir_s],
+        &[
+            "bench", "latency", "--json", "--frames", lat_frames, "--out", &lat_dir_s,
+        ],
         Duration::from_secs(600),
     ) {
         Ok(v) => {
@@ -291,7 +316,11 @@ pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     summary["seconds"] = json!(t0.elapsed().as_secs_f64());
     let md = summary_md(&summary, &acc_md, &st_md);
     write(dir, "summary.md", &md)?;
-    write(dir, "summary.json", &serde_json::to_string_pretty(&summary)?)?;
+    write(
+        dir,
+        "summary.json",
+        &serde_json::to_string_pretty(&summary)?,
+    )?;
     if a.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
@@ -334,7 +363,10 @@ fn summary_md(s: &Value, acc: &str, st: &str) -> String {
     md.push_str("\n## Latency (`bench latency`)\n\n");
     match &s["latency"] {
         v if v.get("error").is_some() => md.push_str(&format!("not available: {}\n", v["error"])),
-        v => md.push_str(&format!("```json\n{}\n```\n", serde_json::to_string_pretty(v).unwrap_or_default())),
+        v => md.push_str(&format!(
+            "```json\n{}\n```\n",
+            serde_json::to_string_pretty(v).unwrap_or_default()
+        )),
     }
     md.push_str("\n## Error against run time (`bench accuracy`)\n\n![pareto](pareto.png)\n\n");
     md.push_str(acc);

@@ -1,0 +1,59 @@
+//! `tryon bench stability --quick` in the test suite: every named case runs and is judged.
+
+use tryon::bench::stability::{self, StabilityPlan, CASES};
+
+#[test]
+fn every_quick_stability_case_passes_the_issues_criteria() {
+    let r = stability::run(&StabilityPlan::quick()).unwrap();
+    let cases = r["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), CASES.len());
+    assert!(cases.len() >= 8);
+    for c in cases {
+        for f in [
+            "max_vertex_speed_m_s",
+            "baseline_ke_j",
+            "peak_penetrating_fraction",
+            "strain_ok_fraction_last",
+            "stages",
+        ] {
+            assert!(!c[f].is_null(), "{} lacks {f}", c["name"]);
+        }
+    }
+    let failed: Vec<String> = cases
+        .iter()
+        .filter(|c| c["passed"] != true)
+        .map(|c| format!("{}: {}", c["name"], c["failures"]))
+        .collect();
+    assert!(failed.is_empty(), "failed cases:\n{}", failed.join("\n"));
+}
+
+#[test]
+fn the_bad_stream_goes_through_the_cleaner_which_counts_what_it_fixed() {
+    let plan = StabilityPlan::quick();
+    let cases = stability::cases(&plan).unwrap();
+    let c = cases.iter().find(|c| c.name == CASES[12]).unwrap();
+    assert!(c.stream.clean.non_finite_joints >= 30, "{:?}", c.stream);
+    assert!(c.stream.clean.bad_quaternions > 0, "{:?}", c.stream);
+    assert!(
+        c.stream.clean.dropped_too_few_joints >= 30,
+        "{:?}",
+        c.stream
+    );
+    assert!(c.joints.iter().all(|j| j.iter().all(|p| p.is_finite())));
+}
+
+#[test]
+fn sliver_triangles_are_near_zero_area_and_consistent_with_the_rest_shape() {
+    use tryon::garment::procedural::{build, GarmentKind};
+    let m = tryon::measurements::Measurements::preset(tryon::measurements::Preset::Standard);
+    let g = build(GarmentKind::Tshirt, tryon::garment::Grade::M, &m, 500).unwrap();
+    let s = stability::with_slivers(&g, 40, 1e-4);
+    assert!(s.triangles.len() > g.triangles.len());
+    s.validate().unwrap();
+    let mean = g.material_area() / g.triangles.len() as f32;
+    let tiny = (0..s.triangles.len())
+        .filter(|&t| s.material_area_of(t).abs() < 1e-3 * mean)
+        .count();
+    assert!(tiny >= g.triangles.len() / 40, "{tiny}");
+    assert!((s.material_area() - g.material_area()).abs() < 1e-4 * g.material_area());
+}
