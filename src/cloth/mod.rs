@@ -86,8 +86,8 @@ impl Default for SolverSettings {
             thickness: 0.004,
             self_collision: false,
             self_radius: 0.5,
-            shock: 0.5,
-            limit_rounds: 12,
+            shock: 0.0,
+            limit_rounds: 4,
             max_speed: 50.0,
         }
     }
@@ -935,7 +935,14 @@ fn project_one_biased(
         } else {
             (g2, p2)
         };
-        (gt - xt) * shock
+        // Only where the support is pulled down by the hanging cloth (a stretched
+        // triangle whose top corner would be dragged downward).
+        let d = gt - xt;
+        if s1 > hi && d.y < 0.0 {
+            d * shock
+        } else {
+            Vec3::ZERO
+        }
     } else {
         Vec3::ZERO
     };
