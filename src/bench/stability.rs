@@ -569,7 +569,7 @@ pub fn run_case(c: Case) -> Value {
     let mut ms = Vec::with_capacity(c.frames);
     let (mut nan, mut rollbacks, mut max_sub) = (false, 0u32, 0u32);
     let (mut vmax, mut over_speed_frames, mut worst_ratio) = (0.0f32, 0usize, 0.0f32);
-    let mut bound_at_max = 0.0f32;
+    let (mut worst_speed, mut bound_at_worst) = (0.0f32, 0.0f32);
     for _ in 0..c.frames {
         let t = Instant::now();
         let r = p.step();
@@ -585,11 +585,12 @@ pub fn run_case(c: Case) -> Value {
             fmax = fmax.max(if v.is_finite() { v } else { f32::INFINITY });
             e += 0.5 * (mass[i] * v * v) as f64;
         }
-        if fmax > vmax {
-            vmax = fmax;
-            bound_at_max = bound;
+        vmax = vmax.max(fmax);
+        if fmax / bound > worst_ratio {
+            worst_ratio = fmax / bound;
+            worst_speed = fmax;
+            bound_at_worst = bound;
         }
-        worst_ratio = worst_ratio.max(fmax / bound);
         if fmax > bound {
             over_speed_frames += 1;
         }
@@ -616,7 +617,7 @@ pub fn run_case(c: Case) -> Value {
     }
     if over_speed_frames > 0 {
         failures.push(format!(
-            "vertex speed {vmax:.1} m/s over its bound {bound_at_max:.1} m/s in {over_speed_frames} frames"
+            "vertex speed {worst_speed:.1} m/s over its bound {bound_at_worst:.1} m/s ({over_speed_frames} frames over)"
         ));
     }
     if ke_recovered.is_none() {
@@ -653,7 +654,8 @@ pub fn run_case(c: Case) -> Value {
         "nan_rollbacks": rollbacks,
         "speed_clamps": p.cloth.speed_clamps,
         "max_vertex_speed_m_s": vmax,
-        "speed_bound_m_s": bound_at_max,
+        "speed_at_worst_frame_m_s": worst_speed,
+        "speed_bound_m_s": bound_at_worst,
         "worst_speed_to_bound": worst_ratio,
         "baseline_ke_j": baseline,
         "ke_threshold_j": ke_threshold,

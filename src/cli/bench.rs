@@ -122,7 +122,7 @@ fn accuracy_table(r: &Value) -> String {
 
 fn stability_table(r: &Value) -> String {
     let mut s = String::from(
-        "| case | passed | max speed / bound m/s | KE back after frames | penetration <1% after frames | strain ok last frame | why not |\n|---|---|---|---|---|---|---|\n",
+        "| case | passed | worst speed / its bound m/s | KE back after frames | penetration <1% after frames | strain ok last frame | why not |\n|---|---|---|---|---|---|---|\n",
     );
     let opt = |v: &Value| v.as_u64().map_or("never".to_string(), |n| n.to_string());
     for c in r["cases"].as_array().into_iter().flatten() {
@@ -130,7 +130,7 @@ fn stability_table(r: &Value) -> String {
             "| {} | {} | {:.1} / {:.1} | {} | {} | {:.1}% | {} |\n",
             c["name"].as_str().unwrap_or("?"),
             if c["passed"] == true { "yes" } else { "**no**" },
-            c["max_vertex_speed_m_s"].as_f64().unwrap_or(f64::NAN),
+            c["speed_at_worst_frame_m_s"].as_f64().unwrap_or(f64::NAN),
             c["speed_bound_m_s"].as_f64().unwrap_or(f64::NAN),
             opt(&c["ke_recovered_after_frames"]),
             opt(&c["penetration_below_1pct_after_frames"]),
