@@ -14,7 +14,7 @@
 
 use super::stability::stage_report;
 use crate::cloth::collision::{CapsuleQ, Colliders};
-use crate::cloth::Cloth;
+use crate::cloth::{Cloth, Membrane};
 use crate::garment::resample::Embedding;
 use crate::garment::Garment;
 use crate::scene::{Scene, WalkingCapsules};
@@ -41,6 +41,7 @@ pub struct RunConfig {
     pub iterations: u32,
     pub self_collision: bool,
     pub legs: bool,
+    pub membrane: crate::cloth::Membrane,
 }
 
 impl RunConfig {
@@ -53,11 +54,17 @@ impl RunConfig {
             iterations,
             self_collision: false,
             legs: false,
+            membrane: Default::default(),
         }
     }
     pub fn with(mut self, self_collision: bool, legs: bool) -> RunConfig {
         self.self_collision = self_collision;
         self.legs = legs;
+        self
+    }
+    /// The same run with another membrane model.
+    pub fn membrane(mut self, m: crate::cloth::Membrane) -> RunConfig {
+        self.membrane = m;
         self
     }
     pub fn peer(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
@@ -96,6 +103,7 @@ impl AccuracyPlan {
                 o("500 s4 i4", 500, 4, 4),
                 o("500 s4 i2 +legs", 500, 4, 2).with(false, true),
                 o("500 s4 i2 +legs +self", 500, 4, 2).with(true, true),
+                o("500 s4 i2 edges", 500, 4, 2).membrane(Membrane::Edges),
                 RunConfig::peer("peer 500 s4 i8", 500, 4, 8),
             ],
             leave_out: [
@@ -129,6 +137,8 @@ impl AccuracyPlan {
                 o("2k s4 i2 +self", 2000, 4, 2).with(true, false),
                 o("2k s4 i2 +legs", 2000, 4, 2).with(false, true),
                 o("2k s4 i2 +legs +self", 2000, 4, 2).with(true, true),
+                o("2k s4 i2 edges", 2000, 4, 2).membrane(Membrane::Edges),
+                o("2k s8 i4 edges", 2000, 8, 4).membrane(Membrane::Edges),
                 p("peer 500 s4 i8", 500, 4, 8),
                 p("peer 2k s4 i8", 2000, 4, 8),
                 p("peer 5k s4 i8", 5000, 4, 8),
@@ -174,6 +184,7 @@ fn scene_for(c: &RunConfig, frames: usize) -> anyhow::Result<Scene> {
     s.solver.substeps = c.substeps;
     s.solver.max_substeps = s.solver.max_substeps.max(c.substeps);
     s.solver.iterations = c.iterations;
+    s.solver.membrane = c.membrane;
     s.solver.self_collision = c.self_collision;
     s.features.self_collision = c.self_collision;
     s.body.legs = Some(c.legs);

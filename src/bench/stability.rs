@@ -43,6 +43,8 @@ pub struct StabilityPlan {
     pub walk: usize,
     /// Frames of a pose transition (crossed arms, squat, arms overhead).
     pub transition: usize,
+    /// Membrane model for every case (default: the solver's default).
+    pub membrane: crate::cloth::Membrane,
 }
 
 impl StabilityPlan {
@@ -52,6 +54,7 @@ impl StabilityPlan {
             settle: 15,
             walk: 20,
             transition: 15,
+            membrane: Default::default(),
         }
     }
     pub fn full() -> Self {
@@ -60,6 +63,7 @@ impl StabilityPlan {
             settle: 30,
             walk: 60,
             transition: 30,
+            membrane: Default::default(),
         }
     }
 }
@@ -160,7 +164,10 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     let m = Measurements::preset(Preset::Standard);
     let rest = m.rest_joints(RestPose::A);
     let g0 = build(GarmentKind::Tshirt, Grade::M, &m, plan.vertices)?;
-    let s0 = SolverSettings::default();
+    let s0 = SolverSettings {
+        membrane: plan.membrane,
+        ..SolverSettings::default()
+    };
     let dt = 1.0 / RATE_HZ;
     let st = plan.settle;
     let walker = WalkingCapsules::new(m, false, true);
@@ -565,6 +572,7 @@ pub fn run_case(c: Case) -> Value {
     let eps = 0.5 * total_mass * 0.1 * 0.1;
     let mut last = p.cloth.x.clone();
     let mut ke = Vec::with_capacity(c.frames);
+    let mut speeds = Vec::with_capacity(c.frames);
     let mut pen = Vec::with_capacity(c.frames);
     let mut ms = Vec::with_capacity(c.frames);
     let (mut nan, mut rollbacks, mut max_sub) = (false, 0u32, 0u32);
@@ -586,6 +594,7 @@ pub fn run_case(c: Case) -> Value {
             e += 0.5 * (mass[i] * v * v) as f64;
         }
         vmax = vmax.max(fmax);
+        speeds.push(fmax);
         if fmax / bound > worst_ratio {
             worst_ratio = fmax / bound;
             worst_speed = fmax;
@@ -610,6 +619,9 @@ pub fn run_case(c: Case) -> Value {
     let pen_recovered = window.clone().find(|&f| pen[f] < 0.01).map(|f| f + 1 - e);
     let pen_last = *pen.last().unwrap_or(&0.0);
     let fit = p.cloth.measure_strain();
+    // Where the fast vertices of the last frame are (diagnostics for the solver).
+    let fast: Vec<usize> = (0..n).filter(|&i| p.cloth.v[i].length() > 2.0).collect();
+    let lowest_y = p.cloth.x.iter().map(|q| q.y).fold(f32::MAX, f32::min);
     let ok_frac = strain_ok_fraction(&p.cloth);
     let mut failures = Vec::new();
     if nan || rollbacks > 0 {
@@ -672,6 +684,10 @@ pub fn run_case(c: Case) -> Value {
         "stages": stage_report(&p.cloth, c.frames),
         "stream": c.stream,
         "ke_per_frame_j": ke,
+        "max_speed_per_frame_m_s": speeds,
+        "fast_vertices_last": fast.len(),
+        "fast_vertex_sample": fast.iter().take(5).map(|&i| (i, p.cloth.x[i].to_array(), p.cloth.v[i].to_array())).collect::<Vec<_>>(),
+        "lowest_vertex_y_last": lowest_y,
     })
 }
 
@@ -697,6 +713,7 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     Ok(json!({
         "bench": "stability",
         "vertices": plan.vertices,
+        "membrane": plan.membrane,
         "rate_hz": RATE_HZ,
         "cases_passed": passed,
         "cases_total": out.len(),

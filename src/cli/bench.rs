@@ -42,6 +42,9 @@ struct StabilityArgs {
     /// Garment vertices (default: 500 quick, 2000 full).
     #[arg(long)]
     vertices: Option<usize>,
+    /// Membrane model for every case: triangles | edges (default: the solver's).
+    #[arg(long)]
+    membrane: Option<String>,
 }
 
 #[derive(Parser, Debug)]
@@ -177,6 +180,10 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
             "--vertices {v} is outside 300..40000"
         );
         plan.vertices = v;
+    }
+    if let Some(m) = &a.membrane {
+        plan.membrane = serde_json::from_value(json!(m))
+            .map_err(|_| anyhow::anyhow!("--membrane `{m}` is not one of triangles, edges"))?;
     }
     eprintln!(
         "bench stability: {} cases, {} vertices",
