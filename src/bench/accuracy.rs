@@ -432,7 +432,20 @@ fn leave_out_report(
             }
         }
         let ms = r["ms_per_frame"].as_f64().unwrap_or(0.0);
+        // Per stage: this run's ms per frame minus the minimal run's (0 where it did not run).
+        let stage_ms = |v: &Value, name: &str| {
+            v["stages"]
+                .as_array()
+                .and_then(|a| a.iter().find(|s| s["stage"] == name))
+                .and_then(|s| s["ms_per_frame"].as_f64())
+                .unwrap_or(0.0)
+        };
+        let diff: serde_json::Map<String, Value> = crate::cloth::STAGES
+            .iter()
+            .map(|n| (n.to_string(), json!(stage_ms(r, n) - stage_ms(ra, n))))
+            .collect();
         cmp.push(json!({
+            "stage_ms_difference": diff,
             "with": l,
             "ms_per_frame": ms,
             "extra_cost_fraction": if ms_a > 0.0 { ms / ms_a - 1.0 } else { 0.0 },

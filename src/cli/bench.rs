@@ -386,10 +386,19 @@ fn summary_md(s: &Value, acc: &str, st: &str) -> String {
         ));
         for x in c {
             md.push_str(&format!(
-                "- with `{}`: {:.2} ms/frame ({:+.0}%), result differs by {:.2} mm RMS ({:.1} mm max)\n",
+                "- with `{}`: {:.2} ms/frame ({:+.0}%; {}), result differs by {:.2} mm RMS ({:.1} mm max)\n",
                 x["with"].as_str().unwrap_or("?"),
                 x["ms_per_frame"].as_f64().unwrap_or(f64::NAN),
                 100.0 * x["extra_cost_fraction"].as_f64().unwrap_or(f64::NAN),
+                x["stage_ms_difference"]
+                    .as_object()
+                    .map(|m| m
+                        .iter()
+                        .filter(|(_, v)| v.as_f64().is_some_and(|d| d.abs() >= 0.005))
+                        .map(|(k, v)| format!("{k} {:+.2} ms", v.as_f64().unwrap_or(0.0)))
+                        .collect::<Vec<_>>()
+                        .join(", "))
+                    .unwrap_or_default(),
                 x["rms_difference_mm"].as_f64().unwrap_or(f64::NAN),
                 x["max_difference_mm"].as_f64().unwrap_or(f64::NAN),
             ));
