@@ -11,19 +11,20 @@ use glam::Vec3;
 use rapier_cloth_core as rc;
 use std::time::Instant;
 
-fn v(p: Vec3) -> rc::Vec3 {
+pub(crate) fn v(p: Vec3) -> rc::Vec3 {
     rc::Vec3::new(p.x, p.y, p.z)
 }
-fn u(p: rc::Vec3) -> Vec3 {
+pub(crate) fn u(p: rc::Vec3) -> Vec3 {
     Vec3::new(p.x, p.y, p.z)
 }
 
-/// Capsule contacts for the peer: the capsules our solver sees at the same substep.
-struct Capsules {
-    now: Vec<CapsuleQ>,
-    before: Vec<CapsuleQ>,
-    h: f32,
-    friction: f32,
+/// Capsule contacts for the peer: the capsules our solver sees at the same substep
+/// (shared with `tryon bench sim`).
+pub(crate) struct Capsules {
+    pub(crate) now: Vec<CapsuleQ>,
+    pub(crate) before: Vec<CapsuleQ>,
+    pub(crate) h: f32,
+    pub(crate) friction: f32,
 }
 
 impl rc::ContactSource for Capsules {

@@ -14,8 +14,3 @@ pub mod simulate;
 pub fn parse<P: clap::Parser>(argv: Vec<String>) -> anyhow::Result<P> {
     P::try_parse_from(argv).map_err(anyhow::Error::from)
 }
-
-/// Placeholder for a command whose stage has not landed yet: a clear error, never a fake result.
-pub(crate) fn not_yet(what: &str) -> anyhow::Result<()> {
-    anyhow::bail!("`tryon {what}` is not implemented in this build yet")
-}

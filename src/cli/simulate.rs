@@ -357,61 +357,7 @@ mod peer {
         pub penetrating: usize,
     }
 
-    fn v(p: Vec3) -> rc::Vec3 {
-        rc::Vec3::new(p.x, p.y, p.z)
-    }
-    fn u(p: rc::Vec3) -> Vec3 {
-        Vec3::new(p.x, p.y, p.z)
-    }
-
-    /// Capsule contacts for the peer: the same capsules our solver sees at each substep.
-    struct Capsules {
-        now: Vec<crate::cloth::collision::CapsuleQ>,
-        before: Vec<crate::cloth::collision::CapsuleQ>,
-        h: f32,
-        friction: f32,
-    }
-
-    impl rc::ContactSource for Capsules {
-        fn contacts(
-            &mut self,
-            _previous: &[rc::Vec3],
-            positions: &[rc::Vec3],
-            radius: rc::Real,
-            _stage: rc::ContactStage,
-            out: &mut Vec<rc::Contact>,
-        ) -> Result<(), rc::ClothError> {
-            let margin = radius * 1.5;
-            for (i, p) in positions.iter().enumerate() {
-                let x = u(*p);
-                for (k, (c, c0)) in self.now.iter().zip(&self.before).enumerate() {
-                    if (x - c.centre).length_squared() > c.bound2 + margin {
-                        continue;
-                    }
-                    let (t, q, r) = c.closest(x);
-                    let off = x - q;
-                    let d = off.length();
-                    if d >= r + radius + margin || d < 1e-9 {
-                        continue;
-                    }
-                    let n = off / d;
-                    let (q0, _) = c0.at(t);
-                    out.push(rc::Contact {
-                        key: rc::ContactKey {
-                            particle: i as u32,
-                            external: k as u64,
-                            feature: 0,
-                        },
-                        normal: v(n),
-                        point: v(q + n * r),
-                        surface_velocity: v((q - q0) / self.h),
-                        friction: self.friction,
-                    });
-                }
-            }
-            Ok(())
-        }
-    }
+    use crate::bench::peer::{u, v, Capsules};
 
     pub fn run(
         scene: &Scene,
