@@ -13,6 +13,7 @@ pub mod capture;
 pub mod clean;
 pub mod cli;
 pub mod cloth;
+pub mod drive;
 pub mod garment;
 pub mod geometry;
 pub mod import;

@@ -21,31 +21,212 @@ use crate::process::capture::{run_capture, CaptureOptions, Pace};
 use crate::process::latency::{percentiles, LatencyCollector, LatencyReport};
 use crate::process::render::{run_render, RenderOptions};
 use crate::process::sim::{run_sim, SimOptions};
-use crate::process::{stop_flag, FrameSink, PoseSource, SimStages};
+use crate::process::{stop_flag, FrameSink, PoseFrameData, PoseSource, SimStages, SourcePoll};
 use crate::transport::shm::ShmTransport;
 use crate::transport::wait::Poller;
 use crate::transport::{Publish, Subscribe, Topic, Transport};
 
 // ---------------------------------------------------------------------------------------
-// Plug-in points: the lead replaces these bodies with the real stages.
+// Plug-in points: the real stages.
 
-/// The capture stage: replay of `recording` (default: the synthetic recording in
-/// `recordings/`), cleaned. Used by `tryon demo --in-process`; `tryon capture` builds its own.
-pub fn build_pose_source(_recording: Option<&Path>) -> anyhow::Result<Box<dyn PoseSource + Send>> {
-    bail!("the capture stage (MCAP replay + cleaning) is not available in this build yet")
+/// The capture stage: replay of `recording` (default: the synthetic walk in
+/// `recordings/`), cleaned. Used by `tryon demo --in-process`; `tryon capture` builds its
+/// own ([`ReplaySource`] or [`UdpSource`]).
+pub fn build_pose_source(recording: Option<&Path>) -> anyhow::Result<Box<dyn PoseSource + Send>> {
+    let path = recording
+        .map(Path::to_path_buf)
+        .unwrap_or_else(crate::drive::default_recording);
+    Ok(Box::new(ReplaySource::open(&path, false)?))
 }
 
-/// The sim stages for a scene (name or TOML file) and body measurements.
+/// A scene by name or file; `tshirt` / `default` are the built-in `tshirt-walk`.
+pub fn resolve_scene(scene: &str) -> anyhow::Result<crate::scene::Scene> {
+    let name = match scene {
+        "tshirt" | "default" => "tshirt-walk",
+        other => other,
+    };
+    Ok(crate::scene::Scene::resolve(name)?)
+}
+
+/// `--measurements`: a preset name (slim, standard, strong, child) or a comma list of
+/// `key=value` in metres over the standard preset (`height=1.8,chest=0.95`).
+pub fn parse_measurements(text: &str) -> anyhow::Result<crate::measurements::Measurements> {
+    use crate::measurements::{Measurements, Preset};
+    use clap::ValueEnum;
+    if let Ok(p) = Preset::from_str(text.trim(), true) {
+        return Ok(Measurements::preset(p));
+    }
+    let mut v = serde_json::to_value(Measurements::preset(Preset::Standard))?;
+    for kv in text.split(',').filter(|s| !s.trim().is_empty()) {
+        let (k, val) = kv
+            .split_once('=')
+            .with_context(|| format!("--measurements: `{kv}` is not key=value or a preset"))?;
+        let k = k.trim();
+        let x: f64 = val
+            .trim()
+            .parse()
+            .with_context(|| format!("--measurements: {k} = `{val}` is not a number"))?;
+        match v.get_mut(k) {
+            Some(slot) if slot.is_number() => *slot = serde_json::json!(x),
+            _ => bail!("--measurements: unknown measurement `{k}`"),
+        }
+    }
+    let m: Measurements = serde_json::from_value(v)?;
+    m.validate().context("--measurements")?;
+    Ok(m)
+}
+
+/// The sim stages for a scene (name or TOML file) and body measurements: the avatar
+/// driven by the received poses and the scene's garment, settled on the rest pose.
 pub fn build_sim_stages(
-    _scene: &str,
-    _measurements: Option<&str>,
+    scene: &str,
+    measurements: Option<&str>,
 ) -> anyhow::Result<Box<dyn SimStages + Send>> {
-    bail!("the sim stages (retarget, avatar skinning, cloth) are not available in this build yet")
+    Ok(Box::new(build_scene_sim(scene, measurements)?))
 }
 
-/// The render stage: a window, or PNG frames into `out` when headless.
-pub fn build_frame_sink(_headless: bool, _out: &Path) -> anyhow::Result<Box<dyn FrameSink>> {
-    bail!("the render stage is not available in this build yet")
+/// [`build_sim_stages`] with its concrete type (timers, recording).
+pub fn build_scene_sim(
+    scene: &str,
+    measurements: Option<&str>,
+) -> anyhow::Result<crate::drive::SceneSim> {
+    let sc = resolve_scene(scene)?;
+    let m = measurements.map(parse_measurements).transpose()?;
+    let sim = crate::drive::SceneSim::new(&sc, m, crate::drive::DriverOptions::default())
+        .with_context(|| format!("building the sim stages of scene `{scene}`"))?;
+    eprintln!(
+        "sim: scene {} ({}, {} vertices, {} triangles), avatar {} vertices",
+        sc.name,
+        sim.garment_name,
+        sim.cloth.x.len(),
+        sim.cloth.tris.len(),
+        sim.driver.skinner.vertex_count()
+    );
+    Ok(sim)
+}
+
+/// The render stage: PNG frames into `out` (+ contact sheet), drawn on a thread of its
+/// own so the render loop keeps receiving while a frame is drawn.
+pub fn build_frame_sink(
+    headless: bool,
+    out: &Path,
+) -> anyhow::Result<crate::cli::render::RenderSink> {
+    let mut opts = crate::cli::render::SinkOptions::new(out);
+    if !headless {
+        bail!("a window needs the main thread: use `tryon render --window` (or --headless)");
+    }
+    opts.headless = true;
+    crate::cli::render::RenderSink::start(opts)
+}
+
+/// Capture from a recording: every frame cleaned, as fast as the capture loop asks (the
+/// loop paces it); `looping` starts over at the end with a monotonic clock.
+pub struct ReplaySource {
+    replay: crate::capture::Replay,
+    cleaner: crate::clean::Cleaner,
+    pub path: PathBuf,
+    pub frames_in: u64,
+    deadline: Option<Instant>,
+}
+
+impl ReplaySource {
+    pub fn open(path: &Path, looping: bool) -> anyhow::Result<Self> {
+        let frames = crate::recording::PoseReader::open(path)?.read_all()?;
+        if frames.is_empty() {
+            bail!("{}: no pose frames to replay", path.display());
+        }
+        let replay =
+            crate::capture::Replay::new(frames, crate::capture::Pace::AsFastAsPossible, looping)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        Ok(Self {
+            replay,
+            cleaner: crate::clean::Cleaner::new(crate::clean::CleanConfig::default()),
+            path: path.to_path_buf(),
+            frames_in: 0,
+            deadline: None,
+        })
+    }
+
+    /// Ends the stream after `seconds` of wall time.
+    pub fn stop_after(&mut self, seconds: f64) {
+        self.deadline = Some(Instant::now() + Duration::from_secs_f64(seconds));
+    }
+
+    pub fn clean_stats(&self) -> crate::clean::CleanStats {
+        self.cleaner.stats
+    }
+}
+
+/// A cleaned pose frame as the `pose` topic carries it.
+pub fn pose_payload(f: &crate::pose::PoseFrame) -> crate::payload::PosePayload {
+    let pos = f.joints.map(|s| s.position);
+    let ori = f.joints.map(|s| s.orientation);
+    let tracking = f.joints.map(|s| s.state as u8);
+    crate::payload::PosePayload::from_joints(f.body_id, &pos, Some(&ori), &tracking)
+}
+
+impl PoseSource for ReplaySource {
+    fn poll(&mut self) -> Result<SourcePoll, crate::process::StageError> {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(SourcePoll::End);
+        }
+        for f in self.replay.by_ref() {
+            self.frames_in += 1;
+            if let Some(c) = self.cleaner.clean(f) {
+                return Ok(SourcePoll::Frame(PoseFrameData {
+                    time_ns: c.timestamp_ns,
+                    bodies: vec![pose_payload(&c)],
+                }));
+            }
+        }
+        Ok(SourcePoll::End)
+    }
+}
+
+/// Live capture: JSON pose datagrams (`recording`'s `/pose` format) from a sensor bridge,
+/// cleaned. Bad datagrams are counted by the listener.
+pub struct UdpSource {
+    pub listener: crate::capture::UdpListener,
+    cleaner: crate::clean::Cleaner,
+    deadline: Option<Instant>,
+}
+
+impl UdpSource {
+    pub fn bind(addr: &str) -> anyhow::Result<Self> {
+        let listener = crate::capture::UdpListener::bind(addr)
+            .with_context(|| format!("cannot listen on {addr}"))?;
+        Ok(Self {
+            listener,
+            cleaner: crate::clean::Cleaner::new(crate::clean::CleanConfig::default()),
+            deadline: None,
+        })
+    }
+
+    pub fn stop_after(&mut self, seconds: f64) {
+        self.deadline = Some(Instant::now() + Duration::from_secs_f64(seconds));
+    }
+
+    pub fn clean_stats(&self) -> crate::clean::CleanStats {
+        self.cleaner.stats
+    }
+}
+
+impl PoseSource for UdpSource {
+    fn poll(&mut self) -> Result<SourcePoll, crate::process::StageError> {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(SourcePoll::End);
+        }
+        match self.listener.recv(Duration::from_millis(2))? {
+            None => Ok(SourcePoll::Pending),
+            Some(f) => Ok(match self.cleaner.clean(f) {
+                Some(c) => SourcePoll::Frame(PoseFrameData {
+                    time_ns: c.timestamp_ns,
+                    bodies: vec![pose_payload(&c)],
+                }),
+                None => SourcePoll::Pending,
+            }),
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -483,13 +664,14 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             &session,
             source.as_mut(),
             stages.as_mut(),
-            sink.as_mut(),
+            &mut sink,
             &opts,
             &stop_flag(),
         )?;
+        let drawn = sink.finish()?;
         serde_json::json!({
             "capture": r.capture, "sim": r.sim,
-            "render": {"render": r.render, "latency": r.latency.report()},
+            "render": {"render": r.render, "latency": r.latency.report(), "draw": drawn},
         })
     } else {
         let mut extra = Vec::new();

@@ -81,6 +81,7 @@ pub fn run_capture<T: Transport>(
         {
             break;
         }
+        let polled_at = monotonic_ns();
         let frame = match source.poll().map_err(|e| stage_err("capture", e))? {
             SourcePoll::Frame(f) => f,
             SourcePoll::Pending => {
@@ -89,7 +90,8 @@ pub fn run_capture<T: Transport>(
             }
             SourcePoll::End => break,
         };
-        let captured_ns = monotonic_ns();
+        // Reading + cleaning time, stamped after the pacing wait so the hop excludes it.
+        let read_ns = monotonic_ns().saturating_sub(polled_at);
         if let Pace::Recorded { speed } = opts.pace {
             let (t0, w0) = *origin.get_or_insert((frame.time_ns, Instant::now()));
             let due = w0
@@ -101,6 +103,7 @@ pub fn run_capture<T: Transport>(
                 std::thread::sleep(left.min(Duration::from_millis(5)));
             }
         }
+        let captured_ns = monotonic_ns().saturating_sub(read_ns);
         let bodies: &[PosePayload] = &frame.bodies[..frame.bodies.len().min(MAX_BODIES)];
         report.bodies_dropped += (frame.bodies.len() - bodies.len()) as u64;
         if bodies.is_empty() {

@@ -1,0 +1,552 @@
+//! The moving body and the garment on it: the sim's stages, one function and one timer each.
+//!
+//! pose frame → `clean_pose` (optional: the capture process already cleans) → `retarget`
+//! (onto the avatar's rest skeleton, `Measurements::rest_joints(A)`) → `blend_in` (the first
+//! `blend_in_s` seconds go from the rest pose to the stream, so a garment that starts fitted
+//! on the rest pose is not torn off by the first frame) → `skin_body` (`Skinner::pose_kinect`
+//! + skinning of the collision vertices only) → `collision_body` (capsules + decimated mesh
+//! with normals) → [`Colliders`] → `cloth_step` (+ `strain`).
+//!
+//! * [`AvatarDriver`]: pose → colliders (and the joint transforms the renderer skins with).
+//! * [`AvatarMotion`]: a recording replayed through the driver as a [`BodyMotion`], so scenes,
+//!   `tryon simulate`, `tryon snapshot` and `tryon bench sim` run on the walking avatar.
+//! * [`SceneSim`]: the [`SimStages`] of the sim process: driver + cloth for a scene.
+//!
+//! A frame the cleaner drops (or a pose that is not finite) holds the last body: the cloth
+//! never sees a NaN and nothing allocates per frame.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use glam::{Quat, Vec2, Vec3};
+
+use crate::avatar::collision::CollisionBody;
+use crate::avatar::lbs::{JointPose, Skinner};
+use crate::avatar::{body::build_parametric, Avatar};
+use crate::clean::{CleanConfig, Cleaner};
+use crate::cloth::collision::Colliders;
+use crate::cloth::Cloth;
+use crate::measurements::{Measurements, RestPose};
+use crate::payload::{BodyPayload, PosePayload};
+use crate::pose::{JointSample, PoseFrame, TrackingState};
+use crate::process::{GarmentLayout, SimStages, StepOutput};
+use crate::scene::{BodyMotion, Scene};
+use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
+use crate::skeleton::{BodyPart, JOINT_COUNT};
+
+/// Why the body or a scene's sim could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveError {
+    #[error(transparent)]
+    Avatar(#[from] crate::avatar::AvatarError),
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    #[error(transparent)]
+    Recording(#[from] crate::recording::Error),
+    #[error("{path}: {why}")]
+    Motion { path: PathBuf, why: String },
+}
+
+pub type Result<T> = std::result::Result<T, DriveError>;
+
+/// Accumulated wall time of one stage.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct StageTime {
+    pub seconds: f64,
+    pub calls: u64,
+}
+
+impl StageTime {
+    fn add(&mut self, since: Instant) {
+        self.seconds += since.elapsed().as_secs_f64();
+        self.calls += 1;
+    }
+    /// Mean milliseconds per call (0 when never called).
+    pub fn mean_ms(&self) -> f64 {
+        if self.calls == 0 {
+            0.0
+        } else {
+            self.seconds * 1e3 / self.calls as f64
+        }
+    }
+}
+
+/// One timer per stage of the body and garment pipeline.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct DriveTimers {
+    pub receive: StageTime,
+    pub clean_pose: StageTime,
+    pub retarget: StageTime,
+    pub skin_body: StageTime,
+    pub collision_body: StageTime,
+    pub cloth_step: StageTime,
+    pub strain: StageTime,
+}
+
+/// How the driver builds and moves the body.
+#[derive(Debug, Clone, Copy)]
+pub struct DriverOptions {
+    /// Run the cleaner on every frame (off when the capture process already cleaned).
+    pub clean: bool,
+    /// Avatar mesh resolution.
+    pub body_vertices: usize,
+    /// Decimated collision mesh resolution.
+    pub collision_vertices: usize,
+    /// Give the cloth the decimated mesh as well as the capsules.
+    pub mesh_collider: bool,
+    /// Seconds (stream time) from the rest pose to the stream's pose at the start.
+    pub blend_in_s: f32,
+}
+
+impl Default for DriverOptions {
+    fn default() -> Self {
+        Self {
+            clean: false,
+            body_vertices: 6000,
+            collision_vertices: 1200,
+            mesh_collider: true,
+            blend_in_s: 0.5,
+        }
+    }
+}
+
+/// The parts a garment touches: the upper body, plus the legs when it reaches them.
+pub fn parts_for(legs: bool) -> Vec<BodyPart> {
+    let mut p = vec![BodyPart::Torso, BodyPart::LeftArm, BodyPart::RightArm];
+    if legs {
+        p.extend([BodyPart::LeftLeg, BodyPart::RightLeg]);
+    }
+    p
+}
+
+/// The avatar moved by a pose stream: pose frame → collision body.
+pub struct AvatarDriver {
+    pub measurements: Measurements,
+    pub avatar: Avatar,
+    pub rest: [Vec3; JOINT_COUNT],
+    pub options: DriverOptions,
+    cleaner: Cleaner,
+    retargeter: Retargeter,
+    pub skinner: Skinner,
+    pub collision: CollisionBody,
+    /// The joint transforms of the last frame (what the renderer skins with).
+    pub pose: JointPose,
+    pub timers: DriveTimers,
+    /// Frames the cleaner dropped or that were not finite (the last body was held).
+    pub held_frames: u64,
+    first_ns: Option<u64>,
+}
+
+impl AvatarDriver {
+    /// The parametric avatar of `m` (rest pose A), colliding with `parts`.
+    pub fn new(m: &Measurements, parts: &[BodyPart], options: DriverOptions) -> Result<Self> {
+        let avatar = build_parametric(m, RestPose::A, options.body_vertices)?;
+        Self::from_avatar(avatar, *m, parts, options)
+    }
+
+    /// An avatar built elsewhere whose rest skeleton is `m.rest_joints(A)`.
+    pub fn from_avatar(
+        avatar: Avatar,
+        m: Measurements,
+        parts: &[BodyPart],
+        options: DriverOptions,
+    ) -> Result<Self> {
+        let rest = m.rest_joints(RestPose::A);
+        let skinner = Skinner::new(&avatar)?;
+        let collision = CollisionBody::build(&avatar, parts, options.collision_vertices)?;
+        let mut d = AvatarDriver {
+            measurements: m,
+            avatar,
+            rest,
+            options,
+            cleaner: Cleaner::new(CleanConfig::default()),
+            retargeter: Retargeter::new(RestSkeleton::new(rest), RetargetOptions::default()),
+            skinner,
+            collision,
+            pose: JointPose::rest(&rest),
+            timers: DriveTimers::default(),
+            held_frames: 0,
+            first_ns: None,
+        };
+        d.set_pose(&JointPose::rest(&rest));
+        Ok(d)
+    }
+
+    /// Starts the stream over (root reference, twist calibration, blend-in, filters).
+    pub fn reset(&mut self) {
+        self.retargeter.reset();
+        self.cleaner = Cleaner::new(self.cleaner.config.clone());
+        self.first_ns = None;
+        let rest = JointPose::rest(&self.rest);
+        self.set_pose(&rest);
+    }
+
+    /// Stage `clean_pose`: `None` when the cleaner drops the frame.
+    pub fn clean_pose(&mut self, frame: PoseFrame) -> Option<PoseFrame> {
+        if !self.options.clean {
+            return Some(frame);
+        }
+        let t = Instant::now();
+        let r = self.cleaner.clean(frame);
+        self.timers.clean_pose.add(t);
+        r
+    }
+
+    /// Stage `retarget`: the frame onto the avatar's rest skeleton.
+    pub fn retarget(&mut self, frame: &PoseFrame) -> JointPose {
+        let t = Instant::now();
+        let r = self.retargeter.retarget(frame);
+        self.timers.retarget.add(t);
+        JointPose {
+            world_positions: r.world_positions,
+            world_rotations: r.world_rotations,
+        }
+    }
+
+    /// Stage `blend_in`: from the rest pose to `pose` over the first `blend_in_s` seconds.
+    pub fn blend_in(&mut self, pose: JointPose, time_ns: u64) -> JointPose {
+        let t0 = *self.first_ns.get_or_insert(time_ns);
+        let s = time_ns.saturating_sub(t0) as f32 * 1e-9;
+        let w = if self.options.blend_in_s > 0.0 {
+            (s / self.options.blend_in_s).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        blend_from_rest(&self.rest, &pose, w * w * (3.0 - 2.0 * w))
+    }
+
+    /// Stages `skin_body` + `collision_body` for a ready joint pose.
+    pub fn set_pose(&mut self, pose: &JointPose) {
+        let t = Instant::now();
+        self.skinner.pose_kinect(pose);
+        self.timers.skin_body.add(t);
+        let t = Instant::now();
+        self.collision.update_from_pose(&self.skinner);
+        self.timers.collision_body.add(t);
+        self.pose = *pose;
+    }
+
+    /// The whole body pipeline for one frame. `false`: the frame was dropped or not
+    /// finite, the last body is held (counted in `held_frames`).
+    pub fn drive(&mut self, frame: PoseFrame) -> bool {
+        let time_ns = frame.timestamp_ns;
+        let Some(frame) = self.clean_pose(frame) else {
+            self.held_frames += 1;
+            return false;
+        };
+        let pose = self.retarget(&frame);
+        let pose = self.blend_in(pose, time_ns);
+        let finite = pose.world_positions.iter().all(|p| p.is_finite())
+            && pose.world_rotations.iter().all(|q| q.is_finite());
+        if !finite {
+            self.held_frames += 1;
+            return false;
+        }
+        self.set_pose(&pose);
+        true
+    }
+
+    /// Copies the current collision body into `out`, reusing its buffers.
+    pub fn colliders_into(&self, out: &mut Colliders) {
+        out.capsules.clone_from(&self.collision.capsules);
+        if !self.options.mesh_collider {
+            out.mesh = None;
+            return;
+        }
+        match &mut out.mesh {
+            Some((m, n)) if m.positions.len() == self.collision.mesh.positions.len() => {
+                m.positions.copy_from_slice(&self.collision.mesh.positions);
+                n.copy_from_slice(&self.collision.normals);
+            }
+            slot => {
+                *slot = Some((self.collision.mesh.clone(), self.collision.normals.clone()));
+            }
+        }
+    }
+
+    /// The whole body skinned at the current pose (for drawing; the sim skins only the
+    /// collision vertices).
+    pub fn skin_all(&mut self) -> (&[Vec3], &[Vec3], &[[u32; 3]]) {
+        self.skinner.skin();
+        (
+            &self.skinner.positions,
+            &self.skinner.normals,
+            self.skinner.triangles(),
+        )
+    }
+
+    /// The current pose as the `body` topic carries it.
+    pub fn body_payload(&self, body_id: u64) -> BodyPayload {
+        BodyPayload::from_joints(
+            body_id,
+            &self.pose.world_positions,
+            &self.pose.world_rotations,
+        )
+    }
+}
+
+/// `w` = 0: the rest pose, 1: `pose`; rotations slerped, positions lerped.
+pub fn blend_from_rest(rest: &[Vec3; JOINT_COUNT], pose: &JointPose, w: f32) -> JointPose {
+    if w >= 1.0 {
+        return *pose;
+    }
+    let mut out = *pose;
+    for j in 0..JOINT_COUNT {
+        out.world_positions[j] = rest[j].lerp(pose.world_positions[j], w);
+        out.world_rotations[j] = Quat::IDENTITY.slerp(pose.world_rotations[j], w).normalize();
+    }
+    out
+}
+
+/// A received pose as the retargeter reads it.
+pub fn pose_frame_from_payload(p: &PosePayload, seq: u64, time_ns: u64) -> PoseFrame {
+    let mut f = PoseFrame {
+        seq,
+        timestamp_ns: time_ns,
+        body_id: p.body_id,
+        ..PoseFrame::default()
+    };
+    for (j, s) in f.joints.iter_mut().enumerate() {
+        *s = JointSample {
+            position: p.position(j),
+            orientation: p.orientation(j),
+            state: match p.tracking[j] {
+                0 => TrackingState::NotTracked,
+                1 => TrackingState::Inferred,
+                _ => TrackingState::Tracked,
+            },
+        };
+    }
+    f
+}
+
+/// A joint pose as the renderer receives it on the `body` topic.
+pub fn joint_pose_from_body(b: &BodyPayload) -> JointPose {
+    let mut p = JointPose {
+        world_positions: [Vec3::ZERO; JOINT_COUNT],
+        world_rotations: [Quat::IDENTITY; JOINT_COUNT],
+    };
+    for j in 0..JOINT_COUNT {
+        p.world_positions[j] = b.position(j);
+        p.world_rotations[j] = b.rotation(j);
+    }
+    p
+}
+
+/// The recording the built-in scenes and the demo move with (a synthetic walk).
+pub fn default_recording() -> PathBuf {
+    let here = Path::new("recordings/walk.mcap");
+    if here.is_file() {
+        return here.to_path_buf();
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/walk.mcap")
+}
+
+/// A recording replayed through an [`AvatarDriver`]: the recording is cleaned and
+/// retargeted once at start (so any time can be asked for, in any order), then each
+/// `colliders_at(t)` interpolates the joint pose at `t` (slerp / lerp between the two
+/// nearest frames), blends in from the rest pose over the driver's `blend_in_s`, and
+/// skins the collision body. After the last frame the body holds it.
+pub struct AvatarMotion {
+    pub driver: AvatarDriver,
+    /// Joint poses and their times (s from the first frame).
+    poses: Vec<(f32, JointPose)>,
+    pub path: PathBuf,
+}
+
+impl AvatarMotion {
+    pub fn new(mut driver: AvatarDriver, path: &Path) -> Result<Self> {
+        let (frames, _) = crate::recording::read_recording(path)?;
+        let mut cleaner = Cleaner::new(CleanConfig::default());
+        driver.reset();
+        let mut poses = Vec::with_capacity(frames.len());
+        let mut t0 = None;
+        for f in frames {
+            let Some(f) = cleaner.clean(f) else { continue };
+            let t = *t0.get_or_insert(f.timestamp_ns);
+            let p = driver.retarget(&f);
+            let finite = p.world_positions.iter().all(|v| v.is_finite())
+                && p.world_rotations.iter().all(|q| q.is_finite());
+            if finite {
+                poses.push(((f.timestamp_ns - t) as f32 * 1e-9, p));
+            }
+        }
+        if poses.is_empty() {
+            return Err(DriveError::Motion {
+                path: path.to_path_buf(),
+                why: "no usable pose frame after cleaning".into(),
+            });
+        }
+        Ok(AvatarMotion {
+            driver,
+            poses,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Seconds of motion in the recording.
+    pub fn duration(&self) -> f32 {
+        self.poses.last().map_or(0.0, |p| p.0)
+    }
+
+    /// The joint pose at time `t` (s), blended in from the rest pose.
+    pub fn pose_at(&self, t: f32) -> JointPose {
+        let t = if t.is_finite() { t.max(0.0) } else { 0.0 };
+        let k = self.poses.partition_point(|p| p.0 <= t);
+        let pose = if k == 0 {
+            self.poses[0].1
+        } else if k >= self.poses.len() {
+            self.poses[self.poses.len() - 1].1
+        } else {
+            let (ta, a) = &self.poses[k - 1];
+            let (tb, b) = &self.poses[k];
+            let s = ((t - ta) / (tb - ta).max(1e-6)).clamp(0.0, 1.0);
+            let mut p = *a;
+            for j in 0..JOINT_COUNT {
+                p.world_positions[j] = a.world_positions[j].lerp(b.world_positions[j], s);
+                p.world_rotations[j] = a.world_rotations[j].slerp(b.world_rotations[j], s);
+            }
+            p
+        };
+        let bl = self.driver.options.blend_in_s;
+        let w = if bl > 0.0 {
+            (t / bl).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        blend_from_rest(&self.driver.rest, &pose, w * w * (3.0 - 2.0 * w))
+    }
+}
+
+impl BodyMotion for AvatarMotion {
+    fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
+        let p = self.pose_at(t);
+        self.driver.set_pose(&p);
+        self.driver.colliders_into(out);
+    }
+}
+
+/// Frames of cloth simulated on the rest pose before the first pose: the procedural
+/// garment is cut slightly outside the rest body; this lets it settle onto it.
+pub const SETTLE_FRAMES: usize = 10;
+
+/// The sim process's stages for a scene: the avatar driven by the received poses and the
+/// scene's garment simulated on it.
+pub struct SceneSim {
+    pub driver: AvatarDriver,
+    pub cloth: Cloth,
+    pub garment_name: String,
+    prev: Colliders,
+    cur: Colliders,
+    strain: Vec<Vec2>,
+    measure: bool,
+    /// The strain limit (η − 1) the stress map is drawn against.
+    pub strain_limit: f32,
+    sequence: u64,
+    /// Stream time of the next pose (sum of the steps' dt), seconds.
+    clock_s: f64,
+}
+
+impl SceneSim {
+    /// Builds avatar and garment of `scene` (measurements `m` override the scene's) and
+    /// settles the garment on the rest pose.
+    pub fn new(scene: &Scene, m: Option<Measurements>, options: DriverOptions) -> Result<Self> {
+        let mut scene = scene.clone();
+        if let Some(m) = m {
+            scene.body.measurements = Some(m);
+        }
+        let m = scene.measurements()?;
+        let garment = scene.garment()?;
+        let fabric = scene.fabric()?;
+        let mut settings = scene.solver;
+        settings.self_collision |= scene.features.self_collision;
+        fabric.apply(&mut settings);
+        let cloth = Cloth::new(&garment, fabric.density, settings);
+        let driver = AvatarDriver::new(&m, &parts_for(scene.needs_legs()), options)?;
+        let mut s = SceneSim {
+            driver,
+            strain_limit: cloth.settings.strain_limit[1],
+            cloth,
+            garment_name: garment.name.clone(),
+            prev: Colliders::default(),
+            cur: Colliders::default(),
+            strain: Vec::new(),
+            measure: scene.features.strain_map,
+            sequence: 0,
+            clock_s: 0.0,
+        };
+        s.settle(SETTLE_FRAMES);
+        Ok(s)
+    }
+
+    /// `frames` cloth frames on the current (rest) body.
+    pub fn settle(&mut self, frames: usize) {
+        self.driver.colliders_into(&mut self.cur);
+        self.prev.copy_from(&self.cur);
+        for _ in 0..frames {
+            self.cloth.step(&self.prev, &self.cur, false);
+        }
+        self.cloth.step(&self.prev, &self.cur, true);
+        self.copy_strain();
+    }
+
+    fn copy_strain(&mut self) {
+        self.strain.clear();
+        self.strain
+            .extend(self.cloth.eta.iter().map(|e| Vec2::from_array(*e)));
+        self.strain.resize(self.cloth.tris.len(), Vec2::ONE);
+    }
+
+    /// Garment vertex positions now.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.cloth.x
+    }
+
+    /// Per-triangle (η1, η2), in `layout().triangles` order.
+    pub fn strain(&self) -> &[Vec2] {
+        &self.strain
+    }
+
+    /// Stages `cloth_step` and `strain` with the body at the driver's current pose.
+    pub fn step_cloth(&mut self, dt: f32) {
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        self.driver.colliders_into(&mut self.cur);
+        self.cloth.settings.dt = dt.clamp(1.0 / 240.0, 0.1);
+        let t = Instant::now();
+        self.cloth.step(&self.prev, &self.cur, self.measure);
+        self.driver.timers.cloth_step.add(t);
+        let t = Instant::now();
+        if self.measure {
+            self.copy_strain();
+        }
+        self.driver.timers.strain.add(t);
+    }
+}
+
+impl SimStages for SceneSim {
+    fn layout(&self) -> GarmentLayout {
+        GarmentLayout {
+            vertex_count: self.cloth.x.len(),
+            triangles: self.cloth.tris.clone(),
+        }
+    }
+
+    fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
+        let t = Instant::now();
+        // The sim's dt is the stream's own clock; the blend-in runs on it too.
+        if self.sequence > 0 {
+            self.clock_s += dt.max(0.0) as f64;
+        }
+        let time_ns = (self.clock_s * 1e9) as u64;
+        let frame = pose_frame_from_payload(pose, self.sequence, time_ns);
+        self.driver.timers.receive.add(t);
+        self.sequence += 1;
+        self.driver.drive(frame);
+        self.step_cloth(dt);
+        StepOutput {
+            body: self.driver.body_payload(pose.body_id),
+            positions: &self.cloth.x,
+            strain: &self.strain,
+        }
+    }
+}
