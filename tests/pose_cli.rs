@@ -113,6 +113,9 @@ fn the_checked_in_recordings_open_and_replay_as_fast_as_possible() {
             "--replay",
             p.to_str().unwrap(),
             "--as-fast-as-possible",
+            "--no-wait-for-sim",
+            "--session",
+            &format!("pose-cli-{name}"),
             "--json",
         ]);
         assert!(

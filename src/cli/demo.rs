@@ -274,6 +274,9 @@ pub struct CaptureFlags {
     /// Replay speed factor for `--pace recorded`.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// Publish without waiting for a sim to subscribe (frames may be lost at the start).
+    #[arg(long)]
+    pub no_wait_for_sim: bool,
 }
 
 impl CaptureFlags {
@@ -312,12 +315,16 @@ impl RenderFlags {
 }
 
 /// `tryon capture` body: publish `source` on the session until it ends or Ctrl-C.
-pub fn run_capture_process(f: &CaptureFlags, source: &mut dyn PoseSource) -> anyhow::Result<()> {
+pub fn run_capture_process(
+    f: &CaptureFlags,
+    source: &mut dyn PoseSource,
+) -> anyhow::Result<crate::process::capture::CaptureReport> {
     let p = &f.process;
     let transport = ShmTransport::new(&p.session, &format!("capture-{}", std::process::id()))?;
     let opts = CaptureOptions {
         pace: f.pace(),
         max_frames: p.frames,
+        wait_for_subscriber: !f.no_wait_for_sim,
         ..CaptureOptions::default()
     };
     let report = run_capture(&transport, source, &opts, &stop_flag())?;
@@ -325,7 +332,7 @@ pub fn run_capture_process(f: &CaptureFlags, source: &mut dyn PoseSource) -> any
     if let Some(path) = &p.report_out {
         write_json(path, &serde_json::to_value(&report)?)?;
     }
-    Ok(())
+    Ok(report)
 }
 
 /// `tryon render` body: show frames of the session until end of stream or Ctrl-C; the
@@ -385,13 +392,12 @@ struct SimArgs {
 pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SimArgs = crate::cli::parse(argv)?;
     crate::transport::check_session(&a.p.session)?;
-    if let Some(f) = &a.record_out {
-        bail!(
-            "--record-out {}: recording the sim's output to MCAP is not available in this build yet",
-            f.display()
-        );
-    }
-    let mut stages = build_sim_stages(&a.scene, a.measurements.as_deref())?;
+    let sim = build_scene_sim(&a.scene, a.measurements.as_deref())?;
+    let limit = sim.strain_limit;
+    let mut stages: Box<dyn SimStages> = match &a.record_out {
+        Some(f) => Box::new(crate::cli::record::RecordingStages::create(sim, f, limit)?),
+        None => Box::new(sim),
+    };
     let transport = ShmTransport::new(&a.p.session, &format!("sim-{}", std::process::id()))?;
     let opts = SimOptions {
         wait_for_render: !a.no_wait_for_render,
@@ -400,6 +406,10 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         max_frames: a.p.frames,
     };
     let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
+    drop(stages); // closes the --record-out file
+    if let Some(f) = &a.record_out {
+        eprintln!("sim: wrote {}", f.display());
+    }
     eprintln!(
         "sim: {} frames, step mean {:.2} ms, {} poses rejected",
         report.frames_published, report.step_ms_mean, report.rejected.count
@@ -561,6 +571,7 @@ fn run_three_processes(
     headless: bool,
     frames: Option<u64>,
     extra_sim: &[String],
+    extra_render: &[String],
 ) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let common = |name: &str| {
@@ -590,6 +601,11 @@ fn run_three_processes(
     }
     sim.extend(extra_sim.iter().cloned());
     let mut render = common("render");
+    render.extend(["--scene".into(), inputs.scene.clone()]);
+    if let Some(m) = &inputs.measurements {
+        render.extend(["--measurements".into(), m.clone()]);
+    }
+    render.extend(extra_render.iter().cloned());
     render.push(if headless { "--headless" } else { "--window" }.into());
     render.extend(["--out".into(), out.join("frames").display().to_string()]);
     // Render first, capture last: any order works, this one just prints fewer "waiting" lines.
@@ -655,7 +671,12 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
     );
     let stages = if a.in_process {
         let mut source = build_pose_source(a.inputs.recording.as_deref())?;
-        let mut stages = build_sim_stages(&a.inputs.scene, a.inputs.measurements.as_deref())?;
+        let sim = build_scene_sim(&a.inputs.scene, a.inputs.measurements.as_deref())?;
+        let limit = sim.strain_limit;
+        let mut stages: Box<dyn SimStages + Send> = match &a.record_out {
+            Some(f) => Box::new(crate::cli::record::RecordingStages::create(sim, f, limit)?),
+            None => Box::new(sim),
+        };
         let mut sink = build_frame_sink(headless, &a.out.join("frames"))?;
         let mut opts = crate::process::PipelineOptions::default();
         opts.capture.max_frames = a.frames;
@@ -668,6 +689,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             &opts,
             &stop_flag(),
         )?;
+        drop(stages); // closes the --record-out file
         let drawn = sink.finish()?;
         serde_json::json!({
             "capture": r.capture, "sim": r.sim,
@@ -679,7 +701,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             extra.extend(["--record-out".into(), f.display().to_string()]);
         }
         run_three_processes(
-            &session, &a.inputs, &a.out, false, headless, a.frames, &extra,
+            &session, &a.inputs, &a.out, false, headless, a.frames, &extra, &[],
         )?
     };
     let report = serde_json::json!({
@@ -715,11 +737,26 @@ struct BenchLatencyArgs {
 pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchLatencyArgs = crate::cli::parse(argv)?;
     let mut runs = serde_json::Map::new();
+    // The renderer draws every frame it gets but writes only every 30th PNG, at 640x360:
+    // its draw time is reported beside the hops, not inside them.
+    let bench_render: Vec<String> = ["--png-every", "30", "--width", "640", "--height", "360"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     for (name, fast) in [("recorded_pace", false), ("as_fast_as_possible", true)] {
         let session = format!("bench-{}-{name}", std::process::id());
         eprintln!("bench latency: {name}, {} frames", a.frames);
         let dir = a.out.join(name);
-        let r = run_three_processes(&session, &a.inputs, &dir, fast, true, Some(a.frames), &[])?;
+        let r = run_three_processes(
+            &session,
+            &a.inputs,
+            &dir,
+            fast,
+            true,
+            Some(a.frames),
+            &[],
+            &bench_render,
+        )?;
         runs.insert(name.into(), r["render"].clone());
     }
     let rec = &runs["recorded_pace"];

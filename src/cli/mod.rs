@@ -6,6 +6,7 @@ pub mod bench;
 pub mod demo;
 pub mod fit;
 pub mod pose;
+pub mod record;
 pub mod render;
 pub mod simulate;
 

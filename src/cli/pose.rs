@@ -1,6 +1,5 @@
 //! `tryon record | import | inspect | capture | bench pose`: the pose-stream commands.
 
-use crate::capture::{run_capture, Pace, Replay, UdpListener};
 use crate::clean::{CleanConfig, CleanStats, Cleaner};
 use crate::import;
 use crate::pose::{PoseFrame, TrackingState};
@@ -11,9 +10,7 @@ use crate::synth::{synthesize, Motion, SynthOptions};
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(Parser)]
 #[command(about = "Record a synthetic motion to an MCAP pose recording")]
@@ -261,15 +258,15 @@ pub fn inspect(argv: Vec<String>) -> anyhow::Result<()> {
 #[derive(Parser)]
 #[command(about = "Replay an MCAP pose recording or listen for UDP pose frames; clean; publish")]
 struct CaptureArgs {
-    /// Recording to replay.
-    #[arg(long, conflicts_with = "listen")]
+    #[command(flatten)]
+    flags: crate::cli::demo::CaptureFlags,
+    /// Recording to replay (default: the synthetic walk in recordings/).
+    #[arg(long, visible_alias = "recording", conflicts_with = "listen")]
     replay: Option<PathBuf>,
     /// Listen for JSON pose datagrams, e.g. udp://127.0.0.1:9870.
     #[arg(long)]
     listen: Option<String>,
-    /// Replay speed factor (1 = recorded pace).
-    #[arg(long, default_value_t = 1.0)]
-    speed: f64,
+    /// Same as `--pace fast`.
     #[arg(long)]
     as_fast_as_possible: bool,
     /// Start over at the end of the recording.
@@ -283,88 +280,50 @@ struct CaptureArgs {
     json: bool,
 }
 
+/// `tryon capture`: the capture process. Publishes cleaned poses on `--session` over
+/// shared memory (waiting for a sim unless `--no-wait-for-sim`).
 pub fn capture(argv: Vec<String>) -> anyhow::Result<()> {
-    let a: CaptureArgs = super::parse(argv)?;
+    let mut a: CaptureArgs = super::parse(argv)?;
     if !(a.seconds.is_finite() && a.seconds >= 0.0) {
         bail!("--seconds {} is not a non-negative number", a.seconds);
     }
-    let stop_flag = Arc::new(AtomicBool::new(false));
-    {
-        let s = stop_flag.clone();
-        let _ = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst));
+    if !(a.flags.speed.is_finite() && a.flags.speed > 0.0 && a.flags.speed <= 1000.0) {
+        bail!("--speed {} is not in (0, 1000]", a.flags.speed);
     }
+    if a.as_fast_as_possible {
+        a.flags.pace = crate::cli::demo::PaceArg::Fast;
+    }
+    crate::transport::check_session(&a.flags.process.session)?;
     let t0 = Instant::now();
-    let limit = a.seconds;
-    let stop = move || {
-        stop_flag.load(Ordering::SeqCst) || (limit > 0.0 && t0.elapsed().as_secs_f64() >= limit)
-    };
-    let mut cleaner = Cleaner::new(CleanConfig::default());
-    // Until the shared-memory transport lands the sink only counts (latency of the last).
-    let mut published = 0u64;
-    let mut sink = |_f: PoseFrame| published += 1;
-    let mut progress = |s: &crate::capture::CaptureSummary| {
-        eprintln!(
-            "capture: {:.0} s, {} frames in, {} published, {} dropped by cleaning",
-            s.seconds,
-            s.frames_in,
-            s.frames_published,
-            s.clean.dropped()
-        )
-    };
-    let (summary, udp) = match (&a.replay, &a.listen) {
-        (Some(path), None) => {
-            let frames = PoseReader::open(path)?.read_all()?;
-            if frames.is_empty() {
-                bail!("{}: no pose frames to replay", path.display());
-            }
-            let pace = if a.as_fast_as_possible {
-                Pace::AsFastAsPossible
-            } else {
-                Pace::Speed(a.speed)
-            };
-            let mut replay = Replay::new(frames, pace, a.looping)
-                .map_err(|e| anyhow::anyhow!("--speed: {e}"))?;
-            let mut source = || replay.next();
-            (
-                run_capture(&mut source, &mut cleaner, &mut sink, &stop, &mut progress),
-                None,
-            )
+    let (report, clean, udp) = if let Some(addr) = &a.listen {
+        let mut src = crate::cli::demo::UdpSource::bind(addr)?;
+        eprintln!("capture: listening on udp://{}", src.listener.local_addr()?);
+        if a.seconds > 0.0 {
+            src.stop_after(a.seconds);
         }
-        (None, Some(addr)) => {
-            let mut l =
-                UdpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
-            eprintln!("capture: listening on udp://{}", l.local_addr()?);
-            let mut io_err = None;
-            let mut source = || loop {
-                if stop() {
-                    return None;
-                }
-                match l.recv(Duration::from_millis(200)) {
-                    Ok(Some(f)) => return Some(f),
-                    Ok(None) => continue,
-                    Err(e) => {
-                        io_err = Some(e);
-                        return None;
-                    }
-                }
-            };
-            let s = run_capture(&mut source, &mut cleaner, &mut sink, &stop, &mut progress);
-            if let Some(e) = io_err {
-                bail!("udp receive failed: {e}");
-            }
-            if let Some(e) = &l.last_error {
-                eprintln!("capture: last rejected datagram: {e}");
-            }
-            (s, Some(l.stats))
+        let r = crate::cli::demo::run_capture_process(&a.flags, &mut src)?;
+        if let Some(e) = &src.listener.last_error {
+            eprintln!("capture: last rejected datagram: {e}");
         }
-        _ => bail!("give exactly one of --replay FILE or --listen udp://HOST:PORT"),
+        (r, src.clean_stats(), Some(src.listener.stats))
+    } else {
+        let path = a
+            .replay
+            .clone()
+            .unwrap_or_else(crate::drive::default_recording);
+        let mut src = crate::cli::demo::ReplaySource::open(&path, a.looping)?;
+        if a.seconds > 0.0 {
+            src.stop_after(a.seconds);
+        }
+        let r = crate::cli::demo::run_capture_process(&a.flags, &mut src)?;
+        (r, src.clean_stats(), None)
     };
-    let c = &summary.clean;
+    let c = &clean;
     eprintln!(
         "capture done: {} frames in, {} published in {:.2} s; cleaning: {} dropped (duplicate {}, out of order {}, too few joints {}), {} held joints, {} blended inferred, {} non-finite joints, {} bad and {} renormalised quaternions, {} body jumps{}",
-        summary.frames_in,
-        summary.frames_published,
-        summary.seconds,
+        c.frames_in,
+        report.frames_published,
+        t0.elapsed().as_secs_f64(),
         c.dropped(),
         c.dropped_duplicate_timestamp,
         c.dropped_out_of_order,
@@ -379,9 +338,15 @@ pub fn capture(argv: Vec<String>) -> anyhow::Result<()> {
             .unwrap_or_default()
     );
     if a.json {
+        let summary = serde_json::json!({
+            "frames_in": c.frames_in,
+            "frames_published": report.frames_published,
+            "seconds": t0.elapsed().as_secs_f64(),
+            "clean": c,
+        });
         println!(
             "{}",
-            serde_json::json!({"summary": summary, "udp": udp, "published": published})
+            serde_json::json!({"summary": summary, "udp": udp, "capture": report})
         );
     }
     Ok(())

@@ -124,30 +124,30 @@ pub fn snapshot(argv: Vec<String>) -> anyhow::Result<()> {
 #[derive(Parser, Debug)]
 #[command(about = "draw body and garment frames in a window or headless to PNG")]
 struct RenderArgs {
-    /// Render off-screen to PNG frames in --out.
-    #[arg(long, conflicts_with_all = ["window", "fullscreen"])]
-    headless: bool,
-    /// Open a window (the kiosk view).
-    #[arg(long)]
-    window: bool,
+    #[command(flatten)]
+    flags: crate::cli::demo::RenderFlags,
     /// Open a borderless full-screen window.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "headless")]
     fullscreen: bool,
-    /// Output folder for --headless.
+    /// Render a file written by `--record-out` (sim or demo) instead of the live stream.
     #[arg(long)]
-    out: Option<PathBuf>,
-    /// Scene name or FILE.toml (default: the built-in scene).
+    replay: Option<PathBuf>,
+    /// Draw the stand-in preview sequence (no sim needed).
     #[arg(long)]
-    scene: Option<String>,
-    /// Frames to render headless (the window runs until closed).
-    #[arg(long, default_value_t = 12)]
-    frames: usize,
+    preview: bool,
+    /// Scene whose avatar the received joint transforms skin (its measurements).
+    #[arg(long, default_value = "tshirt")]
+    scene: String,
+    /// Body measurements (a preset name or key=value list), overriding the scene's.
+    #[arg(long)]
+    measurements: Option<String>,
     #[arg(long, default_value_t = 1280)]
     width: u32,
     #[arg(long, default_value_t = 720)]
     height: u32,
-    #[arg(long, value_enum, default_value_t = Preset::Standard)]
-    body: Preset,
+    /// Headless: write every n-th drawn frame as PNG (0 = only the contact sheet).
+    #[arg(long, default_value_t = 1)]
+    png_every: u64,
     #[arg(long)]
     no_stress: bool,
     #[arg(long)]
@@ -159,45 +159,123 @@ struct RenderArgs {
     json: bool,
 }
 
+/// `tryon render`: the render process (frames of `--session`), or `--replay FILE.mcap`,
+/// or `--preview`.
 pub fn render(argv: Vec<String>) -> anyhow::Result<()> {
     let a: RenderArgs = super::parse(argv)?;
-    if a.window || a.fullscreen {
-        let src = scene_source(a.scene.as_deref(), a.body, None)?;
-        return render::window::run_window(
-            render::window::WindowOptions {
-                width: a.width,
-                height: a.height,
-                fullscreen: a.fullscreen,
-                stress_map: !a.no_stress,
-                skeleton: a.skeleton,
-                seconds: a.seconds,
-            },
-            Box::new(src),
-        );
+    let m = match &a.measurements {
+        Some(t) => crate::cli::demo::parse_measurements(t)?,
+        None => crate::cli::demo::resolve_scene(&a.scene)?.measurements()?,
+    };
+    let headless = a.flags.headless() && !a.fullscreen;
+    let window_opts = render::window::WindowOptions {
+        width: a.width,
+        height: a.height,
+        fullscreen: a.fullscreen,
+        stress_map: !a.no_stress,
+        skeleton: a.skeleton,
+        seconds: a.seconds,
+    };
+    let mut sink_opts = SinkOptions::new(&a.flags.out);
+    sink_opts.width = a.width;
+    sink_opts.height = a.height;
+    sink_opts.measurements = m;
+    sink_opts.png_every = a.png_every;
+    sink_opts.stress_map = !a.no_stress;
+    sink_opts.skeleton = a.skeleton;
+    if a.preview || a.replay.is_some() {
+        let mut src: Box<dyn FrameSource> = match &a.replay {
+            Some(path) => Box::new(crate::cli::record::ReplayFrames::open(path, &m)?),
+            None => Box::new(PreviewSource {
+                measurements: m,
+                next: 0,
+                frames: a.flags.process.frames.map(|n| n as usize).or(Some(12)),
+            }),
+        };
+        if !headless {
+            return render::window::run_window(window_opts, src);
+        }
+        std::fs::create_dir_all(&a.flags.out)
+            .with_context(|| format!("creating {}", a.flags.out.display()))?;
+        let mut r = Renderer::new_headless(a.width, a.height)?;
+        eprintln!("adapter: {}", r.adapter_name());
+        r.options.stress_map = !a.no_stress;
+        r.options.skeleton = a.skeleton;
+        r.hold_framing = true;
+        let summary = render_sequence(&mut r, src.as_mut(), &a.flags.out)?;
+        if a.json {
+            println!("{}", serde_json::to_string(&summary)?);
+        } else {
+            eprintln!(
+                "wrote {} frames and {} (median {:.1} ms per frame)",
+                summary.frames,
+                summary.contact_sheet.display(),
+                summary.median_frame_ms
+            );
+        }
+        return Ok(());
     }
-    if !a.headless {
-        anyhow::bail!("say where to draw: --window, --fullscreen, or --headless --out DIR");
-    }
-    let out = a.out.context("--headless needs --out DIR")?;
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut src = scene_source(a.scene.as_deref(), a.body, Some(a.frames))?;
-    let mut r = Renderer::new_headless(a.width, a.height)?;
-    eprintln!("adapter: {}", r.adapter_name());
-    r.options.stress_map = !a.no_stress;
-    r.options.skeleton = a.skeleton;
-    r.hold_framing = true;
-    let summary = render_sequence(&mut r, &mut src, &out)?;
-    if a.json {
-        println!("{}", serde_json::to_string(&summary)?);
-    } else {
+    if headless {
+        let mut sink = RenderSink::start(sink_opts)?;
+        crate::cli::demo::run_render_process(&a.flags, &mut sink)?;
+        let s = sink.finish()?;
         eprintln!(
-            "wrote {} frames and {} (median {:.1} ms per frame)",
-            summary.frames,
-            summary.contact_sheet.display(),
-            summary.median_frame_ms
+            "render: {} frames drawn ({} PNGs) into {}, draw + read-back p50 {:.1} ms",
+            s.frames_drawn,
+            s.pngs_written,
+            s.out.display(),
+            s.frame_ms.map_or(0.0, |p| p.p50_us / 1e3)
         );
+        if let Some(path) = &a.flags.process.report_out {
+            // The render process's report gets the draw thread's figures beside the latency.
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let mut v: serde_json::Value = serde_json::from_str(&text)?;
+            v["draw"] = serde_json::to_value(&s)?;
+            std::fs::write(path, serde_json::to_string_pretty(&v)?)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        if a.json {
+            println!("{}", serde_json::to_string(&s)?);
+        }
+        return Ok(());
     }
-    Ok(())
+    // Window: the transport loop runs on a thread (own node), the window on this one.
+    let mailbox = Arc::new(Mailbox::default());
+    let mb = mailbox.clone();
+    let flags = a.flags.clone();
+    let t = std::thread::spawn(move || {
+        let mut sink = RenderSink::mailbox_only(mb.clone());
+        let r = crate::cli::demo::run_render_process(&flags, &mut sink);
+        mb.done.store(true, Ordering::SeqCst);
+        r
+    });
+    let avatar =
+        crate::avatar::body::build_parametric(&m, crate::measurements::RestPose::A, 6000)?;
+    let skinner = crate::avatar::lbs::Skinner::new(&avatar)?;
+    let src = MailboxSource { mailbox, skinner };
+    let r = render::window::run_window(window_opts, Box::new(src));
+    crate::process::stop_flag().store(true, Ordering::SeqCst);
+    let t = t
+        .join()
+        .map_err(|_| anyhow::anyhow!("the render loop panicked"))?;
+    r.and(t)
+}
+
+/// The window's frame source when frames come from the transport thread.
+struct MailboxSource {
+    mailbox: Arc<Mailbox>,
+    skinner: crate::avatar::lbs::Skinner,
+}
+
+impl FrameSource for MailboxSource {
+    fn next_frame(&mut self) -> anyhow::Result<Option<RenderFrame>> {
+        let f = {
+            let mut g = self.mailbox.slot.lock().unwrap_or_else(|p| p.into_inner());
+            g.0.take()
+        };
+        Ok(f.map(|f| build_frame(&f, &mut self.skinner, None)))
+    }
 }
 
 /// What a headless sequence wrote.
@@ -484,6 +562,17 @@ impl RenderSink {
         })
     }
 
+    /// A sink that only fills `mailbox` (the window's draw loop takes from it).
+    fn mailbox_only(mailbox: Arc<Mailbox>) -> Self {
+        Self {
+            mailbox,
+            thread: None,
+            triangles: Arc::new(Vec::new()),
+            received: 0,
+            superseded: 0,
+        }
+    }
+
     /// Draws what is left, writes the contact sheet and returns what was done.
     pub fn finish(mut self) -> anyhow::Result<SinkSummary> {
         self.finish_inner()
@@ -589,46 +678,9 @@ fn draw_loop(
         };
         let Some(f) = f else { break };
         let t0 = Instant::now();
-        let body = f.body.map(|b| {
-            let pose = crate::drive::joint_pose_from_body(&b);
-            skinner.skin_kinect(&pose);
-            render::MeshData {
-                positions: skinner.positions.clone(),
-                normals: skinner.normals.clone(),
-                triangles: skinner.triangles().to_vec(),
-            }
-        });
-        let fps = last_draw
-            .map(|l| format!("{:.1} FPS", 1.0 / l.elapsed().as_secs_f64().max(1e-6)))
-            .unwrap_or_else(|| "- FPS".into());
+        let fps = last_draw.map(|l| 1.0 / l.elapsed().as_secs_f64().max(1e-6));
         last_draw = Some(Instant::now());
-        let s = &f.header.stamps;
-        let latency = if s.render_received_ns >= s.capture_published_ns && s.capture_published_ns > 0 {
-            format!(
-                "{:.1} MS",
-                (s.render_received_ns - s.capture_published_ns) as f64 / 1e6
-            )
-        } else {
-            "-".into()
-        };
-        let frame = RenderFrame {
-            body,
-            garment: Some(render::GarmentData {
-                positions: f.positions.clone(),
-                triangles: f.triangles.as_ref().clone(),
-                shading: render::GarmentShading::Strain {
-                    eta: f.strain.clone(),
-                    limit: 0.1,
-                },
-            }),
-            skeleton: f.body.map(|b| std::array::from_fn(|j| b.position(j))),
-            overlay: format!(
-                "FRAME {}  {fps}  LATENCY {latency}",
-                f.header.sequence
-            ),
-            acknowledgment: None,
-            captured_unix_ns: None,
-        };
+        let frame = build_frame(&f, &mut skinner, fps);
         r.update(&frame);
         let img = r.render()?.context("off-screen render returned no image")?;
         times.push(t0.elapsed().as_nanos() as u64);
@@ -661,4 +713,50 @@ fn draw_loop(
     }
     summary.frame_ms = Some(crate::process::latency::percentiles(&times));
     Ok(summary)
+}
+
+/// A received frame as the renderer draws it: the avatar skinned from the joint
+/// transforms, the garment with its strain, the on-screen line.
+fn build_frame(
+    f: &OwnedFrame,
+    skinner: &mut crate::avatar::lbs::Skinner,
+    fps: Option<f64>,
+) -> RenderFrame {
+    let body = f.body.map(|b| {
+        let pose = crate::drive::joint_pose_from_body(&b);
+        skinner.skin_kinect(&pose);
+        render::MeshData {
+            positions: skinner.positions.clone(),
+            normals: skinner.normals.clone(),
+            triangles: skinner.triangles().to_vec(),
+        }
+    });
+    let fps = fps
+        .map(|v| format!("{v:.1} FPS"))
+        .unwrap_or_else(|| "- FPS".into());
+    let s = &f.header.stamps;
+    let latency = if s.render_received_ns >= s.capture_published_ns && s.capture_published_ns > 0
+    {
+        format!(
+            "{:.1} MS",
+            (s.render_received_ns - s.capture_published_ns) as f64 / 1e6
+        )
+    } else {
+        "-".into()
+    };
+    RenderFrame {
+        body,
+        garment: Some(render::GarmentData {
+            positions: f.positions.clone(),
+            triangles: f.triangles.as_ref().clone(),
+            shading: render::GarmentShading::Strain {
+                eta: f.strain.clone(),
+                limit: 0.1,
+            },
+        }),
+        skeleton: f.body.map(|b| std::array::from_fn(|j| b.position(j))),
+        overlay: format!("FRAME {}  {fps}  LATENCY {latency}", f.header.sequence),
+        acknowledgment: None,
+        captured_unix_ns: None,
+    }
 }
