@@ -342,29 +342,34 @@ pub fn default_recording() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/walk.mcap")
 }
 
-/// A recording replayed through an [`AvatarDriver`]: the recording is cleaned and
-/// retargeted once at start (so any time can be asked for, in any order), then each
-/// `colliders_at(t)` interpolates the joint pose at `t` (slerp / lerp between the two
-/// nearest frames), blends in from the rest pose over the driver's `blend_in_s`, and
-/// skins the collision body. After the last frame the body holds it.
-pub struct AvatarMotion {
-    pub driver: AvatarDriver,
+/// A recording cleaned and retargeted onto a rest skeleton once, so any time can be asked
+/// for, in any order: `pose_at(t)` interpolates the two nearest frames (lerp positions,
+/// slerp rotations), blends in from the rest pose over `blend_in_s` and holds the last
+/// frame after the end.
+#[derive(Debug, Clone)]
+pub struct PoseTrack {
     /// Joint poses and their times (s from the first frame).
     poses: Vec<(f32, JointPose)>,
+    rest: [Vec3; JOINT_COUNT],
+    pub blend_in_s: f32,
     pub path: PathBuf,
 }
 
-impl AvatarMotion {
-    pub fn new(mut driver: AvatarDriver, path: &Path) -> Result<Self> {
+impl PoseTrack {
+    pub fn load(path: &Path, rest: [Vec3; JOINT_COUNT], blend_in_s: f32) -> Result<Self> {
         let (frames, _) = crate::recording::read_recording(path)?;
         let mut cleaner = Cleaner::new(CleanConfig::default());
-        driver.reset();
+        let mut retargeter = Retargeter::new(RestSkeleton::new(rest), RetargetOptions::default());
         let mut poses = Vec::with_capacity(frames.len());
         let mut t0 = None;
         for f in frames {
             let Some(f) = cleaner.clean(f) else { continue };
             let t = *t0.get_or_insert(f.timestamp_ns);
-            let p = driver.retarget(&f);
+            let r = retargeter.retarget(&f);
+            let p = JointPose {
+                world_positions: r.world_positions,
+                world_rotations: r.world_rotations,
+            };
             let finite = p.world_positions.iter().all(|v| v.is_finite())
                 && p.world_rotations.iter().all(|q| q.is_finite());
             if finite {
@@ -377,9 +382,10 @@ impl AvatarMotion {
                 why: "no usable pose frame after cleaning".into(),
             });
         }
-        Ok(AvatarMotion {
-            driver,
+        Ok(PoseTrack {
             poses,
+            rest,
+            blend_in_s,
             path: path.to_path_buf(),
         })
     }
@@ -408,19 +414,39 @@ impl AvatarMotion {
             }
             p
         };
-        let bl = self.driver.options.blend_in_s;
-        let w = if bl > 0.0 {
-            (t / bl).clamp(0.0, 1.0)
+        let w = if self.blend_in_s > 0.0 {
+            (t / self.blend_in_s).clamp(0.0, 1.0)
         } else {
             1.0
         };
-        blend_from_rest(&self.driver.rest, &pose, w * w * (3.0 - 2.0 * w))
+        blend_from_rest(&self.rest, &pose, w * w * (3.0 - 2.0 * w))
+    }
+}
+
+/// A recording replayed through an [`AvatarDriver`] as a scene's [`BodyMotion`]: at each
+/// time the avatar takes the track's pose and the collision body follows.
+pub struct AvatarMotion {
+    pub driver: AvatarDriver,
+    pub track: PoseTrack,
+}
+
+impl AvatarMotion {
+    pub fn new(driver: AvatarDriver, path: &Path) -> Result<Self> {
+        let track = PoseTrack::load(path, driver.rest, driver.options.blend_in_s)?;
+        Ok(AvatarMotion { driver, track })
+    }
+
+    /// The walking avatar of `m` for a garment that does (not) reach the legs, moved by the
+    /// default recording.
+    pub fn walking(m: &Measurements, legs: bool) -> Result<Self> {
+        let d = AvatarDriver::new(m, &parts_for(legs), DriverOptions::default())?;
+        Self::new(d, &default_recording())
     }
 }
 
 impl BodyMotion for AvatarMotion {
     fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
-        let p = self.pose_at(t);
+        let p = self.track.pose_at(t);
         self.driver.set_pose(&p);
         self.driver.colliders_into(out);
     }
@@ -479,12 +505,16 @@ impl SceneSim {
         Ok(s)
     }
 
-    /// `frames` cloth frames on the current (rest) body.
+    /// `frames` cloth frames on the current (rest) body, quasi-static: velocities are
+    /// zeroed after each frame, so vertices the collision pushes out of the body (the
+    /// garment was cut for the measurements, not for this exact mesh) do not keep that
+    /// push as speed and fling the garment away.
     pub fn settle(&mut self, frames: usize) {
         self.driver.colliders_into(&mut self.cur);
         self.prev.copy_from(&self.cur);
         for _ in 0..frames {
             self.cloth.step(&self.prev, &self.cur, false);
+            self.cloth.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
         }
         self.cloth.step(&self.prev, &self.cur, true);
         self.copy_strain();

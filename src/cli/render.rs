@@ -43,6 +43,61 @@ impl FrameSource for PreviewSource {
     }
 }
 
+/// Frame `k` of a scene (built-in name or TOML file): its garment simulated for `k`
+/// frames (after settling on the rest pose) on the avatar moved by the scene's motion
+/// (`walk`: the checked-in walk recording through retargeting and skinning; `static`:
+/// the rest pose), drawn with its stress map.
+pub fn scene_frame(scene: &str, body: Option<Preset>, k: usize) -> anyhow::Result<RenderFrame> {
+    use crate::drive::{DriverOptions, PoseTrack, SceneSim};
+    let sc = crate::cli::demo::resolve_scene(scene)?;
+    let mut sim = SceneSim::new(&sc, body.map(Measurements::preset), DriverOptions::default())?;
+    let walk = sc.body.motion == "walk";
+    let track = if walk {
+        Some(PoseTrack::load(
+            &crate::drive::default_recording(),
+            sim.driver.rest,
+            sim.driver.options.blend_in_s,
+        )?)
+    } else {
+        None
+    };
+    let dt = sim.cloth.settings.dt;
+    for i in 0..k {
+        if let Some(t) = &track {
+            let p = t.pose_at((i + 1) as f32 * dt);
+            sim.driver.set_pose(&p);
+        }
+        sim.step_cloth(dt);
+    }
+    let strain: Vec<[f32; 2]> = sim.strain().iter().map(|e| e.to_array()).collect();
+    let garment = render::GarmentData {
+        positions: sim.positions().to_vec(),
+        triangles: sim.cloth.tris.clone(),
+        shading: render::GarmentShading::Strain {
+            eta: strain,
+            limit: sim.strain_limit,
+        },
+    };
+    let skeleton = sim.driver.pose.world_positions;
+    let (p, n, t) = sim.driver.skin_all();
+    Ok(RenderFrame {
+        body: Some(render::MeshData {
+            positions: p.to_vec(),
+            normals: n.to_vec(),
+            triangles: t.to_vec(),
+        }),
+        garment: Some(garment),
+        skeleton: Some(skeleton),
+        overlay: String::new(),
+        acknowledgment: sc
+            .garment
+            .file
+            .as_deref()
+            .and_then(render::acknowledgment_for),
+        captured_unix_ns: None,
+    })
+}
+
 /// A scene as `--scene` names it: a built-in name or a TOML file.
 fn scene_source(
     scene: Option<&str>,
@@ -78,9 +133,9 @@ struct SnapshotArgs {
     width: u32,
     #[arg(long, default_value_t = 720)]
     height: u32,
-    /// Body measurements preset.
-    #[arg(long, value_enum, default_value_t = Preset::Standard)]
-    body: Preset,
+    /// Body measurements preset (default: the scene's).
+    #[arg(long, value_enum)]
+    body: Option<Preset>,
     /// Plain fabric shading instead of the stress map.
     #[arg(long)]
     no_stress: bool,
@@ -94,9 +149,14 @@ struct SnapshotArgs {
 
 pub fn snapshot(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SnapshotArgs = super::parse(argv)?;
-    let mut src = scene_source(a.scene.as_deref(), a.body, None)?;
-    src.next = a.frame;
-    let mut frame = src.next_frame()?.context("the scene has no frames")?;
+    let mut frame = match a.scene.as_deref() {
+        Some("preview") => {
+            let mut src = scene_source(Some("preview"), a.body.unwrap_or(Preset::Standard), None)?;
+            src.next = a.frame;
+            src.next_frame()?.context("the scene has no frames")?
+        }
+        name => scene_frame(name.unwrap_or("tshirt"), a.body, a.frame)?,
+    };
     frame.overlay = format!("TRYON SNAPSHOT  FRAME {}", a.frame);
     let mut r = Renderer::new_headless(a.width, a.height)?;
     eprintln!("adapter: {}", r.adapter_name());
