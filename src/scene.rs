@@ -270,7 +270,8 @@ pub struct BodySpec {
     pub preset: Preset,
     /// Overrides the preset.
     pub measurements: Option<Measurements>,
-    /// "walk" or "static".
+    /// "walk" (the parametric avatar moved by the checked-in walk recording),
+    /// "walk-capsules" (the analytic capsule walk) or "static".
     pub motion: String,
     /// Leg capsules; default: only when the garment covers the legs.
     pub legs: Option<bool>,
@@ -523,12 +524,21 @@ impl Scene {
             Box::new(StaticMesh { mesh, normals })
         } else {
             let walk = match self.body.motion.as_str() {
-                "walk" => true,
+                // The parametric avatar retargeted from the checked-in walk recording.
+                "walk" => {
+                    let m = crate::drive::AvatarMotion::walking(
+                        &self.measurements()?,
+                        self.needs_legs(),
+                    )
+                    .map_err(|e| self.field("body.motion", e.to_string()))?;
+                    return self.prepared(g, fabric.density, settings, Box::new(m));
+                }
+                "walk-capsules" => true,
                 "static" => false,
                 other => {
                     return Err(self.field(
                         "body.motion",
-                        format!("`{other}` is not one of walk, static"),
+                        format!("`{other}` is not one of walk, walk-capsules, static"),
                     ))
                 }
             };
@@ -538,7 +548,18 @@ impl Scene {
                 walk,
             ))
         };
-        let cloth = Cloth::new(&g, fabric.density, settings);
+        self.prepared(g, fabric.density, settings, motion)
+    }
+
+    fn prepared(
+        &self,
+        g: Garment,
+        density: f32,
+        settings: SolverSettings,
+        motion: Box<dyn BodyMotion>,
+    ) -> Result<Prepared> {
+        let fabric_density = density;
+        let cloth = Cloth::new(&g, fabric_density, settings);
         Ok(Prepared {
             garment: g,
             cloth,

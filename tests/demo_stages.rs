@@ -47,16 +47,31 @@ fn the_garment_follows_the_walking_avatar_without_nan_or_penetration() {
     let spine = sim.driver.pose.world_positions[tryon::skeleton::Joint::SpineMid.index()];
     let n = sim.positions().len() as f32;
     let centre = sim.positions().iter().copied().sum::<glam::Vec3>() / n;
-    assert!(centre.distance(spine) < 0.25, "garment centre {centre} vs spine {spine}");
-    let far = sim.positions().iter().filter(|p| p.distance(spine) > 1.0).count();
-    assert_eq!(far, 0, "{far} garment vertices more than 1 m from the spine");
+    assert!(
+        centre.distance(spine) < 0.25,
+        "garment centre {centre} vs spine {spine}"
+    );
+    let far = sim
+        .positions()
+        .iter()
+        .filter(|p| p.distance(spine) > 1.0)
+        .count();
+    assert_eq!(
+        far, 0,
+        "{far} garment vertices more than 1 m from the spine"
+    );
     let mut c = tryon::cloth::collision::Colliders::default();
     sim.driver.colliders_into(&mut c);
     let pen = sim.cloth.penetrating_vertices(&c, 0.01);
-    assert!(pen < layout.vertex_count / 20, "{pen} vertices inside the body");
+    assert!(
+        pen < layout.vertex_count / 20,
+        "{pen} vertices inside the body"
+    );
     // The body payload is the retargeted pose: finite, unit rotations.
     let b = sim.driver.body_payload(1);
-    assert!((0..25).all(|j| b.position(j).is_finite() && (b.rotation(j).length() - 1.0).abs() < 1e-3));
+    assert!(
+        (0..25).all(|j| b.position(j).is_finite() && (b.rotation(j).length() - 1.0).abs() < 1e-3)
+    );
 }
 
 #[test]
@@ -66,15 +81,4 @@ fn a_pose_payload_round_trips_through_the_driver_frame() {
     assert_eq!(pose_payload(&f), p);
     let _ = SceneSim::new;
     let _ = DriverOptions::default();
-}
-
-#[test]
-fn print_static_after_settle() {
-    let mut sim = build_scene_sim("tshirt", None).unwrap();
-    let bb = |p: &[glam::Vec3]| p.iter().fold((glam::Vec3::splat(9.0), glam::Vec3::splat(-9.0)), |(a, b), v| (a.min(*v), b.max(*v)));
-    for k in 0..15 {
-        sim.step_cloth(1.0 / 30.0);
-        let vmax = sim.cloth.v.iter().map(|v| v.length()).fold(0.0f32, f32::max);
-        eprintln!("static k {k} bbox {:?} vmax {vmax:.2} clamps {}", bb(sim.positions()), sim.cloth.speed_clamps);
-    }
 }

@@ -701,7 +701,14 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             extra.extend(["--record-out".into(), f.display().to_string()]);
         }
         run_three_processes(
-            &session, &a.inputs, &a.out, false, headless, a.frames, &extra, &[],
+            &session,
+            &a.inputs,
+            &a.out,
+            false,
+            headless,
+            a.frames,
+            &extra,
+            &[],
         )?
     };
     let report = serde_json::json!({

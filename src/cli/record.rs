@@ -57,8 +57,8 @@ pub struct RecordingStages<S: SimStages> {
 impl<S: SimStages> RecordingStages<S> {
     pub fn create(inner: S, path: &Path, strain_limit: f32) -> anyhow::Result<Self> {
         let layout = inner.layout();
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("creating {}", path.display()))?;
+        let file =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
         let (tx, rx) = mpsc::sync_channel::<Step>(64);
         let p = path.to_path_buf();
         let writer = std::thread::Builder::new()
@@ -203,7 +203,10 @@ fn write_all(
         let frame = crate::drive::pose_frame_from_payload(&s.pose, s.seq, s.time_ns);
         let msgs: [(u16, Vec<u8>); 4] = [
             (pose_ch, crate::recording::frame_to_json(&frame)),
-            (ch[0], serde_json::to_vec(&transforms_json(&s.body, s.time_ns))?),
+            (
+                ch[0],
+                serde_json::to_vec(&transforms_json(&s.body, s.time_ns))?,
+            ),
             (
                 ch[1],
                 serde_json::to_vec(&scene_json(&s, &indices, layout, limit, &mut colors))?,
@@ -316,7 +319,13 @@ pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
         .enumerate()
     {
         let m = m.with_context(|| format!("{}: message {i}", path.display()))?;
-        let bad = |what: &str| anyhow::anyhow!("{}: {} message {i}: {what}", path.display(), m.channel.topic);
+        let bad = |what: &str| {
+            anyhow::anyhow!(
+                "{}: {} message {i}: {what}",
+                path.display(),
+                m.channel.topic
+            )
+        };
         let topic = m.channel.topic.as_str();
         if ![AVATAR_TF_TOPIC, GARMENT_TOPIC, STRAIN_TOPIC].contains(&topic) {
             continue;
@@ -329,7 +338,9 @@ pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
             AVATAR_TF_TOPIC => {
                 let mut p = [Vec3::ZERO; JOINT_COUNT];
                 let mut q = [Quat::IDENTITY; JOINT_COUNT];
-                let list = v["transforms"].as_array().ok_or_else(|| bad("no transforms"))?;
+                let list = v["transforms"]
+                    .as_array()
+                    .ok_or_else(|| bad("no transforms"))?;
                 for t in list {
                     let name = t["child_frame_id"].as_str().unwrap_or("");
                     let Some(j) = Joint::ALL.iter().find(|j| j.name() == name) else {
@@ -383,7 +394,11 @@ pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
     }
     for s in &steps {
         if s.positions.iter().any(|p| !p.is_finite()) {
-            bail!("{}: garment at t = {} ns is not finite", path.display(), s.time_ns);
+            bail!(
+                "{}: garment at t = {} ns is not finite",
+                path.display(),
+                s.time_ns
+            );
         }
     }
     Ok(steps)

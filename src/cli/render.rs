@@ -50,7 +50,11 @@ impl FrameSource for PreviewSource {
 pub fn scene_frame(scene: &str, body: Option<Preset>, k: usize) -> anyhow::Result<RenderFrame> {
     use crate::drive::{DriverOptions, PoseTrack, SceneSim};
     let sc = crate::cli::demo::resolve_scene(scene)?;
-    let mut sim = SceneSim::new(&sc, body.map(Measurements::preset), DriverOptions::default())?;
+    let mut sim = SceneSim::new(
+        &sc,
+        body.map(Measurements::preset),
+        DriverOptions::default(),
+    )?;
     let walk = sc.body.motion == "walk";
     let track = if walk {
         Some(PoseTrack::load(
@@ -310,8 +314,7 @@ pub fn render(argv: Vec<String>) -> anyhow::Result<()> {
         mb.done.store(true, Ordering::SeqCst);
         r
     });
-    let avatar =
-        crate::avatar::body::build_parametric(&m, crate::measurements::RestPose::A, 6000)?;
+    let avatar = crate::avatar::body::build_parametric(&m, crate::measurements::RestPose::A, 6000)?;
     let skinner = crate::avatar::lbs::Skinner::new(&avatar)?;
     let src = MailboxSource { mailbox, skinner };
     let r = render::window::run_window(window_opts, Box::new(src));
@@ -678,8 +681,13 @@ impl crate::process::FrameSink for RenderSink {
         f.header = *frame.header;
         f.body = frame.body.copied();
         f.positions.clear();
-        f.positions
-            .extend(frame.garment.positions.iter().map(|p| glam::Vec3::from_array(*p)));
+        f.positions.extend(
+            frame
+                .garment
+                .positions
+                .iter()
+                .map(|p| glam::Vec3::from_array(*p)),
+        );
         f.strain.clear();
         f.strain.extend_from_slice(frame.garment.strain);
         f.triangles = self.triangles.clone();
@@ -795,8 +803,7 @@ fn build_frame(
         .map(|v| format!("{v:.1} FPS"))
         .unwrap_or_else(|| "- FPS".into());
     let s = &f.header.stamps;
-    let latency = if s.render_received_ns >= s.capture_published_ns && s.capture_published_ns > 0
-    {
+    let latency = if s.render_received_ns >= s.capture_published_ns && s.capture_published_ns > 0 {
         format!(
             "{:.1} MS",
             (s.render_received_ns - s.capture_published_ns) as f64 / 1e6
