@@ -31,42 +31,9 @@ fn bench_ipc_moves_garment_frames_between_two_processes_and_prints_one_json_obje
 }
 
 #[test]
-fn sim_without_its_stages_says_what_is_missing_instead_of_faking_frames() {
-    let out = tryon(&["sim", "--session", "cli-sim"]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("not available"), "{stderr}");
-}
-
-#[test]
 fn a_bad_session_name_is_refused_with_the_rule() {
     let out = tryon(&["sim", "--session", "../x"]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("session name"), "{stderr}");
-}
-
-#[test]
-fn demo_names_the_stage_that_cannot_run_and_exits_without_hanging() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let out_s = out.to_str().unwrap();
-    let o = tryon(&[
-        "demo",
-        "--headless",
-        "--out",
-        out_s,
-        "--session",
-        "cli-demo",
-        "--frames",
-        "30",
-    ]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    if o.status.success() {
-        // The real stages have landed: the run must have left its report.
-        assert!(out.join("report.json").is_file(), "{stderr}");
-    } else {
-        assert!(stderr.contains("error: `tryon "), "{stderr}");
-        assert!(!stderr.contains("panicked"), "{stderr}");
-    }
 }

@@ -327,6 +327,7 @@ pub fn run_capture_process(
         wait_for_subscriber: !f.no_wait_for_sim,
         ..CaptureOptions::default()
     };
+    crate::process::realtime::latency_critical("capture");
     let report = run_capture(&transport, source, &opts, &stop_flag())?;
     eprintln!("capture: {} frames published", report.frames_published);
     if let Some(path) = &p.report_out {
@@ -345,6 +346,7 @@ pub fn run_render_process(f: &RenderFlags, sink: &mut dyn FrameSink) -> anyhow::
         max_frames: p.frames,
     };
     let mut latency = LatencyCollector::default();
+    crate::process::realtime::latency_critical("render");
     let report = run_render(&transport, sink, &opts, &stop_flag(), &mut latency)?;
     eprintln!("render: {} frames shown", report.frames_shown);
     if let Some(path) = &p.report_out {
@@ -405,6 +407,7 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         rate_hz: a.rate,
         max_frames: a.p.frames,
     };
+    crate::process::realtime::latency_critical("sim");
     let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
     drop(stages); // closes the --record-out file
     if let Some(f) = &a.record_out {
@@ -582,7 +585,9 @@ fn run_three_processes(
             "--report-out".into(),
             out.join(format!("{name}.json")).display().to_string(),
         ];
-        if let Some(n) = frames {
+        // As fast as possible: capture loops the recording for as long as `frames` take at
+        // 30 Hz, and the sim takes the newest pose each step, back to back.
+        if let Some(n) = frames.filter(|_| !fast) {
             v.extend(["--frames".into(), n.to_string()]);
         }
         v
@@ -593,6 +598,13 @@ fn run_three_processes(
     }
     if fast {
         capture.extend(["--pace".into(), "fast".into()]);
+        if let Some(n) = frames {
+            capture.extend([
+                "--loop".into(),
+                "--seconds".into(),
+                format!("{}", n as f64 / 30.0),
+            ]);
+        }
     }
     let mut sim = common("sim");
     sim.extend(["--scene".into(), inputs.scene.clone()]);
@@ -652,6 +664,17 @@ struct DemoArgs {
     /// Write what the sim produced to this MCAP file.
     #[arg(long)]
     record_out: Option<PathBuf>,
+    /// The sim steps every pose in order (deterministic: same garment in both modes).
+    #[arg(long)]
+    every_pose: bool,
+    /// Size of the rendered frames.
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+    /// Write every n-th drawn frame as PNG (0 = only the contact sheet).
+    #[arg(long, default_value_t = 1)]
+    png_every: u64,
 }
 
 /// `tryon demo`
@@ -677,9 +700,20 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             Some(f) => Box::new(crate::cli::record::RecordingStages::create(sim, f, limit)?),
             None => Box::new(sim),
         };
-        let mut sink = build_frame_sink(headless, &a.out.join("frames"))?;
+        if !headless {
+            bail!("--in-process draws headless only (the window needs the main thread): add --headless");
+        }
+        let mut so = crate::cli::render::SinkOptions::new(&a.out.join("frames"));
+        (so.width, so.height, so.png_every) = (a.width, a.height, a.png_every);
+        so.measurements = match &a.inputs.measurements {
+            Some(t) => parse_measurements(t)?,
+            None => resolve_scene(&a.inputs.scene)?.measurements()?,
+        };
+        let mut sink = crate::cli::render::RenderSink::start(so)?;
         let mut opts = crate::process::PipelineOptions::default();
         opts.capture.max_frames = a.frames;
+        opts.sim.max_frames = a.frames;
+        opts.sim.every_pose = a.every_pose;
         opts.sim.wait_for_render = true;
         let r = crate::process::run_pipeline_in_process(
             &session,
@@ -700,6 +734,18 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
         if let Some(f) = &a.record_out {
             extra.extend(["--record-out".into(), f.display().to_string()]);
         }
+        if a.every_pose {
+            extra.push("--every-pose".into());
+        }
+        let extra_render: Vec<String> = [
+            "--width".to_string(),
+            a.width.to_string(),
+            "--height".into(),
+            a.height.to_string(),
+            "--png-every".into(),
+            a.png_every.to_string(),
+        ]
+        .into();
         run_three_processes(
             &session,
             &a.inputs,
@@ -708,7 +754,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             headless,
             a.frames,
             &extra,
-            &[],
+            &extra_render,
         )?
     };
     let report = serde_json::json!({

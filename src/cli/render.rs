@@ -598,6 +598,10 @@ impl RenderSink {
         let thread = std::thread::Builder::new()
             .name("draw".into())
             .spawn(move || {
+                // Below the latency-critical loops; the rasteriser's workers inherit it.
+                crate::process::realtime::set_thread_nice(
+                    crate::process::realtime::BACKGROUND_NICE,
+                );
                 let r = draw_loop(&opts, &mb, &ready_tx);
                 mb.closed.store(true, Ordering::SeqCst);
                 if let Err(e) = &r {

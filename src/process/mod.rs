@@ -24,6 +24,7 @@ pub mod capture;
 pub mod latency;
 pub mod plot;
 pub mod rate;
+pub mod realtime;
 pub mod render;
 pub mod sim;
 
