@@ -205,6 +205,15 @@ pub fn run_sim<T: Transport>(
         }
     }
     report.stopped_by_signal = stop.load(Ordering::Relaxed);
+    if !report.end_of_stream && !report.stopped_by_signal {
+        // Stopped by `max_frames`: the renderer ends with us instead of waiting.
+        let eos = FrameHeader {
+            flags: FLAG_END_OF_STREAM,
+            ..FrameHeader::default()
+        };
+        body_pub.send(&eos, &[])?;
+        garment_pub.send(&eos, &[])?;
+    }
     if report.frames_published > 0 {
         report.step_ms_mean = step_total * 1e3 / report.frames_published as f64;
     }
