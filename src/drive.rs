@@ -4,8 +4,8 @@
 //! (onto the avatar's rest skeleton, `Measurements::rest_joints(A)`) → `blend_in` (the first
 //! `blend_in_s` seconds go from the rest pose to the stream, so a garment that starts fitted
 //! on the rest pose is not torn off by the first frame) → `skin_body` (`Skinner::pose_kinect`
-//! + skinning of the collision vertices only) → `collision_body` (capsules + decimated mesh
-//! with normals) → [`Colliders`] → `cloth_step` (+ `strain`).
+//! and skinning of the collision vertices only) → `collision_body` (capsules + decimated
+//! mesh with normals) → [`Colliders`] → `cloth_step` (+ `strain`).
 //!
 //! * [`AvatarDriver`]: pose → colliders (and the joint transforms the renderer skins with).
 //! * [`AvatarMotion`]: a recording replayed through the driver as a [`BodyMotion`], so scenes,
@@ -175,7 +175,7 @@ impl AvatarDriver {
     /// Starts the stream over (root reference, twist calibration, blend-in, filters).
     pub fn reset(&mut self) {
         self.retargeter.reset();
-        self.cleaner = Cleaner::new(self.cleaner.config.clone());
+        self.cleaner = Cleaner::new(self.cleaner.config);
         self.first_ns = None;
         let rest = JointPose::rest(&self.rest);
         self.set_pose(&rest);
@@ -291,8 +291,8 @@ pub fn blend_from_rest(rest: &[Vec3; JOINT_COUNT], pose: &JointPose, w: f32) -> 
         return *pose;
     }
     let mut out = *pose;
-    for j in 0..JOINT_COUNT {
-        out.world_positions[j] = rest[j].lerp(pose.world_positions[j], w);
+    for (j, r) in rest.iter().enumerate() {
+        out.world_positions[j] = r.lerp(pose.world_positions[j], w);
         out.world_rotations[j] = Quat::IDENTITY.slerp(pose.world_rotations[j], w).normalize();
     }
     out

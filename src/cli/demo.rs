@@ -566,6 +566,7 @@ struct Inputs {
 
 /// Starts capture, sim and render as processes of this executable on `session`, waits for
 /// them, and returns their reports `{capture, sim, render}` (render's holds the latency).
+#[allow(clippy::too_many_arguments)]
 fn run_three_processes(
     session: &str,
     inputs: &Inputs,

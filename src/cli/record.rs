@@ -366,7 +366,9 @@ pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
                     .iter()
                     .map(|i| i.as_u64().unwrap_or(u64::MAX).min(u32::MAX as u64) as u32)
                     .collect();
-                if idx.len() % 3 != 0 || idx.iter().any(|&i| i as usize >= s.positions.len()) {
+                if !idx.len().is_multiple_of(3)
+                    || idx.iter().any(|&i| i as usize >= s.positions.len())
+                {
                     return Err(bad("triangle indices out of range"));
                 }
                 s.triangles = idx.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
