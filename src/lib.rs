@@ -14,6 +14,7 @@ pub mod capture;
 pub mod clean;
 pub mod cli;
 pub mod cloth;
+pub mod drive;
 pub mod fit;
 pub mod garment;
 pub mod geometry;

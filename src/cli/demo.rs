@@ -21,31 +21,212 @@ use crate::process::capture::{run_capture, CaptureOptions, Pace};
 use crate::process::latency::{percentiles, LatencyCollector, LatencyReport};
 use crate::process::render::{run_render, RenderOptions};
 use crate::process::sim::{run_sim, SimOptions};
-use crate::process::{stop_flag, FrameSink, PoseSource, SimStages};
+use crate::process::{stop_flag, FrameSink, PoseFrameData, PoseSource, SimStages, SourcePoll};
 use crate::transport::shm::ShmTransport;
 use crate::transport::wait::Poller;
 use crate::transport::{Publish, Subscribe, Topic, Transport};
 
 // ---------------------------------------------------------------------------------------
-// Plug-in points: the lead replaces these bodies with the real stages.
+// Plug-in points: the real stages.
 
-/// The capture stage: replay of `recording` (default: the synthetic recording in
-/// `recordings/`), cleaned. Used by `tryon demo --in-process`; `tryon capture` builds its own.
-pub fn build_pose_source(_recording: Option<&Path>) -> anyhow::Result<Box<dyn PoseSource + Send>> {
-    bail!("the capture stage (MCAP replay + cleaning) is not available in this build yet")
+/// The capture stage: replay of `recording` (default: the synthetic walk in
+/// `recordings/`), cleaned. Used by `tryon demo --in-process`; `tryon capture` builds its
+/// own ([`ReplaySource`] or [`UdpSource`]).
+pub fn build_pose_source(recording: Option<&Path>) -> anyhow::Result<Box<dyn PoseSource + Send>> {
+    let path = recording
+        .map(Path::to_path_buf)
+        .unwrap_or_else(crate::drive::default_recording);
+    Ok(Box::new(ReplaySource::open(&path, false)?))
 }
 
-/// The sim stages for a scene (name or TOML file) and body measurements.
+/// A scene by name or file; `tshirt` / `default` are the built-in `tshirt-walk`.
+pub fn resolve_scene(scene: &str) -> anyhow::Result<crate::scene::Scene> {
+    let name = match scene {
+        "tshirt" | "default" => "tshirt-walk",
+        other => other,
+    };
+    Ok(crate::scene::Scene::resolve(name)?)
+}
+
+/// `--measurements`: a preset name (slim, standard, strong, child) or a comma list of
+/// `key=value` in metres over the standard preset (`height=1.8,chest=0.95`).
+pub fn parse_measurements(text: &str) -> anyhow::Result<crate::measurements::Measurements> {
+    use crate::measurements::{Measurements, Preset};
+    use clap::ValueEnum;
+    if let Ok(p) = Preset::from_str(text.trim(), true) {
+        return Ok(Measurements::preset(p));
+    }
+    let mut v = serde_json::to_value(Measurements::preset(Preset::Standard))?;
+    for kv in text.split(',').filter(|s| !s.trim().is_empty()) {
+        let (k, val) = kv
+            .split_once('=')
+            .with_context(|| format!("--measurements: `{kv}` is not key=value or a preset"))?;
+        let k = k.trim();
+        let x: f64 = val
+            .trim()
+            .parse()
+            .with_context(|| format!("--measurements: {k} = `{val}` is not a number"))?;
+        match v.get_mut(k) {
+            Some(slot) if slot.is_number() => *slot = serde_json::json!(x),
+            _ => bail!("--measurements: unknown measurement `{k}`"),
+        }
+    }
+    let m: Measurements = serde_json::from_value(v)?;
+    m.validate().context("--measurements")?;
+    Ok(m)
+}
+
+/// The sim stages for a scene (name or TOML file) and body measurements: the avatar
+/// driven by the received poses and the scene's garment, settled on the rest pose.
 pub fn build_sim_stages(
-    _scene: &str,
-    _measurements: Option<&str>,
+    scene: &str,
+    measurements: Option<&str>,
 ) -> anyhow::Result<Box<dyn SimStages + Send>> {
-    bail!("the sim stages (retarget, avatar skinning, cloth) are not available in this build yet")
+    Ok(Box::new(build_scene_sim(scene, measurements)?))
 }
 
-/// The render stage: a window, or PNG frames into `out` when headless.
-pub fn build_frame_sink(_headless: bool, _out: &Path) -> anyhow::Result<Box<dyn FrameSink>> {
-    bail!("the render stage is not available in this build yet")
+/// [`build_sim_stages`] with its concrete type (timers, recording).
+pub fn build_scene_sim(
+    scene: &str,
+    measurements: Option<&str>,
+) -> anyhow::Result<crate::drive::SceneSim> {
+    let sc = resolve_scene(scene)?;
+    let m = measurements.map(parse_measurements).transpose()?;
+    let sim = crate::drive::SceneSim::new(&sc, m, crate::drive::DriverOptions::default())
+        .with_context(|| format!("building the sim stages of scene `{scene}`"))?;
+    eprintln!(
+        "sim: scene {} ({}, {} vertices, {} triangles), avatar {} vertices",
+        sc.name,
+        sim.garment_name,
+        sim.cloth.x.len(),
+        sim.cloth.tris.len(),
+        sim.driver.skinner.vertex_count()
+    );
+    Ok(sim)
+}
+
+/// The render stage: PNG frames into `out` (+ contact sheet), drawn on a thread of its
+/// own so the render loop keeps receiving while a frame is drawn.
+pub fn build_frame_sink(
+    headless: bool,
+    out: &Path,
+) -> anyhow::Result<crate::cli::render::RenderSink> {
+    let mut opts = crate::cli::render::SinkOptions::new(out);
+    if !headless {
+        bail!("a window needs the main thread: use `tryon render --window` (or --headless)");
+    }
+    opts.headless = true;
+    crate::cli::render::RenderSink::start(opts)
+}
+
+/// Capture from a recording: every frame cleaned, as fast as the capture loop asks (the
+/// loop paces it); `looping` starts over at the end with a monotonic clock.
+pub struct ReplaySource {
+    replay: crate::capture::Replay,
+    cleaner: crate::clean::Cleaner,
+    pub path: PathBuf,
+    pub frames_in: u64,
+    deadline: Option<Instant>,
+}
+
+impl ReplaySource {
+    pub fn open(path: &Path, looping: bool) -> anyhow::Result<Self> {
+        let frames = crate::recording::PoseReader::open(path)?.read_all()?;
+        if frames.is_empty() {
+            bail!("{}: no pose frames to replay", path.display());
+        }
+        let replay =
+            crate::capture::Replay::new(frames, crate::capture::Pace::AsFastAsPossible, looping)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        Ok(Self {
+            replay,
+            cleaner: crate::clean::Cleaner::new(crate::clean::CleanConfig::default()),
+            path: path.to_path_buf(),
+            frames_in: 0,
+            deadline: None,
+        })
+    }
+
+    /// Ends the stream after `seconds` of wall time.
+    pub fn stop_after(&mut self, seconds: f64) {
+        self.deadline = Some(Instant::now() + Duration::from_secs_f64(seconds));
+    }
+
+    pub fn clean_stats(&self) -> crate::clean::CleanStats {
+        self.cleaner.stats
+    }
+}
+
+/// A cleaned pose frame as the `pose` topic carries it.
+pub fn pose_payload(f: &crate::pose::PoseFrame) -> crate::payload::PosePayload {
+    let pos = f.joints.map(|s| s.position);
+    let ori = f.joints.map(|s| s.orientation);
+    let tracking = f.joints.map(|s| s.state as u8);
+    crate::payload::PosePayload::from_joints(f.body_id, &pos, Some(&ori), &tracking)
+}
+
+impl PoseSource for ReplaySource {
+    fn poll(&mut self) -> Result<SourcePoll, crate::process::StageError> {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(SourcePoll::End);
+        }
+        for f in self.replay.by_ref() {
+            self.frames_in += 1;
+            if let Some(c) = self.cleaner.clean(f) {
+                return Ok(SourcePoll::Frame(PoseFrameData {
+                    time_ns: c.timestamp_ns,
+                    bodies: vec![pose_payload(&c)],
+                }));
+            }
+        }
+        Ok(SourcePoll::End)
+    }
+}
+
+/// Live capture: JSON pose datagrams (`recording`'s `/pose` format) from a sensor bridge,
+/// cleaned. Bad datagrams are counted by the listener.
+pub struct UdpSource {
+    pub listener: crate::capture::UdpListener,
+    cleaner: crate::clean::Cleaner,
+    deadline: Option<Instant>,
+}
+
+impl UdpSource {
+    pub fn bind(addr: &str) -> anyhow::Result<Self> {
+        let listener = crate::capture::UdpListener::bind(addr)
+            .with_context(|| format!("cannot listen on {addr}"))?;
+        Ok(Self {
+            listener,
+            cleaner: crate::clean::Cleaner::new(crate::clean::CleanConfig::default()),
+            deadline: None,
+        })
+    }
+
+    pub fn stop_after(&mut self, seconds: f64) {
+        self.deadline = Some(Instant::now() + Duration::from_secs_f64(seconds));
+    }
+
+    pub fn clean_stats(&self) -> crate::clean::CleanStats {
+        self.cleaner.stats
+    }
+}
+
+impl PoseSource for UdpSource {
+    fn poll(&mut self) -> Result<SourcePoll, crate::process::StageError> {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(SourcePoll::End);
+        }
+        match self.listener.recv(Duration::from_millis(2))? {
+            None => Ok(SourcePoll::Pending),
+            Some(f) => Ok(match self.cleaner.clean(f) {
+                Some(c) => SourcePoll::Frame(PoseFrameData {
+                    time_ns: c.timestamp_ns,
+                    bodies: vec![pose_payload(&c)],
+                }),
+                None => SourcePoll::Pending,
+            }),
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -93,6 +274,9 @@ pub struct CaptureFlags {
     /// Replay speed factor for `--pace recorded`.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// Publish without waiting for a sim to subscribe (frames may be lost at the start).
+    #[arg(long)]
+    pub no_wait_for_sim: bool,
 }
 
 impl CaptureFlags {
@@ -131,20 +315,25 @@ impl RenderFlags {
 }
 
 /// `tryon capture` body: publish `source` on the session until it ends or Ctrl-C.
-pub fn run_capture_process(f: &CaptureFlags, source: &mut dyn PoseSource) -> anyhow::Result<()> {
+pub fn run_capture_process(
+    f: &CaptureFlags,
+    source: &mut dyn PoseSource,
+) -> anyhow::Result<crate::process::capture::CaptureReport> {
     let p = &f.process;
     let transport = ShmTransport::new(&p.session, &format!("capture-{}", std::process::id()))?;
     let opts = CaptureOptions {
         pace: f.pace(),
         max_frames: p.frames,
+        wait_for_subscriber: !f.no_wait_for_sim,
         ..CaptureOptions::default()
     };
+    crate::process::realtime::latency_critical("capture");
     let report = run_capture(&transport, source, &opts, &stop_flag())?;
     eprintln!("capture: {} frames published", report.frames_published);
     if let Some(path) = &p.report_out {
         write_json(path, &serde_json::to_value(&report)?)?;
     }
-    Ok(())
+    Ok(report)
 }
 
 /// `tryon render` body: show frames of the session until end of stream or Ctrl-C; the
@@ -157,6 +346,7 @@ pub fn run_render_process(f: &RenderFlags, sink: &mut dyn FrameSink) -> anyhow::
         max_frames: p.frames,
     };
     let mut latency = LatencyCollector::default();
+    crate::process::realtime::latency_critical("render");
     let report = run_render(&transport, sink, &opts, &stop_flag(), &mut latency)?;
     eprintln!("render: {} frames shown", report.frames_shown);
     if let Some(path) = &p.report_out {
@@ -204,13 +394,12 @@ struct SimArgs {
 pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SimArgs = crate::cli::parse(argv)?;
     crate::transport::check_session(&a.p.session)?;
-    if let Some(f) = &a.record_out {
-        bail!(
-            "--record-out {}: recording the sim's output to MCAP is not available in this build yet",
-            f.display()
-        );
-    }
-    let mut stages = build_sim_stages(&a.scene, a.measurements.as_deref())?;
+    let sim = build_scene_sim(&a.scene, a.measurements.as_deref())?;
+    let limit = sim.strain_limit;
+    let mut stages: Box<dyn SimStages> = match &a.record_out {
+        Some(f) => Box::new(crate::cli::record::RecordingStages::create(sim, f, limit)?),
+        None => Box::new(sim),
+    };
     let transport = ShmTransport::new(&a.p.session, &format!("sim-{}", std::process::id()))?;
     let opts = SimOptions {
         wait_for_render: !a.no_wait_for_render,
@@ -218,7 +407,12 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         rate_hz: a.rate,
         max_frames: a.p.frames,
     };
+    crate::process::realtime::latency_critical("sim");
     let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
+    drop(stages); // closes the --record-out file
+    if let Some(f) = &a.record_out {
+        eprintln!("sim: wrote {}", f.display());
+    }
     eprintln!(
         "sim: {} frames, step mean {:.2} ms, {} poses rejected",
         report.frames_published, report.step_ms_mean, report.rejected.count
@@ -372,6 +566,7 @@ struct Inputs {
 
 /// Starts capture, sim and render as processes of this executable on `session`, waits for
 /// them, and returns their reports `{capture, sim, render}` (render's holds the latency).
+#[allow(clippy::too_many_arguments)]
 fn run_three_processes(
     session: &str,
     inputs: &Inputs,
@@ -380,6 +575,7 @@ fn run_three_processes(
     headless: bool,
     frames: Option<u64>,
     extra_sim: &[String],
+    extra_render: &[String],
 ) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let common = |name: &str| {
@@ -390,7 +586,9 @@ fn run_three_processes(
             "--report-out".into(),
             out.join(format!("{name}.json")).display().to_string(),
         ];
-        if let Some(n) = frames {
+        // As fast as possible: capture loops the recording for as long as `frames` take at
+        // 30 Hz, and the sim takes the newest pose each step, back to back.
+        if let Some(n) = frames.filter(|_| !fast) {
             v.extend(["--frames".into(), n.to_string()]);
         }
         v
@@ -401,6 +599,13 @@ fn run_three_processes(
     }
     if fast {
         capture.extend(["--pace".into(), "fast".into()]);
+        if let Some(n) = frames {
+            capture.extend([
+                "--loop".into(),
+                "--seconds".into(),
+                format!("{}", n as f64 / 30.0),
+            ]);
+        }
     }
     let mut sim = common("sim");
     sim.extend(["--scene".into(), inputs.scene.clone()]);
@@ -409,6 +614,11 @@ fn run_three_processes(
     }
     sim.extend(extra_sim.iter().cloned());
     let mut render = common("render");
+    render.extend(["--scene".into(), inputs.scene.clone()]);
+    if let Some(m) = &inputs.measurements {
+        render.extend(["--measurements".into(), m.clone()]);
+    }
+    render.extend(extra_render.iter().cloned());
     render.push(if headless { "--headless" } else { "--window" }.into());
     render.extend(["--out".into(), out.join("frames").display().to_string()]);
     // Render first, capture last: any order works, this one just prints fewer "waiting" lines.
@@ -455,6 +665,17 @@ struct DemoArgs {
     /// Write what the sim produced to this MCAP file.
     #[arg(long)]
     record_out: Option<PathBuf>,
+    /// The sim steps every pose in order (deterministic: same garment in both modes).
+    #[arg(long)]
+    every_pose: bool,
+    /// Size of the rendered frames.
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+    /// Write every n-th drawn frame as PNG (0 = only the contact sheet).
+    #[arg(long, default_value_t = 1)]
+    png_every: u64,
 }
 
 /// `tryon demo`
@@ -474,30 +695,67 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
     );
     let stages = if a.in_process {
         let mut source = build_pose_source(a.inputs.recording.as_deref())?;
-        let mut stages = build_sim_stages(&a.inputs.scene, a.inputs.measurements.as_deref())?;
-        let mut sink = build_frame_sink(headless, &a.out.join("frames"))?;
+        let sim = build_scene_sim(&a.inputs.scene, a.inputs.measurements.as_deref())?;
+        let limit = sim.strain_limit;
+        let mut stages: Box<dyn SimStages + Send> = match &a.record_out {
+            Some(f) => Box::new(crate::cli::record::RecordingStages::create(sim, f, limit)?),
+            None => Box::new(sim),
+        };
+        if !headless {
+            bail!("--in-process draws headless only (the window needs the main thread): add --headless");
+        }
+        let mut so = crate::cli::render::SinkOptions::new(&a.out.join("frames"));
+        (so.width, so.height, so.png_every) = (a.width, a.height, a.png_every);
+        so.measurements = match &a.inputs.measurements {
+            Some(t) => parse_measurements(t)?,
+            None => resolve_scene(&a.inputs.scene)?.measurements()?,
+        };
+        let mut sink = crate::cli::render::RenderSink::start(so)?;
         let mut opts = crate::process::PipelineOptions::default();
         opts.capture.max_frames = a.frames;
+        opts.sim.max_frames = a.frames;
+        opts.sim.every_pose = a.every_pose;
         opts.sim.wait_for_render = true;
         let r = crate::process::run_pipeline_in_process(
             &session,
             source.as_mut(),
             stages.as_mut(),
-            sink.as_mut(),
+            &mut sink,
             &opts,
             &stop_flag(),
         )?;
+        drop(stages); // closes the --record-out file
+        let drawn = sink.finish()?;
         serde_json::json!({
             "capture": r.capture, "sim": r.sim,
-            "render": {"render": r.render, "latency": r.latency.report()},
+            "render": {"render": r.render, "latency": r.latency.report(), "draw": drawn},
         })
     } else {
         let mut extra = Vec::new();
         if let Some(f) = &a.record_out {
             extra.extend(["--record-out".into(), f.display().to_string()]);
         }
+        if a.every_pose {
+            extra.push("--every-pose".into());
+        }
+        let extra_render: Vec<String> = [
+            "--width".to_string(),
+            a.width.to_string(),
+            "--height".into(),
+            a.height.to_string(),
+            "--png-every".into(),
+            a.png_every.to_string(),
+        ]
+        .into();
         run_three_processes(
-            &session, &a.inputs, &a.out, false, headless, a.frames, &extra,
+            &session,
+            &a.inputs,
+            &a.out,
+            false,
+            headless,
+            a.frames,
+            &extra,
+            &extra_render,
         )?
     };
     let report = serde_json::json!({
@@ -533,11 +791,26 @@ struct BenchLatencyArgs {
 pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchLatencyArgs = crate::cli::parse(argv)?;
     let mut runs = serde_json::Map::new();
+    // The renderer draws every frame it gets but writes only every 30th PNG, at 640x360:
+    // its draw time is reported beside the hops, not inside them.
+    let bench_render: Vec<String> = ["--png-every", "30", "--width", "640", "--height", "360"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     for (name, fast) in [("recorded_pace", false), ("as_fast_as_possible", true)] {
         let session = format!("bench-{}-{name}", std::process::id());
         eprintln!("bench latency: {name}, {} frames", a.frames);
         let dir = a.out.join(name);
-        let r = run_three_processes(&session, &a.inputs, &dir, fast, true, Some(a.frames), &[])?;
+        let r = run_three_processes(
+            &session,
+            &a.inputs,
+            &dir,
+            fast,
+            true,
+            Some(a.frames),
+            &[],
+            &bench_render,
+        )?;
         runs.insert(name.into(), r["render"].clone());
     }
     let rec = &runs["recorded_pace"];
