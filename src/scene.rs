@@ -356,7 +356,7 @@ impl Default for Scene {
             frames: 90,
             body: BodySpec::default(),
             garment: GarmentSpec::default(),
-            solver: SolverSettings::default(),
+            solver: SolverSettings::on_avatar(),
             features: Features::default(),
         }
     }
@@ -387,7 +387,6 @@ impl Scene {
             }
             "tshirt-20k-walk" => {
                 s.garment.vertices = 20_000;
-                s.solver.iterations = 2;
                 s.frames = 60;
             }
             "tshirt-300-static" => {

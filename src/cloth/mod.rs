@@ -113,6 +113,22 @@ impl Default for SolverSettings {
 }
 
 impl SolverSettings {
+    /// Settings for a garment on the skinned avatar (the built-in scenes): the edge
+    /// membrane, 16 substeps of one sweep and friction 0.8. Measured on the walking
+    /// avatar (2K T-shirt, 90 frames): the shirt stays on the body, where the defaults
+    /// (triangle membrane, 4×2 sweeps, friction 0.4) let it slide off within 1.5 s.
+    pub fn on_avatar() -> SolverSettings {
+        SolverSettings {
+            membrane: Membrane::Edges,
+            membrane_stiffness: 1.0,
+            friction: 0.8,
+            substeps: 16,
+            max_substeps: 64,
+            iterations: 1,
+            ..SolverSettings::default()
+        }
+    }
+
     /// Clamps absurd values into a safe range; returns the names of the fields clamped.
     pub fn sanitized(mut self) -> (SolverSettings, Vec<&'static str>) {
         let mut c = Vec::new();
