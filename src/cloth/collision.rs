@@ -184,6 +184,53 @@ pub fn apply_friction(x: &mut Vec3, x0: Vec3, n: Vec3, surface_disp: Vec3, depth
     }
 }
 
+/// Vertex adjacency of a triangle mesh as CSR (`start[v]..start[v + 1]` into `adj`).
+pub fn vertex_adjacency(n: usize, tris: &[[u32; 3]], start: &mut Vec<u32>, adj: &mut Vec<u32>) {
+    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(tris.len() * 6);
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            pairs.push((a, b));
+            pairs.push((b, a));
+        }
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    start.clear();
+    start.resize(n + 1, 0);
+    for &(a, _) in &pairs {
+        start[a as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    adj.clear();
+    adj.extend(pairs.iter().map(|&(_, b)| b));
+}
+
+/// Greedy walk over the mesh from vertex `from` toward the vertex nearest `q` (a few
+/// steps when `from` was the nearest a substep ago; the grid search finds it otherwise).
+#[inline]
+pub fn walk_nearest(p: &[Vec3], start: &[u32], adj: &[u32], from: u32, q: Vec3) -> u32 {
+    let mut cur = from as usize;
+    let mut best = p[cur].distance_squared(q);
+    for _ in 0..16 {
+        let mut next = cur;
+        for &j in &adj[start[cur] as usize..start[cur + 1] as usize] {
+            let d = p[j as usize].distance_squared(q);
+            if d < best {
+                best = d;
+                next = j as usize;
+            }
+        }
+        if next == cur {
+            break;
+        }
+        cur = next;
+    }
+    cur as u32
+}
+
 /// Closest points between segments p0-p1 and q0-q1: (s, t) parameters.
 #[inline]
 pub fn segment_segment(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> (f32, f32) {

@@ -13,7 +13,14 @@
 //! 5. [`Cloth::update_velocities`]: v = Δx / h, with a NaN guard that restores the last
 //!    good state and counts it;
 //!
-//! and once per frame [`Cloth::measure_strain`] (η1, η2 per triangle, fit statistics).
+//! and once per frame, after the substeps, [`Cloth::limit_strain_final`] (global Newton
+//! projections of all violating triangles plus local rounds: the frame ends inside the
+//! strain limits where it converges; see [`limit`]) and [`Cloth::measure_strain`] (η1, η2
+//! per triangle, fit statistics).
+//!
+//! Body collision uses the body mesh where the colliders have one (nearest body vertex
+//! on a grid once per frame, then a greedy walk per substep); the capsules then only set
+//! the adaptive substep count. Without a mesh the capsules are the body.
 //!
 //! Membrane ([`Membrane`]): each triangle's world shape pulled toward its material rest
 //! shape (F toward the closest rotation, by `membrane_stiffness` per sweep) with its
@@ -24,6 +31,7 @@
 //! edge toward the flat (material) opposite-vertex distance.
 
 pub mod collision;
+pub mod limit;
 pub mod self_collision;
 pub mod strain;
 
@@ -45,6 +53,19 @@ pub enum Membrane {
     /// robust where the cloth is pressed between body parts (a crushed triangle's rotation
     /// fit can fling its corners; an edge cannot). Used on the skinned-avatar body.
     Edges,
+}
+
+/// Which constraint a frame ends on where the strain limits and the body disagree (cloth
+/// pinched between body parts, a garment too small for the body).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LastWord {
+    /// A contact pass after the frame-end strain limit: no vertex left inside the body.
+    #[default]
+    Contact,
+    /// The strain limit last: measured on the walking avatar's mesh, ending on contact
+    /// raised max stretch from 0.11 to 0.57 with no fewer penetrating vertices (0).
+    Strain,
 }
 
 /// Solver settings (a scene's `[solver]` table).
@@ -86,6 +107,8 @@ pub struct SolverSettings {
     pub limit_rounds: u32,
     /// Speed cap (m/s): a safety net against blow-ups; clamped vertices are counted.
     pub max_speed: f32,
+    /// What a frame ends on (see [`LastWord`]).
+    pub last_word: LastWord,
 }
 
 impl Default for SolverSettings {
@@ -108,6 +131,7 @@ impl Default for SolverSettings {
             shock: 0.0,
             limit_rounds: 4,
             max_speed: 50.0,
+            last_word: LastWord::Contact,
         }
     }
 }
@@ -121,6 +145,10 @@ impl SolverSettings {
         SolverSettings {
             membrane: Membrane::Edges,
             membrane_stiffness: 1.0,
+            // Edge constraints alone crumple under load (measured on a hanging 2K sheet:
+            // stretch 1.5 with bending 0.05, 0.08 with 0.5).
+            bending_stiffness: 0.5,
+            last_word: LastWord::Strain,
             friction: 0.8,
             substeps: 16,
             max_substeps: 64,
@@ -167,6 +195,15 @@ impl SolverSettings {
         (self, c)
     }
 }
+
+/// The frame-end strain limit ([`Cloth::limit_strain_final`]): passes of Newton steps
+/// (each a conjugate-gradient solve) and local active-set rounds. Chosen on the 2K
+/// T-shirt on the walking avatar: max stretch over 90 frames 0.11 at about 9 ms/frame,
+/// against 0.40 with 200 local rounds alone.
+const FINAL_PASSES: u32 = 4;
+const FINAL_NEWTON_STEPS: u32 = 2;
+const FINAL_CG_ITERATIONS: u32 = 25;
+const FINAL_LIMIT_ROUNDS: u32 = 10;
 
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
@@ -246,8 +283,25 @@ pub struct Cloth {
     mesh_p0: Vec<Vec3>,
     mesh_p1: Vec<Vec3>,
     mesh_n: Vec<Vec3>,
-    /// Per cloth vertex: nearest body-mesh vertex found at the substep's start (MAX: none).
+    /// Per cloth vertex: nearest body-mesh vertex (MAX: none), searched on the grid at
+    /// a frame's first substep and followed by a greedy walk over `mesh_adj` after that.
     mesh_near: Vec<u32>,
+    /// Body-mesh vertex adjacency (CSR), rebuilt when the body mesh's topology changes.
+    mesh_adj_start: Vec<u32>,
+    mesh_adj: Vec<u32>,
+    mesh_tri_count: usize,
+    /// True in a frame's first substep: the nearest body vertex is searched on the grid.
+    grid_search: bool,
+    /// True when the body has a mesh: the mesh is the collider and the capsules only set
+    /// the substeps (capsules fitted to the bones poke out of the real surface at the
+    /// shoulders and push the cloth against the mesh's contact: measured max stretch 5.5
+    /// with both, 0.4 with the mesh alone, on the walking avatar).
+    mesh_only: bool,
+    /// Substeps of the current frame.
+    nsub: u32,
+    global: limit::GlobalLimit,
+    /// Strain-limit violators left at the end of the last frame (0 = limits hold).
+    pub limit_left: usize,
     mesh_cell: f32,
     counts: CollisionCounts,
     mean_edge: f32,
@@ -415,6 +469,14 @@ impl Cloth {
             mesh_p1: Vec::new(),
             mesh_n: Vec::new(),
             mesh_near: vec![u32::MAX; n],
+            mesh_adj_start: Vec::new(),
+            mesh_adj: Vec::new(),
+            mesh_tri_count: usize::MAX,
+            grid_search: true,
+            mesh_only: false,
+            nsub: 1,
+            limit_left: 0,
+            global: limit::GlobalLimit::default(),
             mesh_cell: 0.03,
             counts: CollisionCounts::default(),
             mean_edge,
@@ -489,7 +551,13 @@ impl Cloth {
         let nsub = s.substeps.max(need).min(s.max_substeps.max(s.substeps));
         let h = s.dt / nsub as f32;
         self.prepare_mesh(prev, cur);
-        self.broad_phase(prev, cur, ncap, h * nsub as f32);
+        self.mesh_only = cur.mesh.is_some();
+        self.nsub = nsub;
+        if self.mesh_only {
+            self.near.fill(0);
+        } else {
+            self.broad_phase(prev, cur, ncap, h * nsub as f32);
+        }
         let mut rollbacks = 0;
         for k in 0..nsub {
             let s0 = k as f32 / nsub as f32;
@@ -507,6 +575,7 @@ impl Cloth {
                 ));
             }
             self.last_substep = k + 1 == nsub;
+            self.grid_search = k == 0;
             self.time(0, |c| c.predict(h));
             self.time(1, |c| c.collide_body(s1, true));
             self.time(2, |c| c.project_constraints(s1));
@@ -517,7 +586,16 @@ impl Cloth {
                 rollbacks += 1;
             }
         }
-        self.time(1, |c| c.collide_edges());
+        // The frame's last word, position only (turned into velocity, a large final
+        // correction would launch the cloth in the next frame).
+        self.limit_left = self.time(2, |c| c.limit_strain_final());
+        if s.last_word == LastWord::Contact {
+            self.time(1, |c| c.collide_body(1.0, false));
+        }
+
+        if !self.mesh_only {
+            self.time(1, |c| c.collide_edges());
+        }
         let fit = if measure {
             self.time(5, |c| c.measure_strain())
         } else {
@@ -556,6 +634,16 @@ impl Cloth {
                 .max(self.settings.thickness * 4.0)
                 .max(0.01);
             self.grid.rebuild(&self.mesh_p1, self.mesh_cell);
+            if self.mesh_tri_count != m.triangles.len() {
+                self.mesh_tri_count = m.triangles.len();
+                collision::vertex_adjacency(
+                    m.positions.len(),
+                    &m.triangles,
+                    &mut self.mesh_adj_start,
+                    &mut self.mesh_adj,
+                );
+                self.mesh_near.fill(u32::MAX);
+            }
         }
     }
 
@@ -653,7 +741,18 @@ impl Cloth {
                 // The nearest body vertex is searched once per substep (the first call,
                 // with friction) and reused by the sweeps' contact passes.
                 let near = if friction {
-                    let j = self.grid.nearest(&self.mesh_p1, x);
+                    let old = self.mesh_near[i];
+                    let j = if self.grid_search || old == u32::MAX {
+                        self.grid.nearest(&self.mesh_p1, x)
+                    } else {
+                        Some(collision::walk_nearest(
+                            &self.mesh_p1,
+                            &self.mesh_adj_start,
+                            &self.mesh_adj,
+                            old,
+                            x,
+                        ))
+                    };
                     self.mesh_near[i] = j.unwrap_or(u32::MAX);
                     j
                 } else {
@@ -670,7 +769,7 @@ impl Cloth {
                         let mut nx = x + n * depth;
                         if mu > 0.0 {
                             let disp = self.mesh_p1[j] - self.mesh_p0[j];
-                            let disp = disp / self.settings.substeps.max(1) as f32;
+                            let disp = disp / self.nsub.max(1) as f32;
                             collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
                         }
                         self.x[i] = nx;
@@ -769,15 +868,42 @@ impl Cloth {
             // sweep first re-limits strain on the violating triangles and their
             // neighbours until none is left (bounded), so both hold at the end.
             if it + 1 == self.settings.iterations {
-                let rounds = if self.last_substep {
-                    self.settings.limit_rounds * 4
-                } else {
-                    self.settings.limit_rounds
-                };
-                self.limit_strain_active(rounds);
+                self.limit_strain_active(self.settings.limit_rounds);
             }
             self.collide_body(s1, false);
         }
+    }
+
+    /// The frame-end strain limit: global Newton projections of all violators at once
+    /// ([`limit::GlobalLimit`]) alternated with local active-set rounds, until no
+    /// triangle is outside the limits or [`FINAL_PASSES`] are spent. Returns those left.
+    pub fn limit_strain_final(&mut self) -> usize {
+        let lim = self.settings.strain_limit;
+        let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
+        // Aim 2% of the limit inside it: the local rounds then have room to settle.
+        let aim = (lo + 0.02 * lim[0].abs(), hi - 0.02 * lim[1]);
+        let max_move = 0.5 * self.mean_edge;
+
+        let mut left = 0;
+        for _ in 0..FINAL_PASSES {
+            self.global.project(
+                &mut self.x,
+                &self.w_solve,
+                &self.tris,
+                &self.rest,
+                (lo, hi),
+                aim,
+                1e-4,
+                FINAL_NEWTON_STEPS,
+                FINAL_CG_ITERATIONS,
+                max_move,
+            );
+            left = self.limit_strain_active(FINAL_LIMIT_ROUNDS);
+            if left == 0 {
+                break;
+            }
+        }
+        left
     }
 
     /// Strain limiting on the violating triangles only: a check pass over all triangles,
@@ -898,8 +1024,28 @@ impl Cloth {
         self.x.iter().chain(&self.v).any(|p| !p.is_finite())
     }
 
-    /// Vertices inside a capsule of `c` (deeper than `tol`) or behind the mesh.
+    /// Vertices inside the body deeper than `tol`: behind the tangent plane of the nearest
+    /// body-mesh vertex when `c` has a mesh (the collider the solver uses then), else
+    /// inside a capsule.
     pub fn penetrating_vertices(&self, c: &Colliders, tol: f32) -> usize {
+        if let Some((m, n)) = &c.mesh {
+            if m.positions.is_empty() {
+                return 0;
+            }
+            return self
+                .x
+                .iter()
+                .filter(|&&x| {
+                    let (j, _) = m
+                        .positions
+                        .iter()
+                        .enumerate()
+                        .map(|(j, q)| (j, q.distance_squared(x)))
+                        .fold((0, f32::MAX), |a, b| if b.1 < a.1 { b } else { a });
+                    (x - m.positions[j]).dot(n[j]) < -tol
+                })
+                .count();
+        }
         let caps: Vec<CapsuleQ> = c.capsules.iter().map(|k| CapsuleQ::new(k, 0.0)).collect();
         self.x
             .iter()
@@ -913,8 +1059,6 @@ impl Cloth {
     }
 }
 
-/// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
-#[allow(clippy::too_many_arguments)]
 /// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
 /// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).
 fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k: f32) {
