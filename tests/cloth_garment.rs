@@ -94,3 +94,27 @@ fn a_berkeley_fabric_maps_to_its_density_and_stiffness() {
     let denim = Fabric::load(&d.join("garments/berkeley/Materials/11oz-black-denim.json")).unwrap();
     assert!(denim.membrane_stiffness.unwrap() > f.membrane_stiffness.unwrap());
 }
+
+#[test]
+fn procedural_shirts_have_no_sliver_triangles_at_any_resolution() {
+    // The sleeve's cap band takes up the slanted armhole in even steps; starting every
+    // opening vertex's first row at one axial position made slivers (quality 0.02 at 20K).
+    let m = Measurements::preset(Preset::Standard);
+    for (kind, n) in [
+        (GarmentKind::Tshirt, 2_000),
+        (GarmentKind::Tshirt, 20_000),
+        (GarmentKind::LongSleeve, 2_000),
+    ] {
+        let g = build(kind, Grade::M, &m, n).unwrap();
+        let worst = g
+            .tri_uv
+            .iter()
+            .filter_map(|&uv| tryon::cloth::strain::TriRest::new(uv))
+            .map(|r| r.quality)
+            .fold(f32::MAX, f32::min);
+        assert!(
+            worst > 0.04,
+            "{kind:?} at {n}: worst triangle quality {worst}"
+        );
+    }
+}

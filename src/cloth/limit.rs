@@ -40,8 +40,9 @@ pub struct GlobalLimit {
 
 impl GlobalLimit {
     /// Projects `x` toward the strain limits [lo, hi] (as stretch ratios, e.g. 0.9, 1.1),
-    /// aiming at [lo_t, hi_t] just inside. `w` = inverse masses (0 = pinned). Returns the
-    /// number of violations (beyond `tol`) found by the last check.
+    /// aiming at [lo_t, hi_t] just inside. `w` = inverse masses (0 = pinned); `scan` =
+    /// the triangles to consider (all when None). Returns the number of violations
+    /// (beyond `tol`) found by the last check.
     #[allow(clippy::too_many_arguments)]
     pub fn project(
         &mut self,
@@ -49,6 +50,7 @@ impl GlobalLimit {
         w: &[f32],
         tris: &[[u32; 3]],
         rest: &[TriRest],
+        scan: Option<&[u32]>,
         (lo, hi): (f32, f32),
         (lo_t, hi_t): (f32, f32),
         tol: f32,
@@ -61,7 +63,7 @@ impl GlobalLimit {
         let mut found = 0;
         for _ in 0..newton_steps {
             let band = 0.5 * (hi_t - lo_t).min(0.1) * 0.25;
-            self.linearise(x, tris, rest, (lo, hi), (lo_t, hi_t), tol, band);
+            self.linearise(x, tris, rest, scan, (lo, hi), (lo_t, hi_t), tol, band);
             found = self.violations;
             if found == 0 {
                 break;
@@ -132,6 +134,7 @@ impl GlobalLimit {
         x: &[Vec3],
         tris: &[[u32; 3]],
         rest: &[TriRest],
+        scan: Option<&[u32]>,
         (lo, hi): (f32, f32),
         (lo_t, hi_t): (f32, f32),
         tol: f32,
@@ -139,7 +142,16 @@ impl GlobalLimit {
     ) {
         self.rows.clear();
         self.violations = 0;
-        for (t, r) in tris.iter().zip(rest) {
+        let all = 0..tris.len() as u32;
+        let mut scan_all = all.clone();
+        let mut scan_some = scan.unwrap_or(&[]).iter().copied();
+        let iter: &mut dyn Iterator<Item = u32> = if scan.is_some() {
+            &mut scan_some
+        } else {
+            &mut scan_all
+        };
+        for k in iter {
+            let (t, r) = (&tris[k as usize], &rest[k as usize]);
             let (p0, p1, p2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
             let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
             let (s1, s2, v1) = svd32(f0, f1);
@@ -291,6 +303,7 @@ mod tests {
             &w,
             &tris,
             &rest,
+            None,
             (0.9, 1.1),
             (0.902, 1.098),
             1e-4,

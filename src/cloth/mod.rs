@@ -198,9 +198,10 @@ impl SolverSettings {
 
 /// The frame-end strain limit ([`Cloth::limit_strain_final`]): passes of Newton steps
 /// (each a conjugate-gradient solve) and local active-set rounds. Chosen on the 2K
-/// T-shirt on the walking avatar: max stretch over 90 frames 0.11 at about 9 ms/frame,
-/// against 0.40 with 200 local rounds alone.
-const FINAL_PASSES: u32 = 4;
+/// T-shirt on the walking avatar: max stretch over 90 frames 0.13 at about 8 ms/frame,
+/// against 0.40 with 200 local rounds alone; passes after the first scan only the
+/// neighbourhood of what is left, so the later ones cost little.
+const FINAL_PASSES: u32 = 30;
 const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
@@ -766,6 +767,16 @@ impl Cloth {
                     let sd = (x - p).dot(n);
                     if sd < th {
                         let depth = th - sd;
+                        if friction {
+                            // Pre-stabilisation: the part of the push that was already
+                            // penetration at the substep's start (by this surface) moves the
+                            // start too, so it does not turn into velocity (a 4 cm untangling
+                            // push in a 2 ms substep would fling the vertex at 20 m/s).
+                            let s0 = s1 - 1.0 / self.nsub.max(1) as f32;
+                            let p0 = self.mesh_p0[j].lerp(self.mesh_p1[j], s0);
+                            let pre = (th - (self.x0[i] - p0).dot(n)).clamp(0.0, depth);
+                            self.x0[i] += n * pre;
+                        }
                         let mut nx = x + n * depth;
                         if mu > 0.0 {
                             let disp = self.mesh_p1[j] - self.mesh_p0[j];
@@ -885,12 +896,17 @@ impl Cloth {
         let max_move = 0.5 * self.mean_edge;
 
         let mut left = 0;
-        for _ in 0..FINAL_PASSES {
+        // The first pass scans every triangle; later ones only the neighbourhood (two
+        // rings) of what is left, which is usually a few dozen triangles.
+        let mut cand: Vec<u32> = Vec::new();
+        for pass in 0..FINAL_PASSES {
+            let scan = (pass > 0).then_some(cand.as_slice());
             self.global.project(
                 &mut self.x,
                 &self.w_solve,
                 &self.tris,
                 &self.rest,
+                scan,
                 (lo, hi),
                 aim,
                 1e-4,
@@ -898,12 +914,71 @@ impl Cloth {
                 FINAL_CG_ITERATIONS,
                 max_move,
             );
-            left = self.limit_strain_active(FINAL_LIMIT_ROUNDS);
-            if left == 0 {
+            left = match scan {
+                None => self.limit_strain_active(FINAL_LIMIT_ROUNDS),
+                Some(_) => self.limit_strain_seeded(&cand, FINAL_LIMIT_ROUNDS),
+            };
+            // Done; or too far off to converge here (a blown-up frame: thousands of
+            // violators), where more passes cost seconds and the next frame goes on anyway.
+            if left == 0 || left > self.tris.len() / 20 {
                 break;
             }
+            let seed = std::mem::take(&mut self.active);
+            cand = self.neighbourhood(&seed, 2);
+            self.active = seed;
+        }
+        if left == 0 && !cand.is_empty() {
+            // The local scans may miss a triangle pushed over just outside them.
+            left = self.limit_strain_active(FINAL_LIMIT_ROUNDS);
         }
         left
+    }
+
+    /// Triangles within `rings` vertex rings of `seed` (sorted, unique).
+    fn neighbourhood(&mut self, seed: &[u32], rings: u32) -> Vec<u32> {
+        self.stamp_gen = self.stamp_gen.wrapping_add(1);
+        let mut out: Vec<u32> = Vec::with_capacity(seed.len() * 16);
+        for &t in seed {
+            if self.stamp[t as usize] != self.stamp_gen {
+                self.stamp[t as usize] = self.stamp_gen;
+                out.push(t);
+            }
+        }
+        let mut start = 0;
+        for _ in 0..rings {
+            let end = out.len();
+            for k in start..end {
+                let t = out[k] as usize;
+                for &v in &self.tris[t] {
+                    let v = v as usize;
+                    for &u in &self.vert_tris
+                        [self.vert_tri_start[v] as usize..self.vert_tri_start[v + 1] as usize]
+                    {
+                        if self.stamp[u as usize] != self.stamp_gen {
+                            self.stamp[u as usize] = self.stamp_gen;
+                            out.push(u);
+                        }
+                    }
+                }
+            }
+            start = end;
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// [`Cloth::limit_strain_active`] checking only the triangles of `seed` at the start.
+    pub fn limit_strain_seeded(&mut self, seed: &[u32], rounds: u32) -> usize {
+        let lim = self.settings.strain_limit;
+        let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
+        self.active.clear();
+        for &k in seed {
+            let k = k as usize;
+            if violates(&self.x, &self.tris[k], &self.rest[k], lo, hi, 1e-4) {
+                self.active.push(k as u32);
+            }
+        }
+        self.limit_rounds_from_active(rounds)
     }
 
     /// Strain limiting on the violating triangles only: a check pass over all triangles,
@@ -912,18 +987,25 @@ impl Cloth {
     pub fn limit_strain_active(&mut self, rounds: u32) -> usize {
         let lim = self.settings.strain_limit;
         let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
-        // Aim a little inside the limits so contact corrections do not tip triangles over.
+        self.active.clear();
+        for (k, (t, r)) in self.tris.iter().zip(&self.rest).enumerate() {
+            if violates(&self.x, t, r, lo, hi, 1e-4) {
+                self.active.push(k as u32);
+            }
+        }
+        self.limit_rounds_from_active(rounds)
+    }
+
+    /// Up to `rounds` Gauss-Seidel rounds over `self.active` (the violators found), each
+    /// round adding the neighbours its projections pushed over. Returns those left.
+    fn limit_rounds_from_active(&mut self, rounds: u32) -> usize {
+        let lim = self.settings.strain_limit;
+        let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
         let (lo_t, hi_t) = (
             lo + 0.002 * lim[0].abs().min(0.5),
             hi - 0.002 * lim[1].min(0.5),
         );
         let tol = 1e-4;
-        self.active.clear();
-        for (k, (t, r)) in self.tris.iter().zip(&self.rest).enumerate() {
-            if violates(&self.x, t, r, lo, hi, tol) {
-                self.active.push(k as u32);
-            }
-        }
         let shock = self.settings.shock;
         for _ in 0..rounds {
             if self.active.is_empty() {

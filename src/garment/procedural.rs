@@ -522,8 +522,22 @@ fn sleeve_tapered(
         .iter()
         .map(|&i| (p(i) - origin).dot(dir))
         .fold(s0, f32::max);
-    let s1 = s_far + h;
-    let rows = ((length - s1).max(2.0 * h) / h).ceil() as usize;
+    // The opening is slanted against the axis (its vertices span `ext` along it). The cap
+    // band walks every opening vertex to the first full ring in `nb` even steps of its
+    // own (at most about 2h), so no row is much taller than wide: starting all vertices'
+    // first row at one axial position made slivers (quality 0.02 at 20K vertices).
+    let s_min = hole
+        .iter()
+        .map(|&i| (p(i) - origin).dot(dir))
+        .fold(f32::MAX, f32::min);
+    let ext = (s_far - s_min).max(0.0);
+    // Rows spaced about h at the opening's farthest vertex; the first `nb` of them (the
+    // cap band) also take up the opening's slant.
+    let rows = (((length - s_far) / h).ceil() as usize).max(3);
+    let nb = ((ext / h).ceil() as usize + 3).min(rows);
+    let s_nb = s_far + (length - s_far).max(h) * nb as f32 / rows as f32;
+    let tail = rows - nb;
+    let s1 = s_far;
     // Unwrapped angle of each opening vertex around the axis (continuous, in `sense`).
     let mut phi_open = vec![phi0; n];
     for k in 1..n {
@@ -538,31 +552,40 @@ fn sleeve_tapered(
     }
     let mut rings = vec![hole.to_vec()];
     let loop_pts: Vec<Vec3> = hole.iter().map(|&i| p(i)).collect();
+    let span = (length - s1).max(h);
     for r in 1..=rows {
-        let t = (r - 1) as f32 / (rows - 1).max(1) as f32;
-        let s = s1 + (length - s1).max(h) * t;
-        let rad = r0 * (1.0 + (end_scale - 1.0) * t);
-        let c = origin + dir * s;
-        // Loft: the first rings blend the opening's own shape (moved along the axis) into
-        // the circle, so the seam band has no slivers; angles blend to an even spacing.
-        let blend = (r as f32 / 3.0).min(1.0);
         let pts: Vec<Vec3> = (0..n)
             .map(|k| {
                 let even = phi0 + sense * 2.0 * PI * arc[k] / circ;
-                let phi = phi_open[k] + (even - phi_open[k]) * blend;
-                let circle = c + (e1 * phi.cos() + e2 * phi.sin()) * rad;
                 let ak = (loop_pts[k] - origin).dot(dir);
-                let moved = loop_pts[k] + dir * (s - ak);
-                moved.lerp(circle, blend)
+                let (axial, blend) = if r <= nb {
+                    let step = (s_nb - ak) / nb as f32;
+                    // The shape turns round within three rows (the opening's own shape
+                    // runs inside the arm where it is kept longer).
+                    (ak + step * r as f32, (r as f32 / 3.0).min(1.0))
+                } else {
+                    let end = s_far + (length - s_far).max(h);
+                    (
+                        s_nb + (end - s_nb) * (r - nb) as f32 / tail.max(1) as f32,
+                        1.0,
+                    )
+                };
+                let t = ((axial - s1) / span).clamp(0.0, 1.0);
+                let rad = r0 * (1.0 + (end_scale - 1.0) * t);
+                let phi = phi_open[k] + (even - phi_open[k]) * blend;
+                let circle = (e1 * phi.cos() + e2 * phi.sin()) * rad;
+                let off = loop_pts[k] - origin;
+                let own = off - dir * off.dot(dir);
+                origin + dir * axial + own.lerp(circle, blend)
             })
             .collect();
         rings.push(b.ring(&pts));
     }
     let pid = b.panel(pname);
     let range = b.tube(&rings, &[(0, pid)], &|_, _| true, true);
-    // The cap band joining the (non-planar) opening to the tube (the first three rows)
-    // takes its placed shape as rest (an eased seam band); the rest is its straight pattern.
-    for t in range.start..(range.start + 6 * n).min(range.end) {
+    // The cap band joining the (non-planar) opening to the tube (its `nb` rows) takes its
+    // placed shape as rest (an eased seam band); the rest is its straight pattern.
+    for t in range.start..(range.start + 2 * nb * n).min(range.end) {
         let p = b.g.triangles[t].map(|i| b.g.positions[i as usize]);
         b.g.tri_uv[t] = super::flatten_triangle(p);
     }
