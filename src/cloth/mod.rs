@@ -1187,9 +1187,16 @@ fn project_one(x: &mut [Vec3], w: &[f32], t: &[u32; 3], r: &TriRest, lo: f32, hi
 /// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`.
 #[inline(always)]
 fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
-    let (s1, s2) =
-        strain::principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
-    s1 > hi + tol || s2 < lo - tol
+    // Eigenvalues of FᵀF against the squared limits: the test without the singular
+    // vectors (it runs for every triangle every substep).
+    let p0 = x[t[0] as usize];
+    let (f0, f1) = r.deformation(x[t[1] as usize] - p0, x[t[2] as usize] - p0);
+    let (a, b, c) = (f0.dot(f0), f0.dot(f1), f1.dot(f1));
+    let m = 0.5 * (a + c);
+    let hd = 0.5 * (a - c);
+    let d = (hd * hd + b * b).sqrt();
+    let (h, l) = (hi + tol, (lo - tol).max(0.0));
+    m + d > h * h || m - d < l * l
 }
 
 #[inline(always)]
