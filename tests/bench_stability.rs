@@ -3,8 +3,26 @@
 use tryon::bench::stability::{self, StabilityPlan, CASES};
 
 #[test]
-#[ignore = "known failure: the cloth solver does not hold the strain limit or settle on the \
-            capsule body yet (issue 8 closing note); run with --ignored to see the cases"]
+fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
+    // The cases that pass today (session 2); the rest are the all-pass test below.
+    let r = stability::run(&StabilityPlan::quick()).unwrap();
+    let cases = r["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), CASES.len());
+    for name in [
+        "control-standing-still",
+        "very-stiff-bending",
+        "arm-swing-4x-speed",
+        "arms-overhead",
+        "bad-stream-nan-zero-quat-1s-lost",
+    ] {
+        let c = cases.iter().find(|c| c["name"] == name).unwrap();
+        assert_eq!(c["passed"], true, "{name}: {}", c["failures"]);
+    }
+}
+
+#[test]
+#[ignore = "known failure: on the skinned avatar 5 of 13 quick cases pass (issue 8 closing \
+            note); run with --ignored to see the cases"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
@@ -41,7 +59,11 @@ fn the_bad_stream_goes_through_the_cleaner_which_counts_what_it_fixed() {
         "{:?}",
         c.stream
     );
-    assert!(c.joints.iter().all(|j| j.iter().all(|p| p.is_finite())));
+    assert!(c
+        .poses
+        .iter()
+        .all(|p| p.world_positions.iter().all(|q| q.is_finite())
+            && p.world_rotations.iter().all(|q| q.is_finite())));
 }
 
 #[test]

@@ -4,8 +4,10 @@
 //! drive the scene's capsule body. Unlike [`WalkingCapsules`], the torso capsules follow
 //! the pelvis frame rigidly, so a body that turns or jumps carries its torso along.
 
+use crate::avatar::lbs::JointPose;
 use crate::clean::{CleanConfig, CleanStats, Cleaner};
 use crate::cloth::collision::Colliders;
+use crate::drive::AvatarDriver;
 use crate::geometry::Capsule;
 use crate::measurements::{Measurements, RestPose};
 use crate::pose::{PoseFrame, TrackingState};
@@ -72,19 +74,24 @@ pub struct StreamStats {
 
 /// Runs stream frames through the cleaner and the retargeter (A-pose rest skeleton of
 /// `m`); a dropped frame holds the last body.
-pub fn clean_and_retarget(m: &Measurements, frames: &[PoseFrame]) -> (Vec<Joints>, StreamStats) {
+pub fn clean_and_retarget(m: &Measurements, frames: &[PoseFrame]) -> (Vec<JointPose>, StreamStats) {
     let rest = m.rest_joints(RestPose::A);
     let mut cleaner = Cleaner::new(CleanConfig::default());
     let mut rt = Retargeter::new(RestSkeleton::new(rest), RetargetOptions::default());
-    let mut last = rest;
+    let mut last = JointPose::rest(&rest);
     let mut out = Vec::with_capacity(frames.len());
     let mut held = 0;
     for f in frames {
         match cleaner.clean(*f) {
             Some(c) => {
-                let p = rt.retarget(&c).world_positions;
-                if p.iter().all(|q| q.is_finite()) {
-                    last = p;
+                let r = rt.retarget(&c);
+                if r.world_positions.iter().all(|q| q.is_finite())
+                    && r.world_rotations.iter().all(|q| q.is_finite())
+                {
+                    last = JointPose {
+                        world_positions: r.world_positions,
+                        world_rotations: r.world_rotations,
+                    };
                 } else {
                     held += 1;
                 }
@@ -114,45 +121,77 @@ pub fn to_stream_frame(seq: u64, rate_hz: f32, j: &Joints) -> PoseFrame {
     )
 }
 
-/// A body replaying one joint set per frame (sample and hold between frames).
+/// A body replaying one retargeted pose per frame (sample and hold between frames): the
+/// skinned avatar's collision body (mesh + capsules) when it has one, else the capsule
+/// body from the joints.
 pub struct PoseDriven {
     pub m: Measurements,
     pub rest: Joints,
-    pub frames: Vec<Joints>,
+    pub frames: Vec<JointPose>,
     pub dt: f32,
     pub legs: bool,
+    avatar: Option<Box<AvatarDriver>>,
     tmp: Vec<Capsule>,
 }
 
 impl PoseDriven {
-    pub fn new(m: Measurements, frames: Vec<Joints>, dt: f32, legs: bool) -> PoseDriven {
+    /// Capsules from the joints.
+    pub fn new(m: Measurements, frames: Vec<JointPose>, dt: f32, legs: bool) -> PoseDriven {
         PoseDriven {
             m,
             rest: m.rest_joints(RestPose::A),
             frames,
             dt,
             legs,
+            avatar: None,
             tmp: Vec::new(),
         }
     }
 
-    /// The joints shown at time `t`.
-    pub fn joints_at(&self, t: f32) -> Joints {
+    /// The skinned avatar of `m` (what the built-in scenes collide with).
+    pub fn on_avatar(
+        m: Measurements,
+        frames: Vec<JointPose>,
+        dt: f32,
+        legs: bool,
+    ) -> crate::drive::Result<PoseDriven> {
+        let d = AvatarDriver::new(
+            &m,
+            &crate::drive::parts_for(legs),
+            crate::drive::DriverOptions::default(),
+        )?;
+        let mut p = PoseDriven::new(m, frames, dt, legs);
+        p.avatar = Some(Box::new(d));
+        Ok(p)
+    }
+
+    /// The pose shown at time `t`.
+    pub fn pose_at(&self, t: f32) -> JointPose {
         let i = (t / self.dt).round().max(0.0) as usize;
         self.frames
             .get(i.min(self.frames.len().saturating_sub(1)))
             .copied()
-            .unwrap_or(self.rest)
+            .unwrap_or(JointPose::rest(&self.rest))
+    }
+
+    /// The joints shown at time `t`.
+    pub fn joints_at(&self, t: f32) -> Joints {
+        self.pose_at(t).world_positions
     }
 }
 
 impl BodyMotion for PoseDriven {
     fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
-        let j = self.joints_at(t);
+        let pose = self.pose_at(t);
+        if let Some(d) = &mut self.avatar {
+            d.set_pose(&pose);
+            d.colliders_into(out);
+            return;
+        }
         body_capsules(
             &self.m,
             &self.rest,
-            &j,
+            &pose.world_positions,
             self.legs,
             &mut self.tmp,
             &mut out.capsules,

@@ -43,8 +43,11 @@ pub struct StabilityPlan {
     pub walk: usize,
     /// Frames of a pose transition (crossed arms, squat, arms overhead).
     pub transition: usize,
-    /// Membrane model for every case (default: the solver's default).
+    /// Membrane model for every case.
     pub membrane: crate::cloth::Membrane,
+    /// The skinned avatar with the avatar solver settings (`SolverSettings::on_avatar`,
+    /// what the built-in scenes run) instead of the capsule body with the defaults.
+    pub avatar: bool,
 }
 
 impl StabilityPlan {
@@ -54,7 +57,8 @@ impl StabilityPlan {
             settle: 15,
             walk: 20,
             transition: 15,
-            membrane: Default::default(),
+            membrane: SolverSettings::on_avatar().membrane,
+            avatar: true,
         }
     }
     pub fn full() -> Self {
@@ -63,7 +67,8 @@ impl StabilityPlan {
             settle: 30,
             walk: 60,
             transition: 30,
-            membrane: Default::default(),
+            membrane: SolverSettings::on_avatar().membrane,
+            avatar: true,
         }
     }
 }
@@ -91,8 +96,10 @@ pub struct Case {
     pub what: &'static str,
     pub settings: SolverSettings,
     pub garment: Garment,
-    /// Retargeted joints per frame (index = frame, time = index / RATE_HZ).
-    pub joints: Vec<Joints>,
+    /// The skinned avatar (mesh collider) instead of the capsule body.
+    pub avatar: bool,
+    /// Retargeted poses per frame (index = frame, time = index / RATE_HZ).
+    pub poses: Vec<crate::avatar::lbs::JointPose>,
     pub stream: StreamStats,
     /// Event frames [start, end).
     pub event: (usize, usize),
@@ -164,9 +171,14 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     let m = Measurements::preset(Preset::Standard);
     let rest = m.rest_joints(RestPose::A);
     let g0 = build(GarmentKind::Tshirt, Grade::M, &m, plan.vertices)?;
+    let base = if plan.avatar {
+        SolverSettings::on_avatar()
+    } else {
+        SolverSettings::default()
+    };
     let s0 = SolverSettings {
         membrane: plan.membrane,
-        ..SolverSettings::default()
+        ..base
     };
     let dt = 1.0 / RATE_HZ;
     let st = plan.settle;
@@ -195,13 +207,14 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
                 p
             })
             .collect();
-        let (joints, stream) = body::clean_and_retarget(&m, &stream);
+        let (poses, stream) = body::clean_and_retarget(&m, &stream);
         out.push(Case {
             name,
             what,
             settings,
             garment,
-            joints,
+            avatar: plan.avatar,
+            poses,
             stream,
             event,
             frames,
@@ -552,10 +565,21 @@ pub fn run_case(c: Case) -> Value {
     let m = Measurements::preset(Preset::Standard);
     let settings = SolverSettings { dt, ..c.settings };
     let cloth = Cloth::new(&c.garment, 0.15, settings);
+    let motion: Box<dyn crate::scene::BodyMotion> = if c.avatar {
+        match PoseDriven::on_avatar(m, c.poses, dt, false) {
+            Ok(d) => Box::new(d),
+            Err(e) => {
+                return json!({ "name": c.name, "what": c.what, "passed": false,
+                    "failures": [format!("the avatar could not be built: {e}")] })
+            }
+        }
+    } else {
+        Box::new(PoseDriven::new(m, c.poses, dt, false))
+    };
     let mut p = Prepared {
         garment: c.garment,
         cloth,
-        motion: Box::new(PoseDriven::new(m, c.joints, dt, false)),
+        motion,
         prev: Colliders::default(),
         cur: Colliders::default(),
         frame: 0,
@@ -714,6 +738,7 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
         "bench": "stability",
         "vertices": plan.vertices,
         "membrane": plan.membrane,
+        "body": if plan.avatar { "skinned avatar (mesh collider), SolverSettings::on_avatar" } else { "capsule stand-in, SolverSettings::default" },
         "rate_hz": RATE_HZ,
         "cases_passed": passed,
         "cases_total": out.len(),

@@ -42,9 +42,12 @@ struct StabilityArgs {
     /// Garment vertices (default: 500 quick, 2000 full).
     #[arg(long)]
     vertices: Option<usize>,
-    /// Membrane model for every case: triangles | edges (default: the solver's).
+    /// Membrane model for every case: triangles | edges (default: the avatar's, edges).
     #[arg(long)]
     membrane: Option<String>,
+    /// The capsule stand-in body with the solver defaults instead of the skinned avatar.
+    #[arg(long)]
+    capsules: bool,
 }
 
 #[derive(Parser, Debug)]
@@ -180,6 +183,10 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
             "--vertices {v} is outside 300..40000"
         );
         plan.vertices = v;
+    }
+    if a.capsules {
+        plan.avatar = false;
+        plan.membrane = Default::default();
     }
     if let Some(m) = &a.membrane {
         plan.membrane = serde_json::from_value(json!(m))
