@@ -184,6 +184,50 @@ pub fn apply_friction(x: &mut Vec3, x0: Vec3, n: Vec3, surface_disp: Vec3, depth
     }
 }
 
+/// The rigid motion that best maps points `p` onto `q` (same length): rotation R and
+/// centroids, so that q ≈ R (p − cp) + cq. The rotation is the rotational part of the
+/// cross-covariance (Müller et al. 2016, quaternion iteration), started from the identity
+/// and from a half turn about Y (from the identity alone a 180° turn has no gradient).
+pub fn rigid_fit(p: &[Vec3], q: &[Vec3]) -> Option<(glam::Quat, Vec3, Vec3)> {
+    use glam::{Mat3, Quat};
+    if p.len() != q.len() || p.len() < 3 {
+        return None;
+    }
+    let n = p.len() as f32;
+    let cp = p.iter().copied().sum::<Vec3>() / n;
+    let cq = q.iter().copied().sum::<Vec3>() / n;
+    let mut a = Mat3::ZERO;
+    for (x, y) in p.iter().zip(q) {
+        let (d0, d1) = (*x - cp, *y - cq);
+        a += Mat3::from_cols(d1 * d0.x, d1 * d0.y, d1 * d0.z);
+    }
+    let fit = |mut r: Quat| {
+        for _ in 0..40 {
+            let m = Mat3::from_quat(r);
+            let num =
+                m.x_axis.cross(a.x_axis) + m.y_axis.cross(a.y_axis) + m.z_axis.cross(a.z_axis);
+            let den = (m.x_axis.dot(a.x_axis) + m.y_axis.dot(a.y_axis) + m.z_axis.dot(a.z_axis))
+                .abs()
+                + 1e-9;
+            let w = num / den;
+            let l = w.length();
+            if l.is_nan() || l <= 1e-9 {
+                break;
+            }
+            r = (Quat::from_axis_angle(w / l, l) * r).normalize();
+        }
+        let m = Mat3::from_quat(r);
+        (
+            r,
+            m.x_axis.dot(a.x_axis) + m.y_axis.dot(a.y_axis) + m.z_axis.dot(a.z_axis),
+        )
+    };
+    let (r0, s0) = fit(Quat::IDENTITY);
+    let (r1, s1) = fit(Quat::from_rotation_y(std::f32::consts::PI));
+    let r = if s1 > s0 { r1 } else { r0 };
+    (r.is_finite() && cp.is_finite() && cq.is_finite()).then_some((r, cp, cq))
+}
+
 /// Vertex adjacency of a triangle mesh as CSR (`start[v]..start[v + 1]` into `adj`).
 pub fn vertex_adjacency(n: usize, tris: &[[u32; 3]], start: &mut Vec<u32>, adj: &mut Vec<u32>) {
     let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(tris.len() * 6);
@@ -405,6 +449,26 @@ mod tests {
         push_out_capsule(&mut x, x0, &q1, &q0, 0.0, &mut saves).unwrap();
         assert_eq!(saves, 1);
         assert!(x.x > 0.18 + 0.099, "pushed through instead of back: {x}");
+    }
+
+    #[test]
+    fn the_rigid_fit_recovers_a_half_turn_and_a_jump() {
+        let p: Vec<Vec3> = (0..20)
+            .map(|i| {
+                Vec3::new(
+                    (i as f32 * 0.37).sin(),
+                    i as f32 * 0.1,
+                    (i as f32 * 0.71).cos() * 0.3,
+                )
+            })
+            .collect();
+        let r = glam::Quat::from_rotation_y(3.1);
+        let t = Vec3::new(1.0, 0.2, -0.5);
+        let q: Vec<Vec3> = p.iter().map(|&x| r * x + t).collect();
+        let (rf, cp, cq) = rigid_fit(&p, &q).unwrap();
+        for (x, y) in p.iter().zip(&q) {
+            assert!((rf * (*x - cp) + cq - *y).length() < 1e-4);
+        }
     }
 
     #[test]

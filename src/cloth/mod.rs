@@ -206,6 +206,10 @@ const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
 
+/// Rigid body motion per frame (metres, any point) beyond which the garment is carried
+/// along rigidly: 0.25 m per 1/30 s frame is 7.5 m/s of the whole body.
+pub const RIGID_JUMP: f32 = 0.25;
+
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
 
@@ -301,6 +305,8 @@ pub struct Cloth {
     /// Substeps of the current frame.
     nsub: u32,
     global: limit::GlobalLimit,
+    /// Frames where the body jumped rigidly and the cloth followed (see `RIGID_JUMP`).
+    pub rigid_jumps: u64,
     /// Strain-limit violators left at the end of the last frame (0 = limits hold).
     pub limit_left: usize,
     mesh_cell: f32,
@@ -477,6 +483,7 @@ impl Cloth {
             mesh_only: false,
             nsub: 1,
             limit_left: 0,
+            rigid_jumps: 0,
             global: limit::GlobalLimit::default(),
             mesh_cell: 0.03,
             counts: CollisionCounts::default(),
@@ -536,6 +543,10 @@ impl Cloth {
                 self.bad_collider_frames += 1;
                 (prev, prev)
             };
+        // Tracking lost and regained, or a body teleported: the garment follows the body's
+        // rigid motion at once; the substeps then only see what is left of the motion.
+        let moved = self.follow_rigid_jump(prev, cur);
+        let prev = moved.as_ref().unwrap_or(prev);
         let ncap = cur.capsules.len().min(32);
         // Adaptive substeps: the body surface moves < half its thinnest radius per substep.
         let mut max_move = 0.0f32;
@@ -608,6 +619,68 @@ impl Cloth {
             collisions: self.counts,
             nan_rollbacks: rollbacks,
         }
+    }
+
+    /// When the body's rigid motion over one frame exceeds [`RIGID_JUMP`] (no body moves
+    /// that fast: the tracker lost and found it, or it teleported), moves the cloth by the
+    /// same rigid motion (positions, start positions, velocities rotated) and returns the
+    /// previous body moved with it. Counted in `rigid_jumps`.
+    fn follow_rigid_jump(&mut self, prev: &Colliders, cur: &Colliders) -> Option<Colliders> {
+        let pts = |c: &Colliders| -> Vec<Vec3> {
+            match &c.mesh {
+                Some((m, _)) => m.positions.clone(),
+                None => c.capsules.iter().flat_map(|k| [k.a, k.b]).collect(),
+            }
+        };
+        let (p, q) = (pts(prev), pts(cur));
+        if p.len() != q.len() || p.is_empty() {
+            return None;
+        }
+        // Cheap test first: nothing moved far, nothing to do.
+        let far = p
+            .iter()
+            .zip(&q)
+            .any(|(a, b)| a.distance_squared(*b) > RIGID_JUMP * RIGID_JUMP);
+        if !far {
+            return None;
+        }
+        let (r, cp, cq) = collision::rigid_fit(&p, &q)?;
+        let rigid_move = p
+            .iter()
+            .map(|&x| (r * (x - cp) + cq).distance(x))
+            .fold(0.0f32, f32::max);
+        if rigid_move <= RIGID_JUMP {
+            return None;
+        }
+        let tf = |x: Vec3| r * (x - cp) + cq;
+        // Only a motion the rigid fit explains (mean residual under 5 cm): a body that
+        // changed shape (arms snapping to a new pose) is left to the substeps.
+        let resid = p
+            .iter()
+            .zip(&q)
+            .map(|(a, b)| tf(*a).distance(*b))
+            .sum::<f32>()
+            / p.len() as f32;
+        if resid > 0.05 {
+            return None;
+        }
+        for i in 0..self.x.len() {
+            self.x[i] = tf(self.x[i]);
+            self.x0[i] = tf(self.x0[i]);
+            self.last_good_x[i] = tf(self.last_good_x[i]);
+            self.v[i] = r * self.v[i];
+        }
+        self.rigid_jumps += 1;
+        let mut out = prev.clone();
+        for c in &mut out.capsules {
+            c.a = tf(c.a);
+            c.b = tf(c.b);
+        }
+        if let Some((m, n)) = &mut out.mesh {
+            m.positions.iter_mut().for_each(|x| *x = tf(*x));
+            n.iter_mut().for_each(|x| *x = r * *x);
+        }
+        Some(out)
     }
 
     fn prepare_mesh(&mut self, prev: &Colliders, cur: &Colliders) {
