@@ -972,6 +972,10 @@ impl Cloth {
         // The first pass scans every triangle; later ones only the neighbourhood (two
         // rings) of what is left, which is usually a few dozen triangles.
         let mut cand: Vec<u32> = Vec::new();
+        // The true masses here, not the contact-heavier ones of the substeps: with those the
+        // projection stalls more often (2K shirt, 90 frames of walking: max stretch 0.16
+        // with the contact weights, 0.105 with the masses; long sleeves 0.39 and 0.29).
+        self.w_solve.copy_from_slice(&self.w);
         for pass in 0..FINAL_PASSES {
             let scan = (pass > 0).then_some(cand.as_slice());
             self.global.project(
