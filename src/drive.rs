@@ -482,13 +482,17 @@ impl SceneSim {
             scene.body.measurements = Some(m);
         }
         let m = scene.measurements()?;
-        let garment = scene.garment()?;
+        let driver = AvatarDriver::new(&m, &parts_for(scene.needs_legs()), options)?;
+        let garment = if scene.fits_default_garment(&m) {
+            Self::fitted_garment(&scene, &driver)?
+        } else {
+            scene.garment()?
+        };
         let fabric = scene.fabric()?;
         let mut settings = scene.solver;
         settings.self_collision |= scene.features.self_collision;
         fabric.apply(&mut settings);
         let cloth = Cloth::new(&garment, fabric.density, settings);
-        let driver = AvatarDriver::new(&m, &parts_for(scene.needs_legs()), options)?;
         let mut s = SceneSim {
             driver,
             strain_limit: cloth.settings.strain_limit[1],
@@ -503,6 +507,28 @@ impl SceneSim {
         };
         s.settle(SETTLE_FRAMES);
         Ok(s)
+    }
+
+    /// The standard body's grade-M T-shirt fitted onto the driver's avatar (rest pose); a
+    /// fit that fails falls back to the garment cut for the avatar, and says so.
+    fn fitted_garment(scene: &Scene, driver: &AvatarDriver) -> Result<crate::garment::Garment> {
+        let t = Instant::now();
+        match crate::fit::fit_default_scene(&driver.avatar, "user", scene.garment.vertices) {
+            Ok(f) => {
+                eprintln!(
+                    "sim: fitted the standard grade-M T-shirt onto the avatar in {:.1} s \
+                     (area change {:.4}, {} penetrating vertices)",
+                    t.elapsed().as_secs_f64(),
+                    f.report.area_change,
+                    f.report.penetrating_vertices
+                );
+                Ok(f.garment)
+            }
+            Err(e) => {
+                eprintln!("sim: the fit failed ({e}); using the garment cut for the avatar");
+                Ok(scene.garment()?)
+            }
+        }
     }
 
     /// `frames` cloth frames on the current (rest) body, quasi-static: velocities are

@@ -326,6 +326,11 @@ impl Default for GarmentSpec {
 pub struct Features {
     pub self_collision: bool,
     pub strain_map: bool,
+    /// The sim starts the default garment (procedural T-shirt, grade M) the way a try-on
+    /// session does: made for the standard body and fitted onto the user's avatar by the
+    /// paper's pipeline (`fit::fit_default_scene`), rather than cut for the user's body.
+    /// Only where the user's measurements differ from the standard body's.
+    pub fit_start: bool,
 }
 
 impl Default for Features {
@@ -333,6 +338,7 @@ impl Default for Features {
         Features {
             self_collision: false,
             strain_map: true,
+            fit_start: true,
         }
     }
 }
@@ -497,6 +503,17 @@ impl Scene {
         } else {
             Ok(Fabric::load(Path::new(&self.garment.fabric))?)
         }
+    }
+
+    /// True when the sim should start from the fitted standard garment (see
+    /// [`Features::fit_start`]) for a body of measurements `m`.
+    pub fn fits_default_garment(&self, m: &Measurements) -> bool {
+        self.features.fit_start
+            && self.garment.file.is_none()
+            && self.body.file.is_none()
+            && GarmentKind::parse(&self.garment.kind) == Some(GarmentKind::Tshirt)
+            && Grade::parse(&self.garment.grade) == Some(Grade::M)
+            && *m != Measurements::preset(crate::measurements::Preset::Standard)
     }
 
     /// Does the garment reach the legs?

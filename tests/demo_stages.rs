@@ -82,3 +82,37 @@ fn a_pose_payload_round_trips_through_the_driver_frame() {
     let _ = SceneSim::new;
     let _ = DriverOptions::default();
 }
+
+#[test]
+fn a_user_of_other_measurements_starts_in_the_standard_garment_fitted_onto_their_avatar() {
+    use tryon::garment::procedural::{build, GarmentKind};
+    use tryon::garment::Grade;
+    use tryon::measurements::{Measurements, Preset};
+    let sim = build_scene_sim("tshirt", Some("slim")).unwrap();
+    let area: f32 = sim.cloth.rest.iter().map(|r| r.area).sum();
+    let n = sim.cloth.x.len();
+    let standard = build(
+        GarmentKind::Tshirt,
+        Grade::M,
+        &Measurements::preset(Preset::Standard),
+        2000,
+    )
+    .unwrap()
+    .material_area();
+    let cut_for_slim = build(
+        GarmentKind::Tshirt,
+        Grade::M,
+        &Measurements::preset(Preset::Slim),
+        2000,
+    )
+    .unwrap()
+    .material_area();
+    // The grade is the standard body's (the paper's transfer), not re-cut for the user.
+    assert!(
+        (area - standard).abs() < 1e-3 * standard,
+        "{area} vs {standard}"
+    );
+    assert!((cut_for_slim - standard).abs() > 0.02 * standard);
+    assert!(sim.positions().iter().all(|p| p.is_finite()));
+    assert!(n > 1500);
+}
