@@ -191,8 +191,31 @@ fn scene_for(c: &RunConfig, frames: usize) -> anyhow::Result<Scene> {
     Ok(s)
 }
 
-/// Penetrating vertices (deeper than 1 mm) and the deepest, mm.
+/// Penetrating vertices (deeper than 1 mm) and the deepest, mm: behind the tangent plane
+/// of the nearest body-mesh vertex when the body has a mesh (the collider the solver uses
+/// then), else inside a capsule.
 fn penetration(x: &[Vec3], c: &Colliders) -> (usize, f32) {
+    if let Some((m, nrm)) = &c.mesh {
+        let mut n = 0;
+        let mut deepest = 0.0f32;
+        for &p in x {
+            let Some((j, _)) = m
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, q)| (j, q.distance_squared(p)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+            else {
+                break;
+            };
+            let d = -(p - m.positions[j]).dot(nrm[j]);
+            if d > 0.001 {
+                n += 1;
+            }
+            deepest = deepest.max(d);
+        }
+        return (n, deepest * 1e3);
+    }
     let caps: Vec<CapsuleQ> = c.capsules.iter().map(|k| CapsuleQ::new(k, 0.0)).collect();
     let mut n = 0;
     let mut deepest = 0.0f32;
