@@ -995,6 +995,11 @@ impl Cloth {
                 None => self.limit_strain_active(FINAL_LIMIT_ROUNDS),
                 Some(_) => self.limit_strain_seeded(&cand, FINAL_LIMIT_ROUNDS),
             };
+            // The local scans may miss a triangle pushed over just outside them: converged
+            // locally, check everything before stopping.
+            if left == 0 && scan.is_some() {
+                left = self.limit_strain_active(FINAL_LIMIT_ROUNDS);
+            }
             // Done; or too far off to converge here (a blown-up frame: thousands of
             // violators), where more passes cost seconds and the next frame goes on anyway.
             if left == 0 || left > self.tris.len() / 20 {
@@ -1003,10 +1008,6 @@ impl Cloth {
             let seed = std::mem::take(&mut self.active);
             cand = self.neighbourhood(&seed, 2);
             self.active = seed;
-        }
-        if left == 0 && !cand.is_empty() {
-            // The local scans may miss a triangle pushed over just outside them.
-            left = self.limit_strain_active(FINAL_LIMIT_ROUNDS);
         }
         left
     }
