@@ -13,7 +13,7 @@
 //! over the sampled frames; penetrating vertices and depth on the last frame.
 
 use super::stability::stage_report;
-use crate::cloth::collision::{CapsuleQ, Colliders};
+use crate::cloth::collision::Colliders;
 use crate::cloth::{Cloth, Membrane};
 use crate::garment::resample::Embedding;
 use crate::garment::Garment;
@@ -195,43 +195,10 @@ fn scene_for(c: &RunConfig, frames: usize) -> anyhow::Result<Scene> {
 /// of the nearest body-mesh vertex when the body has a mesh (the collider the solver uses
 /// then), else inside a capsule.
 fn penetration(x: &[Vec3], c: &Colliders) -> (usize, f32) {
-    if let Some((m, nrm)) = &c.mesh {
-        let mut n = 0;
-        let mut deepest = 0.0f32;
-        for &p in x {
-            let Some((j, _)) = m
-                .positions
-                .iter()
-                .enumerate()
-                .map(|(j, q)| (j, q.distance_squared(p)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-            else {
-                break;
-            };
-            let d = -(p - m.positions[j]).dot(nrm[j]);
-            if d > 0.001 {
-                n += 1;
-            }
-            deepest = deepest.max(d);
-        }
-        return (n, deepest * 1e3);
-    }
-    let caps: Vec<CapsuleQ> = c.capsules.iter().map(|k| CapsuleQ::new(k, 0.0)).collect();
-    let mut n = 0;
-    let mut deepest = 0.0f32;
-    for &p in x {
-        let d = caps
-            .iter()
-            .map(|q| {
-                let (_, c, r) = q.closest(p);
-                r - (p - c).length()
-            })
-            .fold(0.0f32, f32::max);
-        if d > 0.001 {
-            n += 1;
-        }
-        deepest = deepest.max(d);
-    }
+    let depths = x.iter().map(|&p| c.depth_inside(p));
+    let (n, deepest) = depths.fold((0, 0.0f32), |(n, d), e| {
+        (n + (e > 0.001) as usize, d.max(e))
+    });
     (n, deepest * 1e3)
 }
 

@@ -40,6 +40,29 @@ impl Colliders {
         }
     }
 
+    /// How deep `p` is inside the body (metres; 0 or less: outside): behind the tangent
+    /// plane of the nearest mesh vertex when there is a mesh (the collider the solver uses
+    /// then), else the deepest inside any capsule. A measure, not a solver query (brute
+    /// force over the mesh).
+    pub fn depth_inside(&self, p: Vec3) -> f32 {
+        if let Some((m, n)) = &self.mesh {
+            let nearest = m
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, q)| (j, q.distance_squared(p)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            return nearest.map_or(0.0, |(j, _)| -(p - m.positions[j]).dot(n[j]));
+        }
+        self.capsules
+            .iter()
+            .map(|k| {
+                let (_, c, r) = CapsuleQ::new(k, 0.0).closest(p);
+                r - (p - c).length()
+            })
+            .fold(0.0f32, f32::max)
+    }
+
     /// True when every number is finite and every radius positive.
     pub fn is_valid(&self) -> bool {
         self.capsules.iter().all(|c| {

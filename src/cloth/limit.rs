@@ -12,6 +12,26 @@
 use super::strain::{svd32, TriRest};
 use glam::Vec3;
 
+/// The strain limits as stretch ratios (e.g. 0.9, 1.1), the targets just inside them the
+/// projection aims at, and the tolerance beyond which a stretch counts as a violation.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounds {
+    pub lo: f32,
+    pub hi: f32,
+    pub lo_t: f32,
+    pub hi_t: f32,
+    pub tol: f32,
+}
+
+/// How much work one call may do.
+#[derive(Clone, Copy, Debug)]
+pub struct Budget {
+    pub newton_steps: u32,
+    pub cg_iterations: u32,
+    /// Largest move of a vertex in one Newton step, metres.
+    pub max_move: f32,
+}
+
 /// One violated principal stretch of one triangle, linearised.
 #[derive(Clone, Copy, Debug)]
 struct Row {
@@ -39,10 +59,9 @@ pub struct GlobalLimit {
 }
 
 impl GlobalLimit {
-    /// Projects `x` toward the strain limits [lo, hi] (as stretch ratios, e.g. 0.9, 1.1),
-    /// aiming at [lo_t, hi_t] just inside. `w` = inverse masses (0 = pinned); `scan` =
-    /// the triangles to consider (all when None). Returns the number of violations
-    /// (beyond `tol`) found by the last check.
+    /// Projects `x` toward the strain limits of `b`. `w` = inverse masses (0 = pinned);
+    /// `scan` = the triangles to consider (all when None). Returns the number of
+    /// violations found by the last check.
     #[allow(clippy::too_many_arguments)]
     pub fn project(
         &mut self,
@@ -51,19 +70,16 @@ impl GlobalLimit {
         tris: &[[u32; 3]],
         rest: &[TriRest],
         scan: Option<&[u32]>,
-        (lo, hi): (f32, f32),
-        (lo_t, hi_t): (f32, f32),
-        tol: f32,
-        newton_steps: u32,
-        cg_iterations: u32,
-        max_move: f32,
+        b: Bounds,
+        budget: Budget,
     ) -> usize {
         self.z.resize(x.len(), Vec3::ZERO);
         self.steps = 0;
         let mut found = 0;
-        for _ in 0..newton_steps {
-            let band = 0.5 * (hi_t - lo_t).min(0.1) * 0.25;
-            self.linearise(x, tris, rest, scan, (lo, hi), (lo_t, hi_t), tol, band);
+        let (cg_iterations, max_move) = (budget.cg_iterations, budget.max_move);
+        let band = 0.5 * (b.hi_t - b.lo_t).min(0.1) * 0.25;
+        for _ in 0..budget.newton_steps {
+            self.linearise(x, tris, rest, scan, b, band);
             found = self.violations;
             if found == 0 {
                 break;
@@ -127,31 +143,30 @@ impl GlobalLimit {
         found
     }
 
-    /// Collects the violated stretches with their gradients.
-    #[allow(clippy::too_many_arguments)]
+    /// Collects the stretches outside the limits or within `band` of the targets, with
+    /// their gradients.
     fn linearise(
         &mut self,
         x: &[Vec3],
         tris: &[[u32; 3]],
         rest: &[TriRest],
         scan: Option<&[u32]>,
-        (lo, hi): (f32, f32),
-        (lo_t, hi_t): (f32, f32),
-        tol: f32,
+        b: Bounds,
         band: f32,
     ) {
+        let Bounds {
+            lo,
+            hi,
+            lo_t,
+            hi_t,
+            tol,
+        } = b;
         self.rows.clear();
         self.violations = 0;
-        let all = 0..tris.len() as u32;
-        let mut scan_all = all.clone();
-        let mut scan_some = scan.unwrap_or(&[]).iter().copied();
-        let iter: &mut dyn Iterator<Item = u32> = if scan.is_some() {
-            &mut scan_some
-        } else {
-            &mut scan_all
-        };
-        for k in iter {
-            let (t, r) = (&tris[k as usize], &rest[k as usize]);
+        let n = scan.map_or(tris.len(), |s| s.len());
+        for i in 0..n {
+            let k = scan.map_or(i, |s| s[i] as usize);
+            let (t, r) = (&tris[k], &rest[k]);
             let (p0, p1, p2) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
             let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
             let (s1, s2, v1) = svd32(f0, f1);
@@ -298,19 +313,19 @@ mod tests {
         }
         let w = vec![1.0; x.len()];
         let mut g = GlobalLimit::default();
-        let left = g.project(
-            &mut x,
-            &w,
-            &tris,
-            &rest,
-            None,
-            (0.9, 1.1),
-            (0.902, 1.098),
-            1e-4,
-            8,
-            200,
-            0.01,
-        );
+        let b = Bounds {
+            lo: 0.9,
+            hi: 1.1,
+            lo_t: 0.902,
+            hi_t: 1.098,
+            tol: 1e-4,
+        };
+        let budget = Budget {
+            newton_steps: 8,
+            cg_iterations: 200,
+            max_move: 0.01,
+        };
+        let left = g.project(&mut x, &w, &tris, &rest, None, b, budget);
         for (t, r) in tris.iter().zip(&rest) {
             let (s1, s2) =
                 principal_stretches(r, x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);

@@ -632,16 +632,25 @@ impl Cloth {
                 None => c.capsules.iter().flat_map(|k| [k.a, k.b]).collect(),
             }
         };
-        let (p, q) = (pts(prev), pts(cur));
-        if p.len() != q.len() || p.is_empty() {
+        // Cheap test first, without copying (it runs every frame): nothing moved far,
+        // nothing to do.
+        let far = |a: &Vec3, b: &Vec3| a.distance_squared(*b) > RIGID_JUMP * RIGID_JUMP;
+        let any_far = match (&prev.mesh, &cur.mesh) {
+            (Some((a, _)), Some((b, _))) => {
+                a.positions.iter().zip(&b.positions).any(|(p, q)| far(p, q))
+            }
+            (None, None) => prev
+                .capsules
+                .iter()
+                .zip(&cur.capsules)
+                .any(|(p, q)| far(&p.a, &q.a) || far(&p.b, &q.b)),
+            _ => false,
+        };
+        if !any_far {
             return None;
         }
-        // Cheap test first: nothing moved far, nothing to do.
-        let far = p
-            .iter()
-            .zip(&q)
-            .any(|(a, b)| a.distance_squared(*b) > RIGID_JUMP * RIGID_JUMP);
-        if !far {
+        let (p, q) = (pts(prev), pts(cur));
+        if p.len() != q.len() || p.is_empty() {
             return None;
         }
         let (r, cp, cq) = collision::rigid_fit(&p, &q)?;
@@ -965,9 +974,18 @@ impl Cloth {
         let lim = self.settings.strain_limit;
         let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
         // Aim 2% of the limit inside it: the local rounds then have room to settle.
-        let aim = (lo + 0.02 * lim[0].abs(), hi - 0.02 * lim[1]);
-        let max_move = 0.5 * self.mean_edge;
-
+        let bounds = limit::Bounds {
+            lo,
+            hi,
+            lo_t: lo + 0.02 * lim[0].abs(),
+            hi_t: hi - 0.02 * lim[1],
+            tol: 1e-4,
+        };
+        let budget = limit::Budget {
+            newton_steps: FINAL_NEWTON_STEPS,
+            cg_iterations: FINAL_CG_ITERATIONS,
+            max_move: 0.5 * self.mean_edge,
+        };
         let mut left = 0;
         // The first pass scans every triangle; later ones only the neighbourhood (two
         // rings) of what is left, which is usually a few dozen triangles.
@@ -980,16 +998,12 @@ impl Cloth {
             let scan = (pass > 0).then_some(cand.as_slice());
             self.global.project(
                 &mut self.x,
-                &self.w_solve,
+                &self.w,
                 &self.tris,
                 &self.rest,
                 scan,
-                (lo, hi),
-                aim,
-                1e-4,
-                FINAL_NEWTON_STEPS,
-                FINAL_CG_ITERATIONS,
-                max_move,
+                bounds,
+                budget,
             );
             left = match scan {
                 None => self.limit_strain_active(FINAL_LIMIT_ROUNDS),
@@ -1184,38 +1198,9 @@ impl Cloth {
         self.x.iter().chain(&self.v).any(|p| !p.is_finite())
     }
 
-    /// Vertices inside the body deeper than `tol`: behind the tangent plane of the nearest
-    /// body-mesh vertex when `c` has a mesh (the collider the solver uses then), else
-    /// inside a capsule.
+    /// Vertices deeper than `tol` inside the body ([`Colliders::depth_inside`]).
     pub fn penetrating_vertices(&self, c: &Colliders, tol: f32) -> usize {
-        if let Some((m, n)) = &c.mesh {
-            if m.positions.is_empty() {
-                return 0;
-            }
-            return self
-                .x
-                .iter()
-                .filter(|&&x| {
-                    let (j, _) = m
-                        .positions
-                        .iter()
-                        .enumerate()
-                        .map(|(j, q)| (j, q.distance_squared(x)))
-                        .fold((0, f32::MAX), |a, b| if b.1 < a.1 { b } else { a });
-                    (x - m.positions[j]).dot(n[j]) < -tol
-                })
-                .count();
-        }
-        let caps: Vec<CapsuleQ> = c.capsules.iter().map(|k| CapsuleQ::new(k, 0.0)).collect();
-        self.x
-            .iter()
-            .filter(|&&x| {
-                caps.iter().any(|q| {
-                    let (_, p, r) = q.closest(x);
-                    (x - p).length() < r - tol
-                })
-            })
-            .count()
+        self.x.iter().filter(|&&x| c.depth_inside(x) > tol).count()
     }
 }
 

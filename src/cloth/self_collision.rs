@@ -28,23 +28,8 @@ pub struct SelfCollision {
 impl SelfCollision {
     pub fn new(n: usize, tris: &[[u32; 3]], radius: f32) -> SelfCollision {
         let table = (2 * n).next_power_of_two().max(64);
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(tris.len() * 6);
-        for t in tris {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                pairs.push((a, b));
-                pairs.push((b, a));
-            }
-        }
-        pairs.sort_unstable();
-        pairs.dedup();
-        let mut adj_start = vec![0u32; n + 1];
-        for &(a, _) in &pairs {
-            adj_start[a as usize + 1] += 1;
-        }
-        for i in 0..n {
-            adj_start[i + 1] += adj_start[i];
-        }
+        let (mut adj_start, mut adj) = (Vec::new(), Vec::new());
+        super::collision::vertex_adjacency(n, tris, &mut adj_start, &mut adj);
         SelfCollision {
             radius,
             mask: (table - 1) as u32,
@@ -53,7 +38,7 @@ impl SelfCollision {
             cursor: vec![0; table + 1],
             items: vec![0; n],
             adj_start,
-            adj: pairs.iter().map(|p| p.1).collect(),
+            adj,
         }
     }
 
