@@ -77,6 +77,100 @@ pub struct PeerRun {
     pub last_colliders: Colliders,
 }
 
+/// The peer cloth, its solver and its contact source: built once, stepped frame by frame.
+pub(crate) struct PeerSim {
+    cloth: rc::Cloth,
+    solver: rc::Solver,
+    settings: rc::SolverSettings,
+    src: Capsules,
+    gravity: rc::Vec3,
+    dt: f32,
+    thickness: f32,
+}
+
+impl PeerSim {
+    /// The peer on garment `g` (rest = its built shape) with our settings `s`.
+    pub(crate) fn new(
+        g: &Garment,
+        s: &crate::cloth::SolverSettings,
+        density: f32,
+        iterations: usize,
+    ) -> anyhow::Result<PeerSim> {
+        let mesh = rc::ClothMesh::new(
+            g.positions.iter().map(|&q| v(q)).collect(),
+            g.triangles.clone(),
+        )
+        .map_err(|e| anyhow::anyhow!("peer mesh: {e:?}"))?;
+        let material = rc::ClothMaterial {
+            surface_density: density,
+            stretch_compliance: 0.0,
+            bend_compliance: 1.0e-4,
+            damping: s.damping,
+            friction: s.friction,
+            contact_radius: s.thickness,
+            stitch_compliance: 0.0,
+        };
+        let cloth =
+            rc::Cloth::new(mesh, material).map_err(|e| anyhow::anyhow!("peer cloth: {e:?}"))?;
+        Ok(PeerSim {
+            cloth,
+            solver: rc::Solver::new(),
+            settings: rc::SolverSettings {
+                iterations,
+                max_substep: s.dt,
+                max_contacts: 1 << 20,
+            },
+            src: Capsules {
+                now: Vec::new(),
+                before: Vec::new(),
+                h: s.dt,
+                friction: s.friction,
+            },
+            gravity: rc::Vec3::from_array(s.gravity),
+            dt: s.dt,
+            thickness: s.thickness,
+        })
+    }
+
+    /// One frame of `nsub` substeps while the capsules move from `prev` to `cur`.
+    /// Returns the substeps the peer reported as failed.
+    pub(crate) fn step(&mut self, prev: &Colliders, cur: &Colliders, nsub: u32) -> u32 {
+        let nsub = nsub.max(1);
+        let h = self.dt / nsub as f32;
+        self.src.h = h;
+        let mut failed = 0;
+        for k in 0..nsub {
+            let (s0, s1) = (k as f32 / nsub as f32, (k + 1) as f32 / nsub as f32);
+            self.src.now.clear();
+            self.src.before.clear();
+            for (a, b) in prev.capsules.iter().zip(&cur.capsules) {
+                let th = self.thickness;
+                self.src
+                    .now
+                    .push(CapsuleQ::new(&lerp_capsule(a, b, s1), th));
+                self.src
+                    .before
+                    .push(CapsuleQ::new(&lerp_capsule(a, b, s0), th));
+            }
+            let r = self.solver.step_with_contacts(
+                &mut self.cloth,
+                h,
+                self.gravity,
+                &self.settings,
+                &[],
+                &mut self.src,
+            );
+            failed += r.is_err() as u32;
+        }
+        failed
+    }
+
+    /// The peer's positions as ours.
+    pub(crate) fn positions(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.cloth.positions().iter().map(|&q| u(q))
+    }
+}
+
 /// Runs `frames` frames of the peer with `substeps` substeps and `iterations` sweeps.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -89,40 +183,10 @@ pub fn run(
     iterations: usize,
     sample_frames: &[usize],
 ) -> anyhow::Result<PeerRun> {
-    let mesh = rc::ClothMesh::new(
-        g.positions.iter().map(|&q| v(q)).collect(),
-        g.triangles.clone(),
-    )
-    .map_err(|e| anyhow::anyhow!("peer mesh: {e:?}"))?;
-    let material = rc::ClothMaterial {
-        surface_density: density,
-        stretch_compliance: 0.0,
-        bend_compliance: 1.0e-4,
-        damping: s.damping,
-        friction: s.friction,
-        contact_radius: s.thickness,
-        stitch_compliance: 0.0,
-    };
-    let mut cloth =
-        rc::Cloth::new(mesh, material).map_err(|e| anyhow::anyhow!("peer cloth: {e:?}"))?;
-    let mut solver = rc::Solver::new();
-    let settings = rc::SolverSettings {
-        iterations,
-        max_substep: s.dt,
-        max_contacts: 1 << 20,
-    };
+    let mut peer = PeerSim::new(g, s, density, iterations)?;
     let mut prev = Colliders::default();
     let mut cur = Colliders::default();
     motion.colliders_at(0.0, &mut cur);
-    let nsub = substeps.max(1);
-    let h = s.dt / nsub as f32;
-    let mut src = Capsules {
-        now: Vec::new(),
-        before: Vec::new(),
-        h,
-        friction: s.friction,
-    };
-    let gravity = rc::Vec3::from_array(s.gravity);
     let mut out = PeerRun {
         frame_ms: Vec::with_capacity(frames),
         samples: Vec::new(),
@@ -133,27 +197,10 @@ pub fn run(
         std::mem::swap(&mut prev, &mut cur);
         motion.colliders_at((f + 1) as f32 * s.dt, &mut cur);
         let t = Instant::now();
-        for k in 0..nsub {
-            let (s0, s1) = (k as f32 / nsub as f32, (k + 1) as f32 / nsub as f32);
-            src.now.clear();
-            src.before.clear();
-            for (a, b) in prev.capsules.iter().zip(&cur.capsules) {
-                src.now
-                    .push(CapsuleQ::new(&lerp_capsule(a, b, s1), s.thickness));
-                src.before
-                    .push(CapsuleQ::new(&lerp_capsule(a, b, s0), s.thickness));
-            }
-            if solver
-                .step_with_contacts(&mut cloth, h, gravity, &settings, &[], &mut src)
-                .is_err()
-            {
-                out.failed_substeps += 1;
-            }
-        }
+        out.failed_substeps += peer.step(&prev, &cur, substeps);
         out.frame_ms.push(t.elapsed().as_secs_f64() * 1e3);
         if sample_frames.contains(&(f + 1)) {
-            out.samples
-                .push(cloth.positions().iter().map(|&q| u(q)).collect());
+            out.samples.push(peer.positions().collect());
         }
     }
     out.last_colliders = cur;

@@ -9,7 +9,7 @@
 //! - `summary.json`: the run summary (also printed on stdout with `--json`).
 
 use crate::cloth::collision::Colliders;
-use crate::cloth::{strain, Cloth, STAGES};
+use crate::cloth::{Cloth, STAGES};
 use crate::scene::{Prepared, Scene, BUILTIN};
 use anyhow::Context;
 use clap::Parser;
@@ -347,7 +347,6 @@ pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
 /// The peer solver on the same mesh, body, time step and substeps.
 mod peer {
     use super::*;
-    use rapier_cloth_core as rc;
 
     pub struct PeerResult {
         pub median_ms: f64,
@@ -357,7 +356,7 @@ mod peer {
         pub penetrating: usize,
     }
 
-    use crate::bench::peer::{u, v, Capsules};
+    use crate::bench::peer::PeerSim;
 
     pub fn run(
         scene: &Scene,
@@ -368,39 +367,11 @@ mod peer {
         let p = scene.prepare()?; // same motion, same settings
         let s = p.cloth.settings;
         let mut motion = p.motion;
-        let mesh = rc::ClothMesh::new(
-            g.positions.iter().map(|&q| v(q)).collect(),
-            g.triangles.clone(),
-        )
-        .map_err(|e| anyhow::anyhow!("peer mesh: {e:?}"))?;
         let fabric = scene.fabric()?;
-        let material = rc::ClothMaterial {
-            surface_density: fabric.density,
-            stretch_compliance: 0.0,
-            bend_compliance: 1.0e-4,
-            damping: s.damping,
-            friction: s.friction,
-            contact_radius: s.thickness,
-            stitch_compliance: 0.0,
-        };
-        let mut cloth =
-            rc::Cloth::new(mesh, material).map_err(|e| anyhow::anyhow!("peer cloth: {e:?}"))?;
-        let mut solver = rc::Solver::new();
-        let settings = rc::SolverSettings {
-            iterations,
-            max_substep: s.dt,
-            max_contacts: 1 << 20,
-        };
+        let mut peer = PeerSim::new(g, &s, fabric.density, iterations)?;
         let mut prev = Colliders::default();
         let mut cur = Colliders::default();
         motion.colliders_at(0.0, &mut cur);
-        let mut src = Capsules {
-            now: Vec::new(),
-            before: Vec::new(),
-            h: s.dt,
-            friction: s.friction,
-        };
-        let gravity = rc::Vec3::from_array(s.gravity);
         let mut ms = Vec::with_capacity(substeps.len());
         let mut failed = 0;
         let (mut max_s, mut min_s) = (f32::MIN, f32::MAX);
@@ -409,35 +380,15 @@ mod peer {
             std::mem::swap(&mut prev, &mut cur);
             motion.colliders_at((f + 1) as f32 * s.dt, &mut cur);
             let t = Instant::now();
-            let h = s.dt / nsub as f32;
-            src.h = h;
-            for k in 0..nsub {
-                let (s0, s1) = (k as f32 / nsub as f32, (k + 1) as f32 / nsub as f32);
-                src.now.clear();
-                src.before.clear();
-                for (a, b) in prev.capsules.iter().zip(&cur.capsules) {
-                    use crate::cloth::collision::{lerp_capsule, CapsuleQ};
-                    src.now
-                        .push(CapsuleQ::new(&lerp_capsule(a, b, s1), s.thickness));
-                    src.before
-                        .push(CapsuleQ::new(&lerp_capsule(a, b, s0), s.thickness));
-                }
-                if solver
-                    .step_with_contacts(&mut cloth, h, gravity, &settings, &[], &mut src)
-                    .is_err()
-                {
-                    failed += 1;
-                }
-            }
+            failed += peer.step(&prev, &cur, nsub);
             ms.push(t.elapsed().as_secs_f64() * 1e3);
-            for (d, q) in ours.x.iter_mut().zip(cloth.positions()) {
-                *d = u(*q);
+            for (d, q) in ours.x.iter_mut().zip(peer.positions()) {
+                *d = q;
             }
             let fit = ours.measure_strain();
             max_s = max_s.max(fit.max_stretch);
             min_s = min_s.min(fit.max_compression);
         }
-        let _ = strain::FitStats::default();
         let penetrating = ours.penetrating_vertices(&cur, 0.001);
         Ok(PeerResult {
             median_ms: median(&mut ms),
