@@ -10,7 +10,9 @@
 //! 4. penetrating vertices (deeper than 1 mm inside a capsule) fall below 1% within 30
 //!    frames after the event ends and are below 1% on the last frame;
 //! 5. on the last frame at least 99% of the triangles are inside the strain limits
-//!    (1e-3 tolerance, as `cloth::strain::measure`).
+//!    (1e-3 tolerance, as `cloth::strain::measure`);
+//! 6. the garment is still on the body on the last frame: at most 2% of its vertices are
+//!    farther than [`OFF_BODY`] from it (a shirt that slid off and fell meets 1 to 5).
 //!
 //! Every case runs the same timeline: the body stands in the A pose (`settle`), the event
 //! happens, then the body holds its last pose for the recovery window. Bodies come from
@@ -32,9 +34,11 @@ use std::time::Instant;
 pub const RATE_HZ: f32 = 30.0;
 /// Recovery window after an event, frames (one second).
 pub const RECOVERY_FRAMES: usize = 30;
+/// A garment vertex farther than this from the body is off it (m).
+pub const OFF_BODY: f32 = 0.15;
 
 /// Sizes of a stability run.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct StabilityPlan {
     pub vertices: usize,
     /// Frames standing still before the event.
@@ -48,9 +52,16 @@ pub struct StabilityPlan {
     /// The skinned avatar with the avatar solver settings (`SolverSettings::on_avatar`,
     /// what the built-in scenes run) instead of the capsule body with the defaults.
     pub avatar: bool,
+    /// Run only the cases whose name contains one of these (empty: every case).
+    pub only: Vec<String>,
 }
 
 impl StabilityPlan {
+    /// Whether the plan runs the case `name`.
+    pub fn runs(&self, name: &str) -> bool {
+        self.only.is_empty() || self.only.iter().any(|o| name.contains(o.as_str()))
+    }
+
     pub fn quick() -> Self {
         StabilityPlan {
             vertices: 500,
@@ -59,6 +70,7 @@ impl StabilityPlan {
             transition: 15,
             membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
+            only: Vec::new(),
         }
     }
     pub fn full() -> Self {
@@ -69,6 +81,7 @@ impl StabilityPlan {
             transition: 30,
             membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
+            only: Vec::new(),
         }
     }
 }
@@ -647,6 +660,12 @@ pub fn run_case(c: Case) -> Value {
     let fast: Vec<usize> = (0..n).filter(|&i| p.cloth.v[i].length() > 2.0).collect();
     let lowest_y = p.cloth.x.iter().map(|q| q.y).fold(f32::MAX, f32::min);
     let ok_frac = strain_ok_fraction(&p.cloth);
+    let off_body = p
+        .cloth
+        .x
+        .iter()
+        .filter(|&&q| p.cur.distance_from_body(q) > OFF_BODY)
+        .count();
     let mut failures = Vec::new();
     if nan || rollbacks > 0 {
         failures.push(format!("non-finite values (rollbacks {rollbacks})"));
@@ -676,10 +695,17 @@ pub fn run_case(c: Case) -> Value {
             100.0 * ok_frac
         ));
     }
+    if off_body * 50 > n {
+        failures.push(format!(
+            "the garment came off the body ({off_body} of {n} vertices end more than {:.0} cm from it)",
+            100.0 * OFF_BODY
+        ));
+    }
     json!({
         "name": c.name,
         "what": c.what,
         "passed": failures.is_empty(),
+        "off_body_vertices_last": off_body,
         "failures": failures,
         "vertices": n,
         "triangles": p.cloth.tris.len(),
@@ -720,7 +746,7 @@ pub fn run_case(c: Case) -> Value {
 pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     let t = Instant::now();
     let mut out = Vec::new();
-    for c in cases(plan)? {
+    for c in cases(plan)?.into_iter().filter(|c| plan.runs(c.name)) {
         let name = c.name;
         let r = run_case(c);
         eprintln!(
@@ -749,6 +775,7 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
             "ke": "<= 2 x baseline + KE of the garment at 0.1 m/s, within 30 frames after the event",
             "penetration": "< 1% of vertices deeper than 1 mm within 30 frames and on the last frame",
             "strain": ">= 99% of triangles inside the limits (1e-3 tolerance) on the last frame",
+            "on_body": "<= 2% of the vertices farther than 15 cm from the body on the last frame",
         },
         "cases": out,
     }))

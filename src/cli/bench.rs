@@ -48,6 +48,12 @@ struct StabilityArgs {
     /// The capsule stand-in body with the solver defaults instead of the skinned avatar.
     #[arg(long)]
     capsules: bool,
+    /// Run only the cases whose name contains this (repeatable); `--list` prints names.
+    #[arg(long = "case")]
+    cases: Vec<String>,
+    /// Print the case names, one per line, and exit.
+    #[arg(long)]
+    list: bool,
 }
 
 #[derive(Parser, Debug)]
@@ -172,6 +178,16 @@ pub fn accuracy(argv: Vec<String>) -> anyhow::Result<()> {
 
 pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
     let a: StabilityArgs = super::parse(argv)?;
+    if a.list {
+        stability::CASES.iter().for_each(|c| println!("{c}"));
+        return Ok(());
+    }
+    for c in &a.cases {
+        anyhow::ensure!(
+            stability::CASES.iter().any(|n| n.contains(c.as_str())),
+            "--case `{c}` matches no stability case (see --list)"
+        );
+    }
     let mut plan = if a.quick {
         stability::StabilityPlan::quick()
     } else {
@@ -197,6 +213,7 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
         stability::CASES.len(),
         plan.vertices
     );
+    plan.only = a.cases.clone();
     let mut r = stability::run(&plan)?;
     r["machine"] = bench::machine();
     if let Some(dir) = &a.out {

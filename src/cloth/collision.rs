@@ -63,6 +63,26 @@ impl Colliders {
             .fold(0.0f32, f32::max)
     }
 
+    /// How far `p` is from the body (m): to the nearest mesh vertex when there is a mesh,
+    /// else to the nearest capsule surface (0 inside). A measure (brute force).
+    pub fn distance_from_body(&self, p: Vec3) -> f32 {
+        if let Some((m, _)) = &self.mesh {
+            return m
+                .positions
+                .iter()
+                .map(|q| q.distance_squared(p))
+                .fold(f32::MAX, f32::min)
+                .sqrt();
+        }
+        self.capsules
+            .iter()
+            .map(|k| {
+                let (_, c, r) = CapsuleQ::new(k, 0.0).closest(p);
+                ((p - c).length() - r).max(0.0)
+            })
+            .fold(f32::MAX, f32::min)
+    }
+
     /// True when every number is finite and every radius positive.
     pub fn is_valid(&self) -> bool {
         self.capsules.iter().all(|c| {

@@ -212,6 +212,10 @@ pub const RIGID_JUMP: f32 = 0.25;
 
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
+/// Farthest a garment vertex may be from its nearest body vertex and still be tested
+/// against it (m): deep enough for any penetration a frame can make, near enough that a
+/// vertex hanging free is not tested against a far surface's tangent plane.
+const DEEP_REACH: f32 = 0.1;
 
 /// The pipeline stages, in order; `stages_ran` reports which ones executed.
 pub const STAGES: [&str; 6] = [
@@ -279,6 +283,8 @@ pub struct Cloth {
     x0: Vec<Vec3>,
     last_good_x: Vec<Vec3>,
     last_good_v: Vec<Vec3>,
+    /// Positions before the frame-end strain limit (its velocity filter).
+    pre_final: Vec<Vec3>,
     self_col: Option<self_collision::SelfCollision>,
     caps0: Vec<CapsuleQ>,
     caps1: Vec<CapsuleQ>,
@@ -467,6 +473,7 @@ impl Cloth {
             x0: g.positions.clone(),
             last_good_x: g.positions.clone(),
             last_good_v: vec![Vec3::ZERO; n],
+            pre_final: vec![Vec3::ZERO; n],
             self_col,
             caps0: Vec::new(),
             caps1: Vec::new(),
@@ -598,9 +605,15 @@ impl Cloth {
                 rollbacks += 1;
             }
         }
-        // The frame's last word, position only (turned into velocity, a large final
-        // correction would launch the cloth in the next frame).
+        // The frame's last word. Its correction is not turned into velocity (a large one
+        // would launch the cloth next frame), but the velocity it opposes is removed:
+        // where the limit alone carries the cloth (few sweeps per frame), that velocity
+        // would otherwise grow by g·dt every frame until the garment falls off the body.
+        self.pre_final.copy_from_slice(&self.x);
         self.limit_left = self.time(2, |c| c.limit_strain_final());
+        let before = std::mem::take(&mut self.pre_final);
+        self.time(4, |c| c.filter_velocities(&before));
+        self.pre_final = before;
         if s.last_word == LastWord::Contact {
             self.time(1, |c| c.collide_body(1.0, false));
         }
@@ -823,19 +836,32 @@ impl Cloth {
                 let x = self.x[i];
                 // The nearest body vertex is searched once per substep (the first call,
                 // with friction) and reused by the sweeps' contact passes.
+                let q = x;
                 let near = if friction {
                     let old = self.mesh_near[i];
-                    let j = if self.grid_search || old == u32::MAX {
-                        self.grid.nearest(&self.mesh_p1, x)
-                    } else {
-                        Some(collision::walk_nearest(
-                            &self.mesh_p1,
-                            &self.mesh_adj_start,
-                            &self.mesh_adj,
-                            old,
-                            x,
-                        ))
+                    let walk = || {
+                        (old != u32::MAX).then(|| {
+                            collision::walk_nearest(
+                                &self.mesh_p1,
+                                &self.mesh_adj_start,
+                                &self.mesh_adj,
+                                old,
+                                q,
+                            )
+                        })
                     };
+                    // The grid only looks one cell around: a vertex pushed deeper than
+                    // that (by the frame-end strain limit, or a fast body part) keeps the
+                    // surface it had by walking from it, instead of losing contact and
+                    // falling through the body.
+                    let j = if self.grid_search || old == u32::MAX {
+                        self.grid.nearest(&self.mesh_p1, q).or_else(walk)
+                    } else {
+                        walk()
+                    }
+                    .filter(|&j| {
+                        self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH
+                    });
                     self.mesh_near[i] = j.unwrap_or(u32::MAX);
                     j
                 } else {
@@ -1179,6 +1205,21 @@ impl Cloth {
             self.nan_rollbacks += 1;
         }
         ok
+    }
+
+    /// Removes from each velocity the component against the position correction made
+    /// since `before` (inelastic: the correction adds no velocity of its own).
+    pub fn filter_velocities(&mut self, before: &[Vec3]) {
+        for ((v, x), b) in self.v.iter_mut().zip(&self.x).zip(before) {
+            let d = *x - *b;
+            let l2 = d.length_squared();
+            if l2 > 1e-16 {
+                let vn = v.dot(d);
+                if vn < 0.0 {
+                    *v -= d * (vn / l2);
+                }
+            }
+        }
     }
 
     /// Stage 6: η1, η2 per triangle and the frame's fit statistics.
