@@ -517,9 +517,9 @@ impl SceneSim {
             Ok(f) => {
                 eprintln!(
                     "sim: fitted the standard grade-M T-shirt onto the avatar in {:.1} s \
-                     (area change {:.4}, {} penetrating vertices)",
+                     (stretched {:+.4} on the body, {} penetrating vertices)",
                     t.elapsed().as_secs_f64(),
-                    f.report.area_change,
+                    f.report.world_area_change,
                     f.report.penetrating_vertices
                 );
                 Ok(f.garment)

@@ -37,6 +37,8 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
     let rep = &out.report;
     assert_eq!(rep.penetrating_vertices, 0, "{rep:?}");
     assert!(rep.area_change.abs() <= 0.01, "{rep:?}");
+    // ... and it is not stretched to fit the slimmer body either.
+    assert!(rep.world_area_change.abs() <= 0.01, "{rep:?}");
     assert!(rep.within_limits_fraction >= 0.99, "{rep:?}");
     assert!(rep.fitted, "{:?}", rep.failure);
     // The grade is kept: the rest state is the one the garment came with.

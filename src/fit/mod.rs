@@ -141,7 +141,10 @@ impl Default for FitOptions {
             },
             density: 0.15,
             restore_steps: None,
-            frames_per_restore_step: 1,
+            // Measured on the MakeHuman gym pose (arms overhead, 59 steps): one frame
+            // per step left 98.4% of the triangles within the limits and 28 vertices off
+            // the body, two 99.7% and none.
+            frames_per_restore_step: 2,
             // The solver creeps under a garment's weight (the strain limit gives a
             // little every frame): long settles lose more than they gain.
             untangle_frames: (10, 45),
@@ -207,8 +210,13 @@ pub struct FitReport {
     pub max_compression: f32,
     /// Area-weighted mean dominant |η − 1|.
     pub mean_strain: f32,
-    /// (world area − material area) / material area at the end (0 = size kept).
+    /// Material-space (pattern) area of the fitted garment against the garment given:
+    /// the grade kept (the "material-space area change", within 1%). The fit
+    /// never re-cuts the garment, so anything but 0 here is a bug.
     pub area_change: f32,
+    /// (world area − material area) / material area at the end: how much the garment
+    /// is stretched on T overall (a tight grade shows here and in the strain map).
+    pub world_area_change: f32,
     /// The same for the garment as given (on R).
     pub initial_area_change: f32,
     pub material_area_m2: f64,
@@ -231,6 +239,8 @@ pub struct FitReport {
     pub nan_rollbacks: u64,
     /// Garment vertices moved out of the body by the untangling before a step (total).
     pub untangled_vertices: u64,
+    /// Vertices still inside the full skin after the drape, moved out through it.
+    pub finish_pushed_vertices: usize,
     pub clamped_settings: Vec<&'static str>,
 }
 
@@ -329,12 +339,23 @@ struct Simulation {
     push_out: bool,
     /// Vertices moved by that, in total.
     pushed: u64,
+    /// Gravity in the world (the settings'); the cloth's follows the body's root.
+    gravity: Vec3,
+}
+
+/// Gravity for a fit in `pose`: along the body's own down axis (the world's turned by the
+/// root rotation). A fit is about shape, not placement: a pose whose root is turned over
+/// (MakeHuman's gym pose is a dive, root −160° about X) would otherwise pour the garment
+/// off over the head. For upright poses this is the world's gravity.
+pub fn body_gravity(pose: &KinectPose, world: Vec3) -> Vec3 {
+    pose.local[crate::skeleton::Joint::SpineBase.index()] * world
 }
 
 impl Simulation {
     /// Moves the body to `st` over one frame and steps the cloth.
     fn step_to(&mut self, st: &BodyState) {
         self.driver.apply(st);
+        self.cloth.settings.gravity = body_gravity(&st.pose, self.gravity).into();
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
         self.untangle();
@@ -561,7 +582,9 @@ pub fn fit(
         cur: Colliders::default(),
         push_out: opts.untangle_by_orientation,
         pushed: 0,
+        gravity: Vec3::from(opts.settings.gravity),
     };
+    sim.cloth.settings.gravity = body_gravity(&alignment.pose, sim.gravity).into();
     sim.driver.colliders(&mut sim.cur);
     sim.prev.copy_from(&sim.cur);
     report.penetrating_before_untangle = sim.penetrating();
@@ -609,6 +632,17 @@ pub fn fit(
     if !stuck {
         let (frames, _) = sim.settle(opts.drape_frames, opts.settle_speed, true);
         report.frames_drape = frames;
+        // The solver collides with a decimated body; what is left inside the full skin
+        // (a few vertices at small features such as a hand against the hem, a few mm
+        // deep) goes out through the nearest skin, the paper's orientation untangling.
+        let mesh = sim.driver.mesh();
+        let th = sim.cloth.settings.thickness;
+        report.finish_pushed_vertices = InsideProbe::new(&mesh).push_out(
+            &mut sim.cloth.x,
+            &mut sim.cloth.v,
+            PENETRATION_TOLERANCE * 0.5,
+            th,
+        );
     }
     times.drape = t0.elapsed().as_secs_f64();
     say(opts, || {
@@ -637,7 +671,10 @@ pub fn fit(
     report.within_limits_fraction = inside as f32 / sim.cloth.eta.len().max(1) as f32;
     let world = measure::world_area(&sim.cloth.x, &garment.triangles);
     report.world_area_m2 = world;
-    report.area_change = (world / material_area - 1.0) as f32;
+    report.world_area_change = (world / material_area - 1.0) as f32;
+    let mut out = garment.clone();
+    out.positions.clone_from(&sim.cloth.x);
+    report.area_change = (out.material_area() as f64 / material_area - 1.0) as f32;
     let body = sim.driver.mesh();
     let pen = InsideProbe::new(&body).count(&sim.cloth.x, PENETRATION_TOLERANCE);
     report.penetrating_vertices = pen.penetrating;
@@ -689,23 +726,24 @@ pub fn fit(
     }
     if report.area_change.abs() > 0.01 {
         why.push(format!(
-            "the garment's area changed by {:+.1}%",
+            "the garment's material-space area (its grade) changed by {:+.1}%",
             100.0 * report.area_change
         ));
     }
     report.fitted = why.is_empty();
     report.failure = (!why.is_empty()).then(|| why.join("; "));
-    say(opts, || match &report.failure {
+    say(opts, || {
+        match &report.failure {
         None => format!(
-            "fitted: area change {:+.2}%, {:.1}% within limits, no penetration",
+            "fitted: grade kept (material area {:+.2}%), stretched {:+.2}% on the body, {:.1}% within limits, no penetration",
             100.0 * report.area_change,
+            100.0 * report.world_area_change,
             100.0 * report.within_limits_fraction
         ),
         Some(f) => format!("not fitted: {f}"),
+    }
     });
 
-    let mut out = garment.clone();
-    out.positions.clone_from(&sim.cloth.x);
     Ok(FitOutcome {
         garment: out,
         eta,

@@ -81,11 +81,11 @@ pub fn write_stress_png(
             },
         }),
         overlay: format!(
-            "{} on {}: {:.1}% within limits, area {:+.2}%",
+            "{} on {}: {:.1}% within limits, stretched {:+.2}%",
             outcome.report.garment,
             outcome.report.target,
             100.0 * outcome.report.within_limits_fraction,
-            100.0 * outcome.report.area_change
+            100.0 * outcome.report.world_area_change
         ),
         acknowledgment,
         ..Default::default()
