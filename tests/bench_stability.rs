@@ -4,7 +4,7 @@ use tryon::bench::stability::{self, StabilityPlan, CASES};
 
 #[test]
 fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // The cases that pass today (session 2); the rest are the all-pass test below.
+    // The cases that pass today (session 3); the rest are the all-pass test below.
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
@@ -14,6 +14,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
         "arms-overhead",
+        "degenerate-triangles",
         "bad-stream-nan-zero-quat-1s-lost",
     ] {
         let c = cases.iter().find(|c| c["name"] == name).unwrap();
@@ -22,7 +23,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 6 of 13 quick cases pass (issue 8 closing \
+#[ignore = "known failure: on the skinned avatar 7 of 13 quick cases pass (issue 8 closing \
             note); run with --ignored to see the cases"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();

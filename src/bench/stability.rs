@@ -715,6 +715,7 @@ pub fn run_case(c: Case) -> Value {
         "nan_or_inf": nan,
         "nan_rollbacks": rollbacks,
         "speed_clamps": p.cloth.speed_clamps,
+        "degenerate_triangles_left_out": p.cloth.degenerate_triangles,
         "rigid_jumps_followed": p.cloth.rigid_jumps,
         "max_vertex_speed_m_s": vmax,
         "speed_at_worst_frame_m_s": worst_speed,

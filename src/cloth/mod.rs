@@ -212,6 +212,9 @@ pub const RIGID_JUMP: f32 = 0.25;
 
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
+/// Rest triangles with 2·area / (longest edge)² below this are slivers, left out of the
+/// solver (an equilateral triangle is 0.87; the procedural garments' worst is 0.05).
+pub const MIN_QUALITY: f32 = 1e-3;
 /// Farthest a garment vertex may be from its nearest body vertex and still be tested
 /// against it (m): deep enough for any penetration a frame can make, near enough that a
 /// vertex hanging free is not tested against a far surface's tangent plane.
@@ -280,6 +283,8 @@ pub struct Cloth {
     pub bad_collider_frames: u64,
     /// Vertex velocities capped at `max_speed` since the start.
     pub speed_clamps: u64,
+    /// Garment triangles left out of the solver as degenerate (see [`MIN_QUALITY`]).
+    pub degenerate_triangles: usize,
     x0: Vec<Vec3>,
     last_good_x: Vec<Vec3>,
     last_good_v: Vec<Vec3>,
@@ -344,9 +349,16 @@ impl Cloth {
         let n = g.positions.len();
         // Gauss-Seidel order: top to bottom (by initial height), so one sweep carries the
         // support of a hanging garment (shoulders) down to the hem.
+        // Slivers (rest quality under MIN_QUALITY) are left out of the solver: their F is
+        // ill-conditioned (a 1e-4 sliver reads η = 2900 after a 0.1 mm wobble, and the
+        // strain limit then flings its corners). Their edges stay, held by the triangles
+        // beside them; their area, a 1e-4 share, is lost to the masses.
         let mut order: Vec<u32> = (0..g.triangles.len() as u32)
-            .filter(|&t| TriRest::new(g.tri_uv[t as usize]).is_some())
+            .filter(|&t| {
+                TriRest::new(g.tri_uv[t as usize]).is_some_and(|r| r.quality >= MIN_QUALITY)
+            })
             .collect();
+        let degenerate_triangles = g.triangles.len() - order.len();
         let height = |t: u32| {
             let tri = g.triangles[t as usize];
             tri.iter().map(|&i| g.positions[i as usize].y).sum::<f32>()
@@ -371,9 +383,18 @@ impl Cloth {
             .iter()
             .map(|&m| if m > 0.0 { 1.0 / m } else { 0.0 })
             .collect();
-        // Edges → triangles, for hinges and long edges (build time only).
-        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(tris.len() * 3);
-        for (t, tri) in tris.iter().enumerate() {
+        // Edges → triangles, for hinges and long edges (build time only). The slivers
+        // count here: an edge only they had (on a border) stays a constraint.
+        let (mut etris, mut euvs) = (tris.clone(), uvs.clone());
+        for (t, tri) in g.triangles.iter().enumerate() {
+            if TriRest::new(g.tri_uv[t]).is_some_and(|r| r.quality < MIN_QUALITY) {
+                etris.push(*tri);
+                euvs.push(g.tri_uv[t]);
+            }
+        }
+        let (tris_all, uvs) = (etris, euvs);
+        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(tris_all.len() * 3);
+        for (t, tri) in tris_all.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 edges.push((a.min(b), a.max(b), t as u32));
@@ -391,7 +412,7 @@ impl Cloth {
             }
             let (a, b, t1) = edges[i];
             let len = {
-                let tri = tris[t1 as usize];
+                let tri = tris_all[t1 as usize];
                 let ka = tri.iter().position(|&v| v == a).unwrap();
                 let kb = tri.iter().position(|&v| v == b).unwrap();
                 uvs[t1 as usize][ka].distance(uvs[t1 as usize][kb])
@@ -400,7 +421,7 @@ impl Cloth {
             edge_list.push([a, b]);
             if j - i == 2 {
                 let t2 = edges[i + 1].2;
-                if let Some(mut h) = flat_hinge(a, b, &tris, &uvs, t1 as usize, t2 as usize) {
+                if let Some(mut h) = flat_hinge(a, b, &tris_all, &uvs, t1 as usize, t2 as usize) {
                     // Bending keeps the garment's built dihedral (seams, the shoulder line,
                     // round tubes); a flat pattern's built shape is flat. Unfolding built
                     // folds to the flat material distance would fight the strain limits,
@@ -470,6 +491,7 @@ impl Cloth {
             clamped_settings: clamped,
             bad_collider_frames: 0,
             speed_clamps: 0,
+            degenerate_triangles,
             x0: g.positions.clone(),
             last_good_x: g.positions.clone(),
             last_good_v: vec![Vec3::ZERO; n],
@@ -1439,6 +1461,27 @@ mod tests {
         let c = Cloth::new(&g, 0.2, SolverSettings::default());
         assert_eq!(c.hinges.len(), 1);
         assert!((c.hinges[0].rest - 2f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn sliver_triangles_are_left_out_of_the_solver_and_their_edges_kept() {
+        let g = crate::garment::procedural::sheet(6, 1.0, Vec3::ZERO);
+        let s = crate::bench::stability::with_slivers(&g, 4, 1e-4);
+        let plain = Cloth::new(&s, 0.2, SolverSettings::default());
+        let slivers = s.triangles.len() - g.triangles.len();
+        assert!(slivers > 0);
+        // Each split makes one sliver and two ordinary triangles.
+        assert_eq!(plain.degenerate_triangles, slivers / 2);
+        assert_eq!(plain.tris.len(), s.triangles.len() - slivers / 2);
+        assert!(plain.rest.iter().all(|r| r.quality >= MIN_QUALITY));
+        // Every edge of every triangle, slivers' included, is still an edge constraint.
+        for t in &s.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
+                assert!(plain.edges.iter().any(|e| e[0] == a && e[1] == b));
+            }
+        }
+        assert!(plain.w.iter().all(|w| w.is_finite() && *w > 0.0));
     }
 
     #[test]
