@@ -14,6 +14,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
         "arms-overhead",
+        "garment-starts-3cm-inside",
         "degenerate-triangles",
         "bad-stream-nan-zero-quat-1s-lost",
     ] {
@@ -23,7 +24,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 7 of 13 quick cases pass (issue 8 closing \
+#[ignore = "known failure: on the skinned avatar 8 of 13 quick cases pass (issue 8 closing \
             note); run with --ignored to see the cases"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();

@@ -116,6 +116,9 @@ pub struct Case {
     pub stream: StreamStats,
     /// Event frames [start, end).
     pub event: (usize, usize),
+    /// Start the garment this deep inside the body's skin (m; 0: as built). On the
+    /// avatar it is applied against its mesh at the first frame, see [`sink_into_mesh`].
+    pub start_inside: f32,
     pub frames: usize,
 }
 
@@ -225,6 +228,11 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
             name,
             what,
             settings,
+            start_inside: if name == CASES[10] && plan.avatar {
+                0.03
+            } else {
+                0.0
+            },
             garment,
             avatar: plan.avatar,
             poses,
@@ -420,7 +428,11 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         CASES[10],
         "garment started 3 cm inside the body (standing)",
         s0,
-        inside_body(&g0, &m, &rest, 0.03),
+        if plan.avatar {
+            g0.clone()
+        } else {
+            inside_body(&g0, &m, &rest, 0.03)
+        },
         (0, 1),
         &|_| rest,
         &none,
@@ -485,6 +497,24 @@ pub fn inside_body(g: &Garment, m: &Measurements, rest: &Joints, depth: f32) -> 
         }
     }
     out
+}
+
+/// Moves every garment vertex within 5 cm of the skin to `depth` inside it, along the
+/// normal of its nearest body vertex (the mesh collider's own notion of inside).
+pub fn sink_into_mesh(x: &mut [Vec3], body: &Colliders, depth: f32) {
+    let Some((m, n)) = &body.mesh else { return };
+    for p in x {
+        let near = m.positions.iter().enumerate().min_by(|a, b| {
+            a.1.distance_squared(*p)
+                .total_cmp(&b.1.distance_squared(*p))
+        });
+        if let Some((j, q)) = near {
+            let sd = (*p - *q).dot(n[j]);
+            if sd < 0.05 {
+                *p -= n[j] * (sd + depth);
+            }
+        }
+    }
 }
 
 /// Splits every `every`-th triangle into three around a point `eps` of the way from its
@@ -599,6 +629,13 @@ pub fn run_case(c: Case) -> Value {
         strain_map: true,
     };
     let n = p.cloth.vertex_count();
+    let mut start_inside = 0;
+    if c.start_inside > 0.0 {
+        let mut body = Colliders::default();
+        p.motion.colliders_at(0.0, &mut body);
+        sink_into_mesh(&mut p.cloth.x, &body, c.start_inside);
+        start_inside = p.cloth.penetrating_vertices(&body, 0.001);
+    }
     let mass: Vec<f32> = p
         .cloth
         .w
@@ -706,6 +743,7 @@ pub fn run_case(c: Case) -> Value {
         "what": c.what,
         "passed": failures.is_empty(),
         "off_body_vertices_last": off_body,
+        "penetrating_vertices_at_start": start_inside,
         "failures": failures,
         "vertices": n,
         "triangles": p.cloth.tris.len(),
