@@ -469,7 +469,7 @@ impl Scene {
         let m = self.measurements()?;
         if let Some(f) = &self.garment.file {
             let mut g = crate::garment::load(f, self.body.file.as_deref())?;
-            if self.body.file.is_none() {
+            if self.body.file.is_none() && !crate::garment::obj::is_tryon_obj(f) {
                 place_on_body(&mut g, &m);
             }
             return Ok(g);

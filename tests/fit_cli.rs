@@ -75,3 +75,62 @@ fn a_pose_case_is_skipped_with_a_message_when_the_data_is_absent() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("skipped"));
 }
+
+#[test]
+fn a_fitted_garment_written_by_fit_loads_back_on_its_body_with_its_material_coordinates() {
+    let dir = std::env::temp_dir().join(format!("tryon-refit-{}", std::process::id()));
+    let (first, second) = (dir.join("first"), dir.join("second"));
+    let o = tryon(&[
+        "fit",
+        "--garment",
+        "tshirt",
+        "--target-body",
+        "slim",
+        "--garment-vertices",
+        "400",
+        "--body-vertices",
+        "2000",
+        "--restore-steps",
+        "15",
+        "--out",
+        first.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let obj = first.join("fitted.obj");
+    let fitted = tryon::garment::load(&obj, None).unwrap();
+    // Positions as written, the pattern (not the draped shape) as the rest state.
+    let m = tryon::measurements::Measurements::preset(tryon::measurements::Preset::Standard);
+    let cut = tryon::garment::procedural::build(
+        tryon::garment::procedural::GarmentKind::Tshirt,
+        tryon::garment::Grade::M,
+        &m,
+        400,
+    )
+    .unwrap();
+    assert_eq!(fitted.triangles, cut.triangles);
+    let area = |g: &tryon::garment::Garment| g.material_area() as f64;
+    assert!((area(&fitted) / area(&cut) - 1.0).abs() < 1e-4);
+    assert!(fitted.panels.len() > 1, "panels {:?}", fitted.panels);
+    // Fitting it again on the same body starts where it is: nothing inside the body.
+    let o = tryon(&[
+        "fit",
+        "--garment",
+        obj.to_str().unwrap(),
+        "--reference-body",
+        "slim",
+        "--target-body",
+        "slim",
+        "--body-vertices",
+        "2000",
+        "--restore-steps",
+        "15",
+        "--json",
+        "--out",
+        second.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rep["penetrating_before_untangle"], 0, "{rep}");
+    assert!(rep["area_change"].as_f64().unwrap().abs() < 1e-3, "{rep}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -151,7 +151,10 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
     } else {
         let path = PathBuf::from(garment);
         let mut g = crate::garment::load(&path, None)?;
-        if let BodySpec::Parametric(m) = &r_spec {
+        // A garment fitted by tryon is already on a tryon body; others are hung on it.
+        if let (BodySpec::Parametric(m), false) =
+            (&r_spec, crate::garment::obj::is_tryon_obj(&path))
+        {
             crate::scene::place_on_body(&mut g, m);
         }
         ack = crate::render::acknowledgment_for(&path);

@@ -12,7 +12,8 @@ pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
     let mut s = String::with_capacity(g.positions.len() * 40 + g.triangles.len() * 90);
     let _ = writeln!(
         s,
-        "# tryon fitted garment `{}`: v = world (m, Y up), vt = material (pattern) coordinates (m)",
+        "{} `{}`: v = world (m, Y up), vt = material (pattern) coordinates (m)",
+        crate::garment::obj::TRYON_OBJ_HEADER,
         g.name
     );
     for p in &g.positions {

@@ -220,6 +220,7 @@ impl Garment {
 }
 
 /// Loads a garment file by its kind: `.mhclo` (needs `body`: the MakeHuman `base.obj`),
+/// a fitted garment written by tryon (material coordinates kept),
 /// Berkeley `-m.obj` (with its `-w.obj`), an OBJ with `vt` on every corner (Berkeley
 /// combined: `vt` are material coordinates, Z up), otherwise a plain OBJ (Y up, metres).
 pub fn load(path: &std::path::Path, body: Option<&std::path::Path>) -> Result<Garment> {
@@ -235,6 +236,9 @@ pub fn load(path: &std::path::Path, body: Option<&std::path::Path>) -> Result<Ga
     if let Some(stem) = s.strip_suffix("-m.obj") {
         let w = PathBuf::from(format!("{stem}-w.obj"));
         return obj::load_berkeley_pair(path, &w);
+    }
+    if obj::is_tryon_obj(path) {
+        return obj::load_tryon(path);
     }
     let d = obj::read_obj(path)?;
     if !d.uvs.is_empty()

@@ -137,6 +137,63 @@ pub fn load_plain(path: &Path) -> Result<Garment> {
     Ok(g)
 }
 
+/// First line of a garment OBJ written by tryon (`tryon fit`): positions in metres, Y up,
+/// and `vt` per corner = material (pattern) coordinates in metres, `g` per panel.
+pub const TRYON_OBJ_HEADER: &str = "# tryon fitted garment";
+
+/// Whether `path` is a garment OBJ written by tryon (already on a tryon body, in its
+/// frame: it is loaded with its material coordinates and not placed again).
+pub fn is_tryon_obj(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; TRYON_OBJ_HEADER.len()];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|_| head == TRYON_OBJ_HEADER.as_bytes())
+}
+
+/// A garment OBJ written by tryon ([`TRYON_OBJ_HEADER`]): Y-up world positions, per-corner
+/// `vt` material coordinates and one group per panel, so a fitted garment loads back with
+/// its grade (a plain OBJ would take the draped shape as its rest state).
+pub fn load_tryon(path: &Path) -> Result<Garment> {
+    let d = read_obj(path)?;
+    if let Some(k) = d
+        .faces
+        .iter()
+        .position(|f| f.iter().any(|c| c.1 == u32::MAX))
+    {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "face {} has a corner without material coordinates (vt)",
+                k + 1
+            ),
+        });
+    }
+    // Panels: the groups that hold faces, in their order (the default group only when a
+    // face is outside every named one).
+    let mut used: Vec<u16> = d.face_group.clone();
+    used.sort_unstable();
+    used.dedup();
+    let g = Garment {
+        name: stem(path),
+        positions: d.positions.clone(),
+        triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
+        tri_uv: d
+            .faces
+            .iter()
+            .map(|f| f.map(|c| d.uvs[c.1 as usize]))
+            .collect(),
+        tri_panel: d
+            .face_group
+            .iter()
+            .map(|g| used.binary_search(g).unwrap_or(0) as u16)
+            .collect(),
+        panels: used.iter().map(|&g| d.groups[g as usize].clone()).collect(),
+    };
+    g.validate()?;
+    Ok(g)
+}
+
 /// A Berkeley combined OBJ: world positions (Z up) + per-corner material `vt`.
 pub fn load_berkeley_combined(path: &Path) -> Result<Garment> {
     let d = read_obj(path)?;
