@@ -412,10 +412,21 @@ impl Scene {
             path: path.into(),
             source,
         })?;
-        let mut s: Scene = toml::from_str(&text).map_err(|source| SceneError::Toml {
+        let toml_err = |source| SceneError::Toml {
             path: path.into(),
             source,
-        })?;
+        };
+        let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
+        // A `[solver]` table names what it changes; the rest stays as the built-in scenes
+        // have it (serde's field defaults would be `SolverSettings::default()`, the bare
+        // solver's: `substeps = 12` alone would also switch membrane, sweeps and friction).
+        if let Some(toml::Value::Table(user)) = table.get("solver") {
+            if let Ok(mut base) = toml::Table::try_from(SolverSettings::on_avatar()) {
+                base.extend(user.clone());
+                table.insert("solver".into(), toml::Value::Table(base));
+            }
+        }
+        let mut s: Scene = table.try_into().map_err(toml_err)?;
         // Relative garment/body/fabric paths are relative to the scene file.
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [&mut s.garment.file, &mut s.body.file]
@@ -665,6 +676,25 @@ mod tests {
         std::fs::write(&p, "name = 'x'\n[solver]\nsubstepz = 3\n").unwrap();
         let e = Scene::from_file(&p).unwrap_err().to_string();
         assert!(e.contains("s.toml") && e.contains("substepz"), "{e}");
+    }
+
+    #[test]
+    fn a_solver_table_changes_only_the_fields_it_names() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.toml");
+        std::fs::write(&p, "name = 'x'\n[solver]\nsubsteps = 12\n").unwrap();
+        let s = Scene::from_file(&p).unwrap();
+        let want = SolverSettings {
+            substeps: 12,
+            ..SolverSettings::on_avatar()
+        };
+        assert_eq!(s.solver, want);
+        // Without a solver table: the built-in scenes' settings.
+        std::fs::write(&p, "name = 'x'\n").unwrap();
+        assert_eq!(
+            Scene::from_file(&p).unwrap().solver,
+            SolverSettings::on_avatar()
+        );
     }
 
     #[test]
