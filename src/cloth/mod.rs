@@ -205,6 +205,11 @@ const FINAL_PASSES: u32 = 30;
 const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
+/// The frame-end limit stops after its first pass when more than 1/this of the triangles
+/// are still outside (a blown-up frame, where more passes cost seconds). A deep squat
+/// legitimately leaves 6% outside on the 2K shirt: with 1/20 the limit gave up there every
+/// frame and 94% stayed within; with 1/5 it converges.
+const FINAL_GIVE_UP_SHARE: usize = 5;
 
 /// Rigid body motion per frame (metres, any point) beyond which the garment is carried
 /// along rigidly: 0.25 m per 1/30 s frame is 7.5 m/s of the whole body.
@@ -1064,7 +1069,7 @@ impl Cloth {
             }
             // Done; or too far off to converge here (a blown-up frame: thousands of
             // violators), where more passes cost seconds and the next frame goes on anyway.
-            if left == 0 || left > self.tris.len() / 20 {
+            if left == 0 || left > self.tris.len() / FINAL_GIVE_UP_SHARE {
                 break;
             }
             let seed = std::mem::take(&mut self.active);
