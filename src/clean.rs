@@ -8,8 +8,9 @@
 //!   keeps its position, orientation `None`); non-unit ones are **renormalised**.
 //! - **Too few joints**: a frame with fewer than `min_joints` tracked-or-inferred joints
 //!   is **dropped** (the body is not really there).
-//! - **Whole-body jump**: the root moving faster than `max_root_speed` m/s between
-//!   accepted frames means tracking was lost and reacquired: the frame is kept, **flagged**
+//! - **Whole-body jump**: the root, or the tracked joints on average, moving faster than
+//!   `max_root_speed` m/s between accepted frames means tracking was lost and reacquired
+//!   (or the body turned in one frame): the frame is kept, **flagged**
 //!   (counted) and the filters and held values **restart** there (no smoothing across).
 //! - **Not-tracked joints**: **hold** the last good position (and orientation); a joint
 //!   never seen stays not tracked at the origin.
@@ -191,12 +192,23 @@ impl Cleaner {
         } else {
             None
         };
-        if let (Some(r), Some(r0)) = (root, self.last_root) {
-            let allowed = (self.config.max_root_speed * dt).max(0.05);
-            if r.distance(r0) > allowed {
-                self.stats.body_jumps += 1;
-                self.restart();
+        // Also the joints' mean displacement: a body turned about its root in one frame
+        // (tracking flipped, or lost and found facing the other way) leaves the root in
+        // place, and filtering across the jump would blend every joint through the body.
+        let allowed = (self.config.max_root_speed * dt).max(0.05);
+        let root_jump =
+            matches!((root, self.last_root), (Some(r), Some(r0)) if r.distance(r0) > allowed);
+        let (mut sum, mut cnt) = (0.0f32, 0usize);
+        for (s, g) in f.joints.iter().zip(&self.good) {
+            if let (TrackingState::Tracked, Some((p, _))) = (s.state, g) {
+                sum += s.position.distance(*p);
+                cnt += 1;
             }
+        }
+        let whole_body_jump = cnt >= self.config.min_joints && sum > allowed * cnt as f32;
+        if root_jump || whole_body_jump {
+            self.stats.body_jumps += 1;
+            self.restart();
         }
         let st = &mut self.stats;
         for (i, s) in f.joints.iter_mut().enumerate() {
@@ -311,6 +323,29 @@ mod tests {
         assert_eq!(c.stats.body_jumps, 1);
         // No smoothing across the jump: the frame comes out where it was measured.
         assert_eq!(out.joints[0].position, b.joints[0].position);
+    }
+
+    #[test]
+    fn a_body_turned_about_its_root_in_one_frame_restarts_the_filter_too() {
+        let f = frames();
+        let mut c = Cleaner::new(CleanConfig::default());
+        c.clean(f[0]).unwrap();
+        let mut b = f[1];
+        let o = b.joints[Joint::SpineBase.index()].position;
+        let q = Quat::from_rotation_y(std::f32::consts::PI);
+        for s in b.joints.iter_mut() {
+            s.position = o + q * (s.position - o);
+        }
+        let out = c.clean(b).unwrap();
+        assert_eq!(c.stats.body_jumps, 1);
+        let hand = Joint::HandLeft.index();
+        assert_eq!(out.joints[hand].position, b.joints[hand].position);
+        // A walking stream has none.
+        let mut c = Cleaner::new(CleanConfig::default());
+        for fr in &f {
+            c.clean(*fr);
+        }
+        assert_eq!(c.stats.body_jumps, 0);
     }
 
     #[test]

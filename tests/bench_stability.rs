@@ -4,7 +4,7 @@ use tryon::bench::stability::{self, StabilityPlan, CASES};
 
 #[test]
 fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // The cases that pass today (session 3); the rest are the all-pass test below.
+    // The cases that pass today (session 4); the rest are the all-pass test below.
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
@@ -13,6 +13,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
         "very-stiff-bending",
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
+        "turn-180-in-one-frame",
         "arms-overhead",
         "garment-starts-3cm-inside",
         "degenerate-triangles",
@@ -24,8 +25,8 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 8 of 13 quick cases pass (issue 8 closing \
-            note); run with --ignored to see the cases"]
+#[ignore = "known failure: on the skinned avatar 9 of 13 quick cases pass (issue 8 closing \
+            note: ±1%, one substep per frame, crossed arms, deep squat); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
