@@ -632,21 +632,32 @@ impl Cloth {
                 rollbacks += 1;
             }
         }
+        // Edges piercing a thin capsule: pushed out after the frame-end limit when contact
+        // has the last word, before it when strain has (their push moves whole edges and
+        // after the limit undid it: capsule body, 2K shirt standing still, max stretch
+        // 0.75 and 3% of the area over the limit every frame).
+        if !self.mesh_only && s.last_word == LastWord::Strain {
+            self.time(1, |c| c.collide_edges());
+        }
         // The frame's last word. Its correction is not turned into velocity (a large one
         // would launch the cloth next frame), but the velocity it opposes is removed:
         // where the limit alone carries the cloth (few sweeps per frame), that velocity
         // would otherwise grow by g·dt every frame until the garment falls off the body.
+        // Where contact has the last word, only a velocity along gravity (a fall) is
+        // removed: a sheet lifted by a fast sphere lost its push and the sphere went
+        // through. Where strain has (the avatar scenes), all of it: measured on the quick
+        // stability cases, 9 of 13 pass so and 8 with falls only.
         self.pre_final.copy_from_slice(&self.x);
         self.limit_left = self.time(2, |c| c.limit_strain_final());
         let before = std::mem::take(&mut self.pre_final);
-        self.time(4, |c| c.filter_velocities(&before));
+        let only_falls = s.last_word == LastWord::Contact;
+        self.time(4, |c| c.filter_velocities(&before, only_falls));
         self.pre_final = before;
         if s.last_word == LastWord::Contact {
             self.time(1, |c| c.collide_body(1.0, false));
-        }
-
-        if !self.mesh_only {
-            self.time(1, |c| c.collide_edges());
+            if !self.mesh_only {
+                self.time(1, |c| c.collide_edges());
+            }
         }
         let fit = if measure {
             self.time(5, |c| c.measure_strain())
@@ -1235,9 +1246,14 @@ impl Cloth {
     }
 
     /// Removes from each velocity the component against the position correction made
-    /// since `before` (inelastic: the correction adds no velocity of its own).
-    pub fn filter_velocities(&mut self, before: &[Vec3]) {
+    /// since `before` (inelastic: the correction adds no velocity of its own); with
+    /// `only_falls`, only where the vertex moves along gravity.
+    pub fn filter_velocities(&mut self, before: &[Vec3], only_falls: bool) {
+        let g = Vec3::from(self.settings.gravity);
         for ((v, x), b) in self.v.iter_mut().zip(&self.x).zip(before) {
+            if only_falls && v.dot(g) <= 0.0 {
+                continue;
+            }
             let d = *x - *b;
             let l2 = d.length_squared();
             if l2 > 1e-16 {
