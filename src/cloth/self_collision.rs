@@ -8,7 +8,10 @@
 //! positions' direction), so layers that touched do not swap.
 //!
 //! The hash is a dense table (counting sort of cell hashes), rebuilt each substep without
-//! allocating; no HashMap.
+//! allocating; no HashMap. Cells are 2·radius wide, so a vertex's neighbours within the
+//! radius lie in the 2×2×2 block of cells nearest to it: 8 lookups instead of 27 with
+//! radius-wide cells (on a surface most cells are empty, and the lookups were half of
+//! the self-collision time: 2K shirt walking, 7.8 ms/frame).
 
 use glam::Vec3;
 
@@ -50,9 +53,11 @@ impl SelfCollision {
             & self.mask
     }
 
+    /// The cell of `p`, shifted by `-shift` cells (0.5: the first of the 2×2×2 block
+    /// around `p`).
     #[inline(always)]
-    fn coords(&self, p: Vec3) -> [i32; 3] {
-        let g = p / self.radius;
+    fn coords(&self, p: Vec3, shift: f32) -> [i32; 3] {
+        let g = p / (2.0 * self.radius) - Vec3::splat(shift);
         [g.x.floor() as i32, g.y.floor() as i32, g.z.floor() as i32]
     }
 
@@ -61,7 +66,7 @@ impl SelfCollision {
         let n = x.len();
         self.start.fill(0);
         for (i, p) in x.iter().enumerate() {
-            let h = self.hash(self.coords(*p));
+            let h = self.hash(self.coords(*p, 0.0));
             self.cell_of[i] = h;
             self.start[h as usize + 1] += 1;
         }
@@ -78,16 +83,18 @@ impl SelfCollision {
         let r2 = r * r;
         let mut count = 0;
         for i in 0..n {
-            let c = self.coords(x[i]);
+            let c = self.coords(x[i], 0.5);
             let nb = &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize];
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
+            for dz in 0..=1 {
+                for dy in 0..=1 {
+                    for dx in 0..=1 {
                         let h = self.hash([c[0] + dx, c[1] + dy, c[2] + dz]) as usize;
-                        for k in self.start[h]..self.start[h + 1] {
+                        // A cell's items are in increasing index order (counting sort
+                        // over i): from the end, stop at the first j <= i.
+                        for k in (self.start[h]..self.start[h + 1]).rev() {
                             let j = self.items[k as usize] as usize;
                             if j <= i {
-                                continue;
+                                break;
                             }
                             let d = x[i] - x[j];
                             let d2 = d.length_squared();
@@ -137,5 +144,41 @@ mod tests {
         let n = sc.solve(&mut x, &x0, &[1.0, 1.0]);
         assert_eq!(n, 1);
         assert!((x[0].distance(x[1]) - 0.01).abs() < 1e-6);
+    }
+
+    #[test]
+    fn close_pairs_across_cell_boundaries_and_corners_are_all_found() {
+        // Isolated pairs 0.1 m apart, each straddling a cell boundary (cells are 2·radius
+        // = 0.02 m) along one, two or three axes, at positive and negative coordinates.
+        let r = 0.01;
+        let offsets = [
+            (Vec3::new(-0.003, 0.0, 0.0), Vec3::new(0.004, 0.0, 0.0)),
+            (Vec3::new(0.0, -0.004, 0.0), Vec3::new(0.0, 0.005, 0.0)),
+            (Vec3::new(-0.003, -0.003, 0.0), Vec3::new(0.003, 0.003, 0.0)),
+            (Vec3::splat(-0.003), Vec3::splat(0.002)),
+            (
+                Vec3::new(0.001, 0.0, -0.0045),
+                Vec3::new(0.001, 0.0, 0.0045),
+            ),
+        ];
+        let mut x = Vec::new();
+        for (k, &(a, b)) in offsets.iter().enumerate() {
+            // Either vertex first: the search runs from the lower index.
+            for (m, (a, b)) in [(a, b), (b, a)].into_iter().enumerate() {
+                for base in [Vec3::new(0.02, 0.04, 0.06), Vec3::new(-0.02, -0.04, -0.06)] {
+                    let at = base + Vec3::new(0.1 * (2 * k + m) as f32, 0.0, 0.0) * base.x.signum();
+                    x.push(at + a);
+                    x.push(at + b);
+                }
+            }
+        }
+        let pairs = x.len() / 2;
+        let mut sc = SelfCollision::new(x.len(), &[], r);
+        let x0 = x.clone();
+        let w = vec![1.0; x.len()];
+        assert_eq!(sc.solve(&mut x, &x0, &w), pairs as u64);
+        for p in x.chunks(2) {
+            assert!((p[0].distance(p[1]) - r).abs() < 1e-5, "{p:?}");
+        }
     }
 }
