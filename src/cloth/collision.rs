@@ -421,6 +421,14 @@ impl MeshGrid {
     pub fn nearest(&self, p: &[Vec3], q: Vec3) -> Option<u32> {
         let [cx, cy, cz] = self.coords(q);
         let mut best = (f32::MAX, u32::MAX);
+        // The three cells along x of a row are contiguous in `start`: one item range per
+        // row, 9 instead of 27.
+        let x0 = (cx - 1).max(0) as usize;
+        let x1 = (cx + 1).min(self.dims[0] as i32 - 1);
+        if x1 < x0 as i32 {
+            return None;
+        }
+        let x1 = x1 as usize;
         for dz in -1..=1 {
             let z = cz + dz;
             if z < 0 || z >= self.dims[2] as i32 {
@@ -431,19 +439,15 @@ impl MeshGrid {
                 if y < 0 || y >= self.dims[1] as i32 {
                     continue;
                 }
-                for dx in -1..=1 {
-                    let x = cx + dx;
-                    if x < 0 || x >= self.dims[0] as i32 {
-                        continue;
-                    }
-                    let c = (z as usize * self.dims[1] as usize + y as usize)
-                        * self.dims[0] as usize
-                        + x as usize;
-                    for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                        let d = p[i as usize].distance_squared(q);
-                        if d < best.0 {
-                            best = (d, i);
-                        }
+                let row = (z as usize * self.dims[1] as usize + y as usize) * self.dims[0] as usize;
+                let (a, b) = (
+                    self.start[row + x0] as usize,
+                    self.start[row + x1 + 1] as usize,
+                );
+                for &i in &self.items[a..b] {
+                    let d = p[i as usize].distance_squared(q);
+                    if d < best.0 {
+                        best = (d, i);
                     }
                 }
             }
@@ -455,6 +459,50 @@ impl MeshGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_mesh_grid_finds_the_same_nearest_vertex_as_brute_force() {
+        // A lattice-free cloud (golden-ratio sequence) and queries in and around it.
+        let frac = |x: f32| x - x.floor();
+        let p: Vec<Vec3> = (0..2000)
+            .map(|i| {
+                let i = i as f32;
+                Vec3::new(
+                    frac(i * 0.618_034),
+                    frac(i * 0.754_877),
+                    frac(i * 0.569_840),
+                ) * 0.5
+            })
+            .collect();
+        let mut g = MeshGrid::default();
+        g.rebuild(&p, 0.03);
+        let mut found = 0;
+        for k in 0..3000 {
+            let k = k as f32;
+            let q = Vec3::new(
+                frac(k * 0.381_966),
+                frac(k * 0.245_122),
+                frac(k * 0.430_159),
+            ) * 0.7
+                - Vec3::splat(0.1);
+            let brute = (0..p.len())
+                .min_by(|&a, &b| {
+                    p[a].distance_squared(q)
+                        .total_cmp(&p[b].distance_squared(q))
+                })
+                .unwrap();
+            let within = p[brute].distance(q) <= 0.03;
+            match g.nearest(&p, q) {
+                Some(j) => {
+                    assert!(within, "{q} found {j} farther than a cell");
+                    assert_eq!(p[j as usize].distance(q), p[brute].distance(q), "{q}");
+                    found += 1;
+                }
+                None => assert!(!within, "{q}: missed {brute}"),
+            }
+        }
+        assert!(found > 1000, "{found}");
+    }
 
     #[test]
     fn a_vertex_inside_a_capsule_is_pushed_out_along_the_surface_normal() {
