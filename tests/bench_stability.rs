@@ -10,6 +10,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
     assert_eq!(cases.len(), CASES.len());
     for name in [
         "control-standing-still",
+        "inextensible-1pct",
         "very-stiff-bending",
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
@@ -25,8 +26,8 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 9 of 13 quick cases pass (issue 8 closing \
-            note: ±1%, one substep per frame, crossed arms, deep squat); run with --ignored"]
+#[ignore = "known failure: on the skinned avatar 10 of 13 quick cases pass (issue 8 closing \
+            note: one substep per frame, crossed arms, deep squat fail); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();

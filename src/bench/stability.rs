@@ -602,8 +602,10 @@ pub fn stage_report(cloth: &Cloth, frames: usize) -> Value {
     Value::Array(v)
 }
 
-/// Runs one case and judges it; returns the case's JSON object.
-pub fn run_case(c: Case) -> Value {
+/// Runs one case and judges it; returns the case's JSON object. `standing_ke` is the
+/// control case's kinetic energy standing still (J): the baseline of a case whose event
+/// is at its start (no frames before it to measure one).
+pub fn run_case(c: Case, standing_ke: Option<f64>) -> Value {
     let dt = 1.0 / RATE_HZ;
     let m = Measurements::preset(Preset::Standard);
     let settings = SolverSettings { dt, ..c.settings };
@@ -683,7 +685,11 @@ pub fn run_case(c: Case) -> Value {
     }
     let (s, e) = c.event;
     // Frame f of the loop above is the state after f + 1 steps, at time (f + 1)·dt.
-    let baseline = if s >= 10 { median(&ke[s - 10..s]) } else { 0.0 };
+    let (baseline, baseline_from) = if s >= 10 {
+        (median(&ke[s - 10..s]), "the 10 frames before the event")
+    } else {
+        (standing_ke.unwrap_or(0.0), CASES[0])
+    };
     let ke_threshold = 2.0 * baseline + eps as f64;
     let window = e..(e + RECOVERY_FRAMES).min(ke.len());
     let ke_recovered = window
@@ -760,6 +766,7 @@ pub fn run_case(c: Case) -> Value {
         "speed_bound_m_s": bound_at_worst,
         "worst_speed_to_bound": worst_ratio,
         "baseline_ke_j": baseline,
+        "baseline_from": baseline_from,
         "ke_threshold_j": ke_threshold,
         "peak_ke_j": ke.iter().cloned().fold(0.0, f64::max),
         "ke_recovered_after_frames": ke_recovered,
@@ -785,9 +792,24 @@ pub fn run_case(c: Case) -> Value {
 pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     let t = Instant::now();
     let mut out = Vec::new();
-    for c in cases(plan)?.into_iter().filter(|c| plan.runs(c.name)) {
+    let all = cases(plan)?;
+    // The control's standing kinetic energy, for the cases whose event is at frame 0
+    // (the garment started inside the body): not zero, the garment is never quite still.
+    let needs_standing = all.iter().any(|c| plan.runs(c.name) && c.event.0 < 10);
+    let mut standing_ke = None;
+    for c in all.into_iter() {
+        let control = c.name == CASES[0];
+        if !plan.runs(c.name) && !(control && needs_standing) {
+            continue;
+        }
         let name = c.name;
-        let r = run_case(c);
+        let r = run_case(c, standing_ke);
+        if control {
+            standing_ke = r["baseline_ke_j"].as_f64();
+            if !plan.runs(name) {
+                continue;
+            }
+        }
         eprintln!(
             "  {name}: {} {}",
             if r["passed"].as_bool() == Some(true) {

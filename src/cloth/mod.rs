@@ -200,8 +200,10 @@ impl SolverSettings {
 /// (each a conjugate-gradient solve) and local active-set rounds. Chosen on the 2K
 /// T-shirt on the walking avatar: max stretch over 90 frames 0.13 at about 8 ms/frame,
 /// against 0.40 with 200 local rounds alone; passes after the first scan only the
-/// neighbourhood of what is left, so the later ones cost little.
-const FINAL_PASSES: u32 = 30;
+/// neighbourhood of what is left, so the later ones cost little. 60 passes: with 30 the
+/// limit ran out on one frame in 300 of walking (max stretch 0.104) once the sweeps were
+/// interleaved; the extra passes cost only on such frames.
+const FINAL_PASSES: u32 = 60;
 const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
@@ -469,6 +471,12 @@ impl Cloth {
         let mut edge_order: Vec<usize> = (0..edge_list.len()).collect();
         let ey = |e: &[u32; 2]| g.positions[e[0] as usize].y + g.positions[e[1] as usize].y;
         edge_order.sort_by(|&a, &b| ey(&edge_list[b]).total_cmp(&ey(&edge_list[a])));
+        let edge_order = interleave(&edge_order, |k| edge_list[k]);
+        let hinge_order: Vec<usize> = (0..hinges.len()).collect();
+        let hinges: Vec<Hinge> = interleave(&hinge_order, |k| [hinges[k].c, hinges[k].d])
+            .into_iter()
+            .map(|k| hinges[k])
+            .collect();
         let edges: Vec<[u32; 2]> = edge_order.iter().map(|&k| edge_list[k]).collect();
         let edge_rest: Vec<f32> = edge_order.iter().map(|&k| lens[k]).collect();
         let long_edges = edge_list
@@ -1287,6 +1295,39 @@ impl Cloth {
         self.x.iter().filter(|&&x| c.depth_inside(x) > tol).count()
     }
 }
+
+/// Reorders `order` (constraints between vertex pairs) so that no constraint shares a
+/// vertex with the [`INTERLEAVE_GAP`] before it, taking each from the next
+/// [`INTERLEAVE_WINDOW`] of the original order (which stays roughly as it was: top to
+/// bottom). Consecutive Gauss-Seidel projections on a shared vertex wait for each other
+/// (sqrt and divide latency); independent ones overlap.
+fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> Vec<usize> {
+    let mut out = Vec::with_capacity(order.len());
+    let mut pending: std::collections::VecDeque<usize> = std::collections::VecDeque::new();
+    let mut next = 0;
+    while out.len() < order.len() {
+        while pending.len() < INTERLEAVE_WINDOW && next < order.len() {
+            pending.push_back(order[next]);
+            next += 1;
+        }
+        let recent = &out[out.len().saturating_sub(INTERLEAVE_GAP)..];
+        let free = |k: usize| {
+            let [a, b] = pair(k);
+            recent.iter().all(|&r: &usize| {
+                let [c, d] = pair(r);
+                a != c && a != d && b != c && b != d
+            })
+        };
+        let pick = pending.iter().position(|&k| free(k)).unwrap_or(0);
+        if let Some(k) = pending.remove(pick) {
+            out.push(k);
+        }
+    }
+    out
+}
+
+const INTERLEAVE_WINDOW: usize = 32;
+const INTERLEAVE_GAP: usize = 3;
 
 /// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
 /// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).

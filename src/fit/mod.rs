@@ -137,6 +137,11 @@ impl Default for FitOptions {
                 // Skin holds a jersey (μ ≈ 0.8): with 0.4 the shirt crept down the slim
                 // body.
                 friction: 0.8,
+                // Frames end on the strain limit, as in the built-in scenes: ending on
+                // contact let it re-stretch sleeves squeezed by raised arms (gym pose:
+                // 98.8% of the triangles within the limits, 99.7% so); what is left
+                // inside the skin goes out after the drape.
+                last_word: crate::cloth::LastWord::Strain,
                 ..SolverSettings::default()
             },
             density: 0.15,
