@@ -238,10 +238,24 @@ fn child_json(args: &[&str], limit: Duration) -> Result<Value, String> {
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("start: {e}"))?;
+    // Both pipes are drained while it runs: a child that writes more than a pipe holds
+    // (64 KiB; `bench latency`'s three processes log every frame) would block in write
+    // and never exit.
+    let drain = |r: Option<Box<dyn std::io::Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out_t = drain(child.stdout.take().map(|r| Box::new(r) as _));
+    let err_t = drain(child.stderr.take().map(|r| Box::new(r) as _));
     let t = Instant::now();
-    let out = loop {
+    let status = loop {
         match child.try_wait() {
-            Ok(Some(_)) => break child.wait_with_output().map_err(|e| e.to_string())?,
+            Ok(Some(st)) => break st,
             Ok(None) if t.elapsed() > limit => {
                 let _ = child.kill();
                 let _ = child.wait();
@@ -251,15 +265,17 @@ fn child_json(args: &[&str], limit: Duration) -> Result<Value, String> {
             Err(e) => return Err(e.to_string()),
         }
     };
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() {
+    let stdout = out_t.join().unwrap_or_default();
+    let stderr = err_t.join().unwrap_or_default();
+    let stdout = String::from_utf8_lossy(&stdout);
+    let stderr = String::from_utf8_lossy(&stderr);
+    if !status.success() {
         let last = stderr
             .lines()
             .rev()
             .find(|l| !l.trim().is_empty())
             .unwrap_or("");
-        return Err(format!("{}: {last}", out.status));
+        return Err(format!("{status}: {last}"));
     }
     stdout
         .lines()
