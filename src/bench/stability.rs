@@ -799,7 +799,8 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     let mut standing_ke = None;
     for c in all.into_iter() {
         let control = c.name == CASES[0];
-        if !plan.runs(c.name) && !(control && needs_standing) {
+        let wanted = plan.runs(c.name) || (control && needs_standing);
+        if !wanted {
             continue;
         }
         let name = c.name;

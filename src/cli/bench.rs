@@ -284,6 +284,44 @@ fn child_json(args: &[&str], limit: Duration) -> Result<Value, String> {
         .ok_or_else(|| "printed no JSON object".to_string())
 }
 
+/// The latency report as a table: one row per hop and end to end, p50/p95/p99/max in ms,
+/// for each run (recorded pace, as fast as possible); the full JSON is `latency.json`.
+fn latency_table(v: &Value) -> String {
+    let ms = |x: &Value, k: &str| {
+        x[k].as_f64()
+            .map(|u| format!("{:.2}", u / 1e3))
+            .unwrap_or_else(|| "-".into())
+    };
+    let mut md = String::from("![latency](latency/recorded_pace/render.png)\n");
+    for run in ["recorded_pace", "as_fast_as_possible"] {
+        let l = &v["runs"][run]["latency"];
+        let Some(hops) = l["hops"].as_object() else {
+            continue;
+        };
+        md.push_str(&format!(
+            "\n{run} ({} frames), ms:\n\n| hop | p50 | p95 | p99 | max |\n|---|---|---|---|---|\n",
+            l["frames"]
+        ));
+        let rows = hops
+            .iter()
+            .map(|(k, x)| (k.as_str(), x))
+            .chain([("end to end", &l["end_to_end"])]);
+        for (k, x) in rows {
+            md.push_str(&format!(
+                "| {k} | {} | {} | {} | {} |\n",
+                ms(x, "p50_us"),
+                ms(x, "p95_us"),
+                ms(x, "p99_us"),
+                ms(x, "max_us")
+            ));
+        }
+    }
+    if let Some(n) = v["note"].as_str() {
+        md.push_str(&format!("\n{n}. Full figures: `latency.json`.\n"));
+    }
+    md
+}
+
 pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     let a: AllArgs = super::parse(argv)?;
     let dir = &a.out;
@@ -410,10 +448,7 @@ fn summary_md(s: &Value, acc: &str, st: &str) -> String {
     md.push_str("\n## Latency (`bench latency`)\n\n");
     match &s["latency"] {
         v if v.get("error").is_some() => md.push_str(&format!("not available: {}\n", v["error"])),
-        v => md.push_str(&format!(
-            "```json\n{}\n```\n",
-            serde_json::to_string_pretty(v).unwrap_or_default()
-        )),
+        v => md.push_str(&latency_table(v)),
     }
     md.push_str("\n## Error against run time (`bench accuracy`)\n\n![pareto](pareto.png)\n\n");
     md.push_str(acc);
