@@ -418,10 +418,10 @@ impl Scene {
         };
         let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
         // A `[solver]` table names what it changes; the rest stays as the built-in scenes
-        // have it (serde's field defaults would be `SolverSettings::default()`, the bare
+        // (`Scene::default`) have it (serde's field defaults would be `SolverSettings::default()`, the bare
         // solver's: `substeps = 12` alone would also switch membrane, sweeps and friction).
         if let Some(toml::Value::Table(user)) = table.get("solver") {
-            if let Ok(mut base) = toml::Table::try_from(SolverSettings::on_avatar()) {
+            if let Ok(mut base) = toml::Table::try_from(Scene::default().solver) {
                 base.extend(user.clone());
                 table.insert("solver".into(), toml::Value::Table(base));
             }

@@ -156,19 +156,7 @@ pub fn is_tryon_obj(path: &Path) -> bool {
 /// its grade (a plain OBJ would take the draped shape as its rest state).
 pub fn load_tryon(path: &Path) -> Result<Garment> {
     let d = read_obj(path)?;
-    if let Some(k) = d
-        .faces
-        .iter()
-        .position(|f| f.iter().any(|c| c.1 == u32::MAX))
-    {
-        return Err(GarmentError::Invalid {
-            path: path.into(),
-            what: format!(
-                "face {} has a corner without material coordinates (vt)",
-                k + 1
-            ),
-        });
-    }
+    let tri_uv = corner_material(&d, path)?;
     // Panels: the groups that hold faces, in their order (the default group only when a
     // face is outside every named one).
     let mut used: Vec<u16> = d.face_group.clone();
@@ -178,11 +166,7 @@ pub fn load_tryon(path: &Path) -> Result<Garment> {
         name: stem(path),
         positions: d.positions.clone(),
         triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
-        tri_uv: d
-            .faces
-            .iter()
-            .map(|f| f.map(|c| d.uvs[c.1 as usize]))
-            .collect(),
+        tri_uv,
         tri_panel: d
             .face_group
             .iter()
@@ -197,27 +181,37 @@ pub fn load_tryon(path: &Path) -> Result<Garment> {
 /// A Berkeley combined OBJ: world positions (Z up) + per-corner material `vt`.
 pub fn load_berkeley_combined(path: &Path) -> Result<Garment> {
     let d = read_obj(path)?;
-    let mut g = Garment {
+    let tri_uv = corner_material(&d, path)?;
+    let g = Garment {
         name: stem(path),
         positions: d.positions.iter().map(|&p| z_up_to_y_up(p)).collect(),
+        triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
+        tri_panel: vec![0; tri_uv.len()],
+        tri_uv,
         panels: vec!["pattern".into()],
-        ..Default::default()
     };
-    for (k, f) in d.faces.iter().enumerate() {
-        if f.iter().any(|c| c.1 == u32::MAX) {
-            return Err(GarmentError::Invalid {
-                path: path.into(),
-                what: format!(
-                    "face {} has a corner without material coordinates (vt)",
-                    k + 1
-                ),
-            });
-        }
-        g.triangles.push(f.map(|c| c.0));
-        g.tri_uv.push(f.map(|c| d.uvs[c.1 as usize]));
-        g.tri_panel.push(0);
-    }
     finish_berkeley(g)
+}
+
+/// The material coordinates (`vt`) of every face corner; an error names the first face
+/// with a corner that has none.
+fn corner_material(d: &ObjData, path: &Path) -> Result<Vec<[Vec2; 3]>> {
+    d.faces
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            if f.iter().any(|c| c.1 == u32::MAX) {
+                return Err(GarmentError::Invalid {
+                    path: path.into(),
+                    what: format!(
+                        "face {} has a corner without material coordinates (vt)",
+                        k + 1
+                    ),
+                });
+            }
+            Ok(f.map(|c| d.uvs[c.1 as usize]))
+        })
+        .collect()
 }
 
 /// A Berkeley `-m.obj` / `-w.obj` pair: same corner charts; world vertices that coincide
