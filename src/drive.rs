@@ -506,6 +506,9 @@ impl SceneSim {
             clock_s: 0.0,
         };
         s.settle(SETTLE_FRAMES);
+        // The stream's stage timers start with its first pose.
+        s.cloth.timers = Default::default();
+        s.driver.timers = DriveTimers::default();
         Ok(s)
     }
 
@@ -604,5 +607,35 @@ impl SimStages for SceneSim {
             positions: &self.cloth.x,
             strain: &self.strain,
         }
+    }
+
+    fn stage_ms(&self) -> Vec<(String, f64)> {
+        let t = &self.driver.timers;
+        let steps = t.receive.calls.max(1) as f64;
+        let per_step = |s: &StageTime| s.seconds * 1e3 / steps;
+        let mut out: Vec<(String, f64)> = [
+            ("receive", &t.receive),
+            ("clean_pose", &t.clean_pose),
+            ("retarget", &t.retarget),
+            ("skin_body", &t.skin_body),
+            ("collision_body", &t.collision_body),
+        ]
+        .into_iter()
+        .filter(|(_, s)| s.calls > 0)
+        .map(|(n, s)| (n.to_string(), per_step(s)))
+        .collect();
+        // The cloth step by its own stages (their sum is the `cloth_step` timer).
+        let c = &self.cloth;
+        out.extend(
+            crate::cloth::STAGES
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| c.stages_ran[*i])
+                .map(|(i, n)| (format!("cloth.{n}"), c.timers.seconds[i] * 1e3 / steps)),
+        );
+        if t.strain.calls > 0 && self.measure {
+            out.push(("strain".into(), per_step(&t.strain)));
+        }
+        out
     }
 }

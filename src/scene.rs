@@ -394,6 +394,9 @@ impl Scene {
             "tshirt-20k-walk" => {
                 s.garment.vertices = 20_000;
                 s.frames = 60;
+                // One sweep: with two the 20K walk cost 1,050 ms/frame against 237 (its
+                // frame-end limit then works on more violators, not fewer, as on the 2K).
+                s.solver.iterations = 1;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;
@@ -640,6 +643,21 @@ pub struct Prepared {
 }
 
 impl Prepared {
+    /// `frames` quasi-static frames on the body at time 0, velocities zeroed after each:
+    /// the garment settles onto the rest body as the real-time session's does before its
+    /// first pose ([`crate::drive::SETTLE_FRAMES`]). Benchmarks start here: the cut
+    /// garment, never settled, made the 2K shirt's walk look twice as cheap (5.1 against
+    /// 10.4 ms/frame median with one settled frame, iterations 1).
+    pub fn settle(&mut self, frames: usize) {
+        self.motion.colliders_at(0.0, &mut self.cur);
+        self.prev.copy_from(&self.cur);
+        for _ in 0..frames {
+            self.cloth.step(&self.prev, &self.cur, false);
+            self.cloth.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
+        }
+        self.cloth.timers = Default::default();
+    }
+
     /// Steps one frame (the body moves to time (frame + 1)·dt).
     pub fn step(&mut self) -> crate::cloth::FrameReport {
         let dt = self.cloth.settings.dt;

@@ -417,6 +417,10 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         "sim: {} frames, step mean {:.2} ms, {} poses rejected",
         report.frames_published, report.step_ms_mean, report.rejected.count
     );
+    let stages: Vec<String> = (report.stage_ms.iter())
+        .map(|(n, ms)| format!("{n} {ms:.2}"))
+        .collect();
+    eprintln!("sim: ms per step by stage: {}", stages.join(", "));
     if let Some(path) = &a.p.report_out {
         write_json(path, &serde_json::to_value(&report)?)?;
     }

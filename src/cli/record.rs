@@ -99,6 +99,10 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
         self.inner.layout()
     }
 
+    fn stage_ms(&self) -> Vec<(String, f64)> {
+        self.inner.stage_ms()
+    }
+
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
         if self.seq > 0 {
             self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;

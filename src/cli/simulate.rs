@@ -79,6 +79,8 @@ pub fn run_scene(
     frames: usize,
     out: Option<&Path>,
 ) -> anyhow::Result<RunResult> {
+    // Start as the real-time session does: settled on the rest body.
+    p.settle(crate::drive::SETTLE_FRAMES);
     let mut bin = match out {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -173,10 +175,14 @@ pub fn run_scene(
         "scene": scene.name,
         "garment": p.garment.name,
         "frames": frames,
+        "settle_frames": crate::drive::SETTLE_FRAMES,
         "vertices": p.cloth.vertex_count(),
         "triangles": p.cloth.tris.len(),
         "median_ms_per_frame": median(&mut sorted),
         "mean_ms_per_frame": frame_ms.iter().sum::<f64>() / frames.max(1) as f64,
+        // sorted by `median` above: the frame a real-time loop must also fit in.
+        "p95_ms_per_frame": sorted.get((sorted.len() * 95 / 100).min(sorted.len().saturating_sub(1))).copied().unwrap_or(0.0),
+        "max_ms_per_frame": sorted.last().copied().unwrap_or(0.0),
         "max_strain": max_s,
         "min_strain": min_s,
         "strain_limit": p.cloth.settings.strain_limit,
@@ -295,6 +301,9 @@ pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
             "self_collision": s["self_collision"],
             "frames": frames,
             "median_ms_per_frame": s["median_ms_per_frame"],
+            "p95_ms_per_frame": s["p95_ms_per_frame"],
+            "max_ms_per_frame": s["max_ms_per_frame"],
+            "settle_frames": s["settle_frames"],
             "max_strain": s["max_strain"],
             "min_strain": s["min_strain"],
             "penetrating_vertices_last_frame": s["penetrating_vertices_last_frame"],
@@ -306,8 +315,9 @@ pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
             "threads": 1,
         });
         eprintln!(
-            "  ours: {:.2} ms/frame, max strain {:.4}",
+            "  ours: {:.2} ms/frame (p95 {:.2}), max strain {:.4}",
             s["median_ms_per_frame"].as_f64().unwrap_or(0.0),
+            s["p95_ms_per_frame"].as_f64().unwrap_or(0.0),
             r.max_strain
         );
         if peer {

@@ -138,9 +138,13 @@ impl Default for SolverSettings {
 
 impl SolverSettings {
     /// Settings for a garment on the skinned avatar (the built-in scenes): the edge
-    /// membrane, 16 substeps of one sweep and friction 0.8. Measured on the walking
+    /// membrane, 16 substeps of two sweeps and friction 0.8. Measured on the walking
     /// avatar (2K T-shirt, 90 frames): the shirt stays on the body, where the defaults
     /// (triangle membrane, 4×2 sweeps, friction 0.4) let it slide off within 1.5 s.
+    /// Two sweeps, not one: with one, a shirt that had settled for even one frame left
+    /// 800 of its 4,094 triangles over the limit for the frame-end limit in mid-stride,
+    /// and the 2K walk cost 8 to 10.5 ms/frame median (p95 16 to 21 ms) depending on the
+    /// start; with two, 4.7 ms (p95 5.5 ms) from every start tried.
     pub fn on_avatar() -> SolverSettings {
         SolverSettings {
             membrane: Membrane::Edges,
@@ -152,7 +156,7 @@ impl SolverSettings {
             friction: 0.8,
             substeps: 16,
             max_substeps: 64,
-            iterations: 1,
+            iterations: 2,
             ..SolverSettings::default()
         }
     }

@@ -111,6 +111,11 @@ pub trait SimStages {
     /// Advances the simulation by `dt` seconds towards `pose` (already checked: finite,
     /// unit quaternions). Never fails: a stage guards its inputs and counts what it clamped.
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_>;
+    /// Mean milliseconds per step of each stage that ran, in pipeline order (the sim's
+    /// report lists them, so a slow frame can be traced to its stage).
+    fn stage_ms(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }
 
 /// One frame handed to the renderer.

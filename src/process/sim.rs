@@ -42,6 +42,8 @@ pub struct SimReport {
     pub step_ms_max: f64,
     pub end_of_stream: bool,
     pub stopped_by_signal: bool,
+    /// Mean ms per step of each stage that ran, in pipeline order.
+    pub stage_ms: Vec<(String, f64)>,
 }
 
 /// Runs the sim loop until end of stream, `max_frames`, or `stop`.
@@ -214,6 +216,7 @@ pub fn run_sim<T: Transport>(
         body_pub.send(&eos, &[])?;
         garment_pub.send(&eos, &[])?;
     }
+    report.stage_ms = stages.stage_ms();
     if report.frames_published > 0 {
         report.step_ms_mean = step_total * 1e3 / report.frames_published as f64;
     }
