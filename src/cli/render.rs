@@ -602,6 +602,7 @@ impl RenderSink {
                 crate::process::realtime::set_thread_nice(
                     crate::process::realtime::BACKGROUND_NICE,
                 );
+                crate::process::realtime::pin(crate::process::realtime::Cores::Others);
                 let r = draw_loop(&opts, &mb, &ready_tx);
                 mb.closed.store(true, Ordering::SeqCst);
                 if let Err(e) = &r {

@@ -4,8 +4,13 @@
 //! software rasteriser's workers it starts) at a lower one, so a frame that arrives is
 //! picked up at once instead of after another process's time slice.
 //!
+//! On a machine with more than one core, the sim's loop also gets the last core to
+//! itself and every other pipeline thread the rest: measured on this 2-core machine, the
+//! render loop's spin and the rasteriser otherwise shared the sim's core now and then,
+//! and its step time doubled on those frames.
+//!
 //! Nothing here is required: without permission the call reports `false` and the
-//! pipeline runs at normal priority.
+//! pipeline runs at normal priority, wherever the OS puts it.
 
 /// Nice value of the capture, sim and render-loop threads.
 pub const LATENCY_NICE: i32 = -10;
@@ -26,9 +31,84 @@ pub fn set_thread_nice(nice: i32) -> bool {
     }
 }
 
-/// Raises the calling thread to [`LATENCY_NICE`]; says so on stderr once per process.
+/// Which cores a pipeline thread may run on (see [`pin`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cores {
+    /// The sim's step: the last allowed core, alone.
+    Sim,
+    /// Everything else (capture, the render loop, the draw thread): all but that core.
+    Others,
+}
+
+/// Pins the calling thread (and the threads it starts later) as `role` says. `false` on
+/// a single core, where not permitted, or with `TRYON_NO_PIN=1`.
+pub fn pin(role: Cores) -> bool {
+    if std::env::var_os("TRYON_NO_PIN").is_some() {
+        return false;
+    }
+    // SAFETY: cpu_set_t is plain data; sched_{get,set}affinity with pid 0 act on the
+    // calling thread only and are given the set's true size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        if libc::sched_getaffinity(0, size, &mut set) != 0 {
+            return false;
+        }
+        let allowed: Vec<usize> = (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect();
+        let Some(&last) = allowed.last() else {
+            return false;
+        };
+        if allowed.len() < 2 {
+            return false;
+        }
+        let mut want: libc::cpu_set_t = std::mem::zeroed();
+        match role {
+            Cores::Sim => libc::CPU_SET(last, &mut want),
+            Cores::Others => allowed
+                .iter()
+                .filter(|&&c| c != last)
+                .for_each(|&c| libc::CPU_SET(c, &mut want)),
+        }
+        libc::sched_setaffinity(0, size, &want) == 0
+    }
+}
+
+/// Raises the calling thread to [`LATENCY_NICE`] and pins it ([`pin`]: the sim to its
+/// own core); says so on stderr where raising is not permitted.
 pub fn latency_critical(who: &str) {
     if !set_thread_nice(LATENCY_NICE) {
         eprintln!("{who}: running at normal priority (raising it is not permitted here)");
+    }
+    pin(if who == "sim" {
+        Cores::Sim
+    } else {
+        Cores::Others
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pinning_leaves_the_sim_one_core_and_the_others_the_rest() {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if n < 2 || std::env::var_os("TRYON_NO_PIN").is_some() {
+            eprintln!("skipped: one core or TRYON_NO_PIN set");
+            return;
+        }
+        // On threads of their own, so the test harness's threads keep their cores.
+        let cores_after = |role| {
+            std::thread::spawn(move || {
+                assert!(pin(role), "{role:?} not pinned");
+                std::thread::available_parallelism().unwrap().get()
+            })
+            .join()
+            .unwrap()
+        };
+        assert_eq!(cores_after(Cores::Sim), 1);
+        assert_eq!(cores_after(Cores::Others), n - 1);
     }
 }
