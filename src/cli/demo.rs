@@ -345,7 +345,7 @@ pub fn run_render_process(f: &RenderFlags, sink: &mut dyn FrameSink) -> anyhow::
         every_frame: f.every_frame,
         max_frames: p.frames,
     };
-    let mut latency = LatencyCollector::default();
+    let mut latency = LatencyCollector::with_warmup(crate::process::latency::WARMUP_FRAMES);
     crate::process::realtime::latency_critical("render");
     let report = run_render(&transport, sink, &opts, &stop_flag(), &mut latency)?;
     eprintln!("render: {} frames shown", report.frames_shown);

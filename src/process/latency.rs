@@ -26,7 +26,16 @@ pub const HOPS: [&str; 5] = [
 pub struct LatencyCollector {
     pub hops: [Vec<u64>; 5],
     pub end_to_end: Vec<u64>,
+    /// Frames left out at the start (see [`WARMUP_FRAMES`]), and how many were.
+    pub warmup: usize,
+    skipped: usize,
 }
+
+/// Frames a pipeline's report leaves out at the start: until a consumer has seen two
+/// arrivals it does not know the stream's period and waits for the transport's wake-up
+/// instead of spinning at the due time (measured: the first two capture->sim hops 110-170
+/// µs, the rest at most 49 µs).
+pub const WARMUP_FRAMES: usize = 5;
 
 /// p50/p95/p99/max of one hop, microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -42,6 +51,9 @@ pub struct Percentiles {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LatencyReport {
     pub frames: usize,
+    /// Frames left out at the start (not in `frames`).
+    #[serde(default)]
+    pub warmup_frames: usize,
     pub hops: BTreeMap<String, Percentiles>,
     pub end_to_end: Percentiles,
 }
@@ -51,8 +63,20 @@ fn span(from: u64, to: u64) -> Option<u64> {
 }
 
 impl LatencyCollector {
+    /// A collector that leaves out the first `frames` frames.
+    pub fn with_warmup(frames: usize) -> Self {
+        Self {
+            warmup: frames,
+            ..Self::default()
+        }
+    }
+
     /// Adds the hops of one frame whose stamps are all filled in (rendered included).
     pub fn add(&mut self, h: &FrameHeader) {
+        if self.skipped < self.warmup {
+            self.skipped += 1;
+            return;
+        }
         let s = &h.stamps;
         let spans = [
             span(s.captured_ns, s.capture_published_ns),
@@ -81,6 +105,7 @@ impl LatencyCollector {
     pub fn report(&self) -> LatencyReport {
         LatencyReport {
             frames: self.end_to_end.len(),
+            warmup_frames: self.skipped,
             hops: HOPS
                 .iter()
                 .zip(&self.hops)
@@ -143,6 +168,22 @@ mod tests {
         assert_eq!(r.end_to_end.p50_us, 19.0);
         let j = serde_json::to_value(&r).unwrap();
         assert!(j["hops"]["sim->render"]["p99_us"].is_number());
+    }
+
+    #[test]
+    fn the_warmup_frames_are_left_out_of_the_figures() {
+        let mut h = FrameHeader::default();
+        let s = &mut h.stamps;
+        (s.capture_published_ns, s.sim_received_ns) = (1_000, 500_000);
+        (s.sim_done_ns, s.sim_published_ns, s.render_received_ns) = (600_000, 600_000, 700_000);
+        let mut c = LatencyCollector::with_warmup(2);
+        c.add(&h);
+        c.add(&h);
+        h.stamps.sim_received_ns = 2_000;
+        c.add(&h);
+        let r = c.report();
+        assert_eq!((r.frames, r.warmup_frames), (1, 2));
+        assert_eq!(r.hops["capture->sim"].max_us, 1.0);
     }
 
     #[test]

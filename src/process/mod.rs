@@ -236,7 +236,7 @@ pub fn run_pipeline_in_process(
 ) -> Result<PipelineReport> {
     let transport = crate::transport::inproc::InProcessTransport::new(session)?;
     let local = AtomicBool::new(false);
-    let mut latency = latency::LatencyCollector::default();
+    let mut latency = latency::LatencyCollector::with_warmup(latency::WARMUP_FRAMES);
     std::thread::scope(|s| {
         let (t, l) = (&transport, &local);
         // The render loop is the one that must be waiting when the sim publishes its first

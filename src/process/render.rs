@@ -120,7 +120,9 @@ pub fn run_render<T: Transport>(
                     );
                     waiting_said = true;
                 }
-                poller.idle();
+                poller.idle_with(|d| {
+                    garment_sub.wait(d);
+                });
                 continue;
             }
             Some(Err(e)) => {

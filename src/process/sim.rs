@@ -141,7 +141,9 @@ pub fn run_sim<T: Transport>(
                     eprintln!("sim: waiting for capture (session {})", transport.session());
                     waiting_said = true;
                 }
-                poller.idle();
+                poller.idle_with(|d| {
+                    poses.wait(d);
+                });
                 continue;
             }
             (None, Some((h, pose))) => {

@@ -143,6 +143,12 @@ pub trait Subscribe<E: Element> {
     fn receive_next<R>(&mut self, f: impl FnOnce(&FrameHeader, &[E]) -> R) -> Result<Option<R>>;
     /// Publishers currently connected.
     fn publisher_count(&self) -> usize;
+    /// Blocks until a publisher signals a new message or `timeout` passes; `true` when
+    /// signalled. The default (a transport without signals) just sleeps.
+    fn wait(&mut self, timeout: std::time::Duration) -> bool {
+        std::thread::sleep(timeout);
+        false
+    }
 }
 
 /// A way to open publishers and subscribers of a session's topics.

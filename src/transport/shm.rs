@@ -5,10 +5,16 @@
 //! subscriber loses its oldest samples, the publisher never blocks. Any process may start
 //! first (`open_or_create`); resources left by killed processes are removed when a node is
 //! created (`try_cleanup_dead_nodes`), so a killed process never blocks the next start.
+//!
+//! Beside each topic an event service `<topic>.ready`: the publisher signals every send,
+//! so a subscriber with nothing to do blocks in [`Subscribe::wait`] instead of polling
+//! (measured on 2 cores: a spinning renderer delayed the capture sharing its core).
 
 use std::mem::MaybeUninit;
 
 use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -22,6 +28,7 @@ use super::{
 use crate::payload::FrameHeader;
 
 type Factory<E> = PsFactory<ipc::Service, [E], FrameHeader>;
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 
 /// One iceoryx2 node (one per process) and the session its services belong to.
 pub struct ShmTransport {
@@ -102,6 +109,38 @@ impl ShmTransport {
     }
 }
 
+impl ShmTransport {
+    /// The `<topic>.ready` event service beside a topic's publish-subscribe service.
+    fn event_factory(&self, service: &str) -> Result<EventFactory> {
+        let ready = format!("{service}.ready");
+        let err = |message: String| TransportError::Service {
+            service: ready.clone(),
+            message,
+        };
+        let name: ServiceName = ready
+            .as_str()
+            .try_into()
+            .map_err(|e| err(format!("{e:?}")))?;
+        let mut last = String::new();
+        for _ in 0..50 {
+            match self
+                .node
+                .service_builder(&name)
+                .event()
+                .max_notifiers(MAX_PUBLISHERS)
+                .max_listeners(MAX_SUBSCRIBERS)
+                .max_nodes(16)
+                .open_or_create()
+            {
+                Ok(f) => return Ok(f),
+                Err(e) => last = format!("{e:?}"),
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        Err(err(last))
+    }
+}
+
 /// Counts nodes of any session whose process died (the next node creation removes them).
 pub fn dead_node_count() -> usize {
     let mut dead = 0;
@@ -118,6 +157,7 @@ pub struct ShmPublisher<E: Element> {
     service: String,
     factory: Factory<E>,
     port: Publisher<ipc::Service, [E], FrameHeader>,
+    ready: Notifier<ipc::Service>,
     max_len: usize,
 }
 
@@ -125,6 +165,7 @@ pub struct ShmSubscriber<E: Element> {
     service: String,
     factory: Factory<E>,
     port: Subscriber<ipc::Service, [E], FrameHeader>,
+    ready: Listener<ipc::Service>,
 }
 
 impl Transport for ShmTransport {
@@ -146,10 +187,19 @@ impl Transport for ShmTransport {
                 service: service.clone(),
                 message: format!("publisher: {e:?}"),
             })?;
+        let ready = self
+            .event_factory(&service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| TransportError::Service {
+                service: service.clone(),
+                message: format!("notifier: {e:?}"),
+            })?;
         Ok(ShmPublisher {
             service,
             factory,
             port,
+            ready,
             max_len: max_len.max(1),
         })
     }
@@ -170,10 +220,19 @@ impl Transport for ShmTransport {
                 service: service.clone(),
                 message: format!("subscriber: {e:?}"),
             })?;
+        let ready = self
+            .event_factory(&service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| TransportError::Service {
+                service: service.clone(),
+                message: format!("listener: {e:?}"),
+            })?;
         Ok(ShmSubscriber {
             service,
             factory,
             port,
+            ready,
         })
     }
 }
@@ -210,6 +269,8 @@ impl<E: Element> Publish<E> for ShmPublisher<E> {
         // SAFETY: the loop above wrote all `len` elements (`at == len`).
         let sample = unsafe { sample.assume_init() };
         sample.send().map_err(|e| send_err(format!("{e:?}")))?;
+        // The sample is delivered; a failed wake-up only costs the listener its poll period.
+        let _ = self.ready.notify();
         Ok(())
     }
 
@@ -259,5 +320,31 @@ impl<E: Element> Subscribe<E> for ShmSubscriber<E> {
 
     fn publisher_count(&self) -> usize {
         self.factory.dynamic_config().number_of_publishers()
+    }
+
+    fn wait(&mut self, timeout: std::time::Duration) -> bool {
+        // `Listener::timed_wait` wakes no sooner than 8 ms here whatever the timeout
+        // (measured), so the listener's descriptor is polled with ppoll's own timeout.
+        use iceoryx2_bb_posix::file_descriptor::FileDescriptorBased;
+        // SAFETY: the raw descriptor is only polled, never closed or kept; the listener
+        // owns it for as long as `self` lives.
+        let fd = unsafe { self.ready.file_descriptor().native_handle() };
+        let mut pfd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one pollfd on a live descriptor, a valid timespec, no signal mask.
+        let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        if r > 0 {
+            let _ = self.ready.try_wait(|_| {}); // drain the signals
+            true
+        } else {
+            false
+        }
     }
 }

@@ -4,6 +4,12 @@
 //! more than the whole zero-copy hop. Frames arrive at a steady rate (30 Hz sensor, or as
 //! fast as the sim runs), so the poller learns the inter-arrival period and sleeps until
 //! shortly before the next frame is due, then spins until it arrives. A stream that stalls falls back to 1 ms sleeps.
+//!
+//! Where the transport signals its sends ([`crate::transport::Subscribe::wait`]), the
+//! sleeps are waits that a new message ends at once, so a frame that comes early (a sim
+//! step that took less than the last) costs a wake-up (about 0.1 ms measured) instead of
+//! the rest of a 1 ms sleep. Waiting on the signal alone, without the spin, the renderer
+//! took 90-100 µs (p50) per frame against 20-30 µs.
 
 use std::time::{Duration, Instant};
 
@@ -53,12 +59,18 @@ impl Poller {
 
     /// Call when a poll found nothing: sleeps or spins, as the learned period says.
     pub fn idle(&mut self) {
+        self.idle_with(std::thread::sleep)
+    }
+
+    /// [`Poller::idle`] where `wait(d)` blocks for at most `d` and returns early when a
+    /// message is signalled (e.g. `|d| { sub.wait(d); }`).
+    pub fn idle_with(&mut self, mut wait: impl FnMut(Duration)) {
         if self.spin_only {
             std::hint::spin_loop();
             return;
         }
         let Some(last) = self.last_arrival else {
-            std::thread::sleep(Duration::from_millis(1));
+            wait(Duration::from_millis(1));
             return;
         };
         let since = last.elapsed();
@@ -67,13 +79,13 @@ impl Poller {
         // Sleep only while the spin window is still more than a sleep's own overshoot away.
         let spin_from = period.saturating_sub(guard);
         if since + Duration::from_micros(300) < spin_from {
-            std::thread::sleep((spin_from - since).min(Duration::from_millis(1)));
+            wait((spin_from - since).min(Duration::from_millis(1)));
         } else if since < 3 * period + guard {
             // Due now: spin. No yield_now: on a busy machine a yield hands the core away
             // for a whole time slice, which is exactly the latency tail we avoid.
             std::hint::spin_loop();
         } else {
-            std::thread::sleep(Duration::from_millis(1)); // stalled
+            wait(Duration::from_millis(1)); // stalled
         }
     }
 }
