@@ -54,6 +54,9 @@ pub struct StabilityPlan {
     pub avatar: bool,
     /// Run only the cases whose name contains one of these (empty: every case).
     pub only: Vec<String>,
+    /// Draw each case's last frame (body and strain-coloured garment) as
+    /// `<dir>/<case>.png`.
+    pub pictures: Option<std::path::PathBuf>,
 }
 
 impl StabilityPlan {
@@ -71,6 +74,7 @@ impl StabilityPlan {
             membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
             only: Vec::new(),
+            pictures: None,
         }
     }
     pub fn full() -> Self {
@@ -82,6 +86,7 @@ impl StabilityPlan {
             membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
             only: Vec::new(),
+            pictures: None,
         }
     }
 }
@@ -605,7 +610,7 @@ pub fn stage_report(cloth: &Cloth, frames: usize) -> Value {
 /// Runs one case and judges it; returns the case's JSON object. `standing_ke` is the
 /// control case's kinetic energy standing still (J): the baseline of a case whose event
 /// is at its start (no frames before it to measure one).
-pub fn run_case(c: Case, standing_ke: Option<f64>) -> Value {
+pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::Path>) -> Value {
     let dt = 1.0 / RATE_HZ;
     let m = Measurements::preset(Preset::Standard);
     let settings = SolverSettings { dt, ..c.settings };
@@ -744,6 +749,16 @@ pub fn run_case(c: Case, standing_ke: Option<f64>) -> Value {
             100.0 * OFF_BODY
         ));
     }
+    if let Some(path) = picture {
+        let line = if failures.is_empty() {
+            format!("{}: passed", c.name)
+        } else {
+            format!("{}: {}", c.name, failures.join("; "))
+        };
+        if let Err(e) = draw_last_frame(&p, &line, path) {
+            eprintln!("  {}: no picture: {e:#}", c.name);
+        }
+    }
     json!({
         "name": c.name,
         "what": c.what,
@@ -788,6 +803,39 @@ pub fn run_case(c: Case, standing_ke: Option<f64>) -> Value {
     })
 }
 
+/// The body (its collision mesh) and the garment coloured by strain, headless, to `path`.
+fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> anyhow::Result<()> {
+    use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
+    let mut r = crate::render::gpu::Renderer::new_headless(640, 640)?;
+    let body = p.cur.mesh.as_ref().map(|(m, n)| MeshData {
+        positions: m.positions.clone(),
+        normals: n.clone(),
+        triangles: m.triangles.clone(),
+    });
+    let limit = p.cloth.settings.strain_limit[1].max(-p.cloth.settings.strain_limit[0]);
+    r.update(&RenderFrame {
+        body,
+        garment: Some(GarmentData {
+            positions: p.cloth.x.clone(),
+            triangles: p.cloth.tris.clone(),
+            shading: GarmentShading::Strain {
+                eta: p.cloth.eta.clone(),
+                limit: if limit > 0.0 { limit } else { 0.1 },
+            },
+        }),
+        overlay: line.to_string(),
+        ..Default::default()
+    });
+    let img = r
+        .render()?
+        .ok_or_else(|| anyhow::anyhow!("the renderer returned no image"))?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    crate::render::write_png(path, &img)?;
+    Ok(())
+}
+
 /// Runs every case of the plan (progress on stderr); returns the report object.
 pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     let t = Instant::now();
@@ -804,7 +852,11 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
             continue;
         }
         let name = c.name;
-        let r = run_case(c, standing_ke);
+        let png = plan
+            .pictures
+            .as_ref()
+            .map(|d| d.join(format!("{}.png", c.name)));
+        let r = run_case(c, standing_ke, png.as_deref());
         if control {
             standing_ke = r["baseline_ke_j"].as_f64();
             if !plan.runs(name) {

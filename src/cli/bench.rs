@@ -214,6 +214,7 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
         plan.vertices
     );
     plan.only = a.cases.clone();
+    plan.pictures = a.out.as_ref().map(|d| d.join("stability-cases"));
     let mut r = stability::run(&plan)?;
     r["machine"] = bench::machine();
     if let Some(dir) = &a.out {
