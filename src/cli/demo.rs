@@ -388,6 +388,10 @@ struct SimArgs {
     /// Write the poses used, joint transforms and garment to this MCAP file.
     #[arg(long)]
     record_out: Option<PathBuf>,
+    /// Real-time scheduling (SCHED_FIFO) for the sim's loop on its own core, where the
+    /// OS permits it and the machine has a core to spare (a kiosk; `bench latency`).
+    #[arg(long)]
+    realtime: bool,
 }
 
 /// `tryon sim`
@@ -407,7 +411,19 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         rate_hz: a.rate,
         max_frames: a.p.frames,
     };
-    crate::process::realtime::latency_critical("sim");
+    let pinned = crate::process::realtime::latency_critical("sim");
+    if a.realtime {
+        if !pinned {
+            eprintln!("sim: --realtime needs a core of its own (one core here): normal scheduling");
+        } else if crate::process::realtime::fifo() {
+            eprintln!(
+                "sim: real-time scheduling (SCHED_FIFO {}) on its own core",
+                crate::process::realtime::FIFO_PRIORITY
+            );
+        } else {
+            eprintln!("sim: --realtime: SCHED_FIFO is not permitted here: normal scheduling");
+        }
+    }
     let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
     drop(stages); // closes the --record-out file
     if let Some(f) = &a.record_out {
@@ -672,6 +688,9 @@ struct DemoArgs {
     /// The sim steps every pose in order (deterministic: same garment in both modes).
     #[arg(long)]
     every_pose: bool,
+    /// Real-time scheduling for the sim process (see `tryon sim --realtime`).
+    #[arg(long)]
+    realtime: bool,
     /// Size of the rendered frames.
     #[arg(long, default_value_t = 1280)]
     width: u32,
@@ -742,6 +761,9 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
         if a.every_pose {
             extra.push("--every-pose".into());
         }
+        if a.realtime {
+            extra.push("--realtime".into());
+        }
         let extra_render: Vec<String> = [
             "--width".to_string(),
             a.width.to_string(),
@@ -751,6 +773,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
             a.png_every.to_string(),
         ]
         .into();
+
         run_three_processes(
             &session,
             &a.inputs,
@@ -789,6 +812,10 @@ struct BenchLatencyArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Run the sim at normal priority instead of `--realtime` (SCHED_FIFO on its own
+    /// core, where permitted), to see what real-time scheduling buys.
+    #[arg(long)]
+    no_realtime: bool,
 }
 
 /// `tryon bench latency`: the three processes at the recorded pace, then as fast as possible.
@@ -805,6 +832,12 @@ pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
         let session = format!("bench-{}-{name}", std::process::id());
         eprintln!("bench latency: {name}, {} frames", a.frames);
         let dir = a.out.join(name);
+        let realtime: Vec<String> = if a.no_realtime {
+            vec![]
+        } else {
+            vec!["--realtime".into()]
+        };
+
         let r = run_three_processes(
             &session,
             &a.inputs,
@@ -812,7 +845,7 @@ pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
             fast,
             true,
             Some(a.frames),
-            &[],
+            &realtime,
             &bench_render,
         )?;
         runs.insert(name.into(), r["render"].clone());
@@ -825,6 +858,8 @@ pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
         "end_to_end": lat.end_to_end,
         "frames": lat.frames,
         "render_frame_time": lat.hops.get("render"),
+        "warmup_frames": lat.warmup_frames,
+        "sim_realtime_requested": !a.no_realtime,
         "note": "hops and end_to_end: recorded pace (30 Hz input); render time on this machine's \
                  renderer, which says little about a kiosk GPU",
         "runs": runs,

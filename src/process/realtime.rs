@@ -76,8 +76,8 @@ pub fn pin(role: Cores) -> bool {
 }
 
 /// Raises the calling thread to [`LATENCY_NICE`] and pins it ([`pin`]: the sim to its
-/// own core); says so on stderr where raising is not permitted.
-pub fn latency_critical(who: &str) {
+/// own core); says so on stderr where raising is not permitted. `true` when pinned.
+pub fn latency_critical(who: &str) -> bool {
     if !set_thread_nice(LATENCY_NICE) {
         eprintln!("{who}: running at normal priority (raising it is not permitted here)");
     }
@@ -85,7 +85,25 @@ pub fn latency_critical(who: &str) {
         Cores::Sim
     } else {
         Cores::Others
-    });
+    })
+}
+
+/// SCHED_FIFO priority of the sim's loop under `--realtime`: above every normal thread,
+/// far below the kernel's own real-time threads (up to 99).
+pub const FIFO_PRIORITY: i32 = 20;
+
+/// Puts the calling thread in SCHED_FIFO at [`FIFO_PRIORITY`]: nothing of normal
+/// priority preempts it on its core. Only for a thread pinned to a core of its own
+/// ([`pin`]): a FIFO thread runs until it blocks, and the sim spins before each pose (the
+/// kernel still keeps 5% of every second for the others, `sched_rt_runtime_us`).
+pub fn fifo() -> bool {
+    // SAFETY: sched_param is plain data; pid 0 is the calling thread.
+    unsafe {
+        let p = libc::sched_param {
+            sched_priority: FIFO_PRIORITY,
+        };
+        libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0
+    }
 }
 
 #[cfg(test)]

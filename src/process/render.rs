@@ -1,7 +1,7 @@
 //! render loop: newest garment frame (+ its body) → check → draw → latency sample.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::latency::LatencyCollector;
 use super::{stage_err, FrameSink, Rejections, RenderFrame, Result, SequenceGaps};
@@ -10,7 +10,7 @@ use crate::payload::{
     GarmentView,
 };
 use crate::transport::wait::Poller;
-use crate::transport::{Subscribe, Transport, BODY, GARMENT, TOPOLOGY};
+use crate::transport::{Subscribe, Transport, BODY, GARMENT, STEP_STARTED, TOPOLOGY};
 
 #[derive(Debug, Clone, Default)]
 pub struct RenderOptions {
@@ -50,6 +50,12 @@ pub fn run_render<T: Transport>(
     let mut topo_sub = transport.subscriber(TOPOLOGY, false)?;
     let mut body_sub = transport.subscriber(BODY, opts.every_frame)?;
     let mut garment_sub = transport.subscriber(GARMENT, opts.every_frame)?;
+    let mut started_sub = transport.subscriber(STEP_STARTED, false)?;
+    // The sim's step in progress (its sequence, when we heard of it): until its frame
+    // comes the loop spins, so the frame is taken the moment it is published.
+    let mut stepping: Option<(u64, Instant)> = None;
+    // Not on one core: the spin would take it from the sim's step.
+    let spin_on_steps = std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2;
     let mut report = RenderReport::default();
     let mut topology: Option<Topology> = None;
     let mut body: Option<(u64, BodyPayload)> = None;
@@ -120,9 +126,19 @@ pub fn run_render<T: Transport>(
                     );
                     waiting_said = true;
                 }
-                poller.idle_with(|d| {
-                    garment_sub.wait(d);
-                });
+                if let Some(l) = started_sub.receive_latest(|h, _| h.sequence)? {
+                    stepping = Some((l.value, Instant::now()));
+                }
+                // A step never takes this long: the sim died or stalled, stop spinning.
+                if spin_on_steps
+                    && stepping.is_some_and(|(_, at)| at.elapsed() < Duration::from_millis(200))
+                {
+                    std::hint::spin_loop();
+                } else {
+                    poller.idle_with(|d| {
+                        garment_sub.wait(d);
+                    });
+                }
                 continue;
             }
             Some(Err(e)) => {
@@ -132,6 +148,9 @@ pub fn run_render<T: Transport>(
             Some(Ok(v)) => v,
         };
         poller.arrived();
+        if stepping.is_some_and(|(s, _)| h.sequence >= s) {
+            stepping = None;
+        }
         if h.is_end_of_stream() {
             report.end_of_stream = true;
             break;

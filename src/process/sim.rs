@@ -10,7 +10,9 @@ use crate::payload::{
     FLAG_END_OF_STREAM,
 };
 use crate::transport::wait::Poller;
-use crate::transport::{Publish, Subscribe, Transport, BODY, GARMENT, POSE, TOPOLOGY};
+use crate::transport::{
+    Publish, Subscribe, Transport, BODY, GARMENT, POSE, STEP_STARTED, TOPOLOGY,
+};
 
 /// Step bounds (s): a paused stream must not make one huge step, a burst no zero step.
 pub const MIN_DT: f32 = 1.0 / 240.0;
@@ -59,6 +61,7 @@ pub fn run_sim<T: Transport>(
     let mut body_pub = transport.publisher(BODY, 1)?;
     let mut garment_pub = transport.publisher(GARMENT, garment_slice_len(nv, nt))?;
     let mut topo_pub = transport.publisher(TOPOLOGY, 3 * nt)?;
+    let mut started_pub = transport.publisher(STEP_STARTED, 1)?;
     let topo_header = FrameHeader {
         vertex_count: nv as u32,
         triangle_count: nt as u32,
@@ -176,6 +179,7 @@ pub fn run_sim<T: Transport>(
             }
         };
 
+        started_pub.send(&header, &[])?;
         let t0 = Instant::now();
         let out = stages.step(&pose, dt);
         let step_s = t0.elapsed().as_secs_f64();

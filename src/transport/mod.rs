@@ -62,6 +62,11 @@ pub const GARMENT: Topic<f32> = Topic::new("garment", 0, 16);
 /// (history 1) so a renderer that starts or restarts later still gets it.
 pub const TOPOLOGY: Topic<u32> = Topic::new("garment-topology", 1, QUEUE_DEPTH);
 
+/// sim → render: a header alone, sent when the sim starts a step, so the renderer spins
+/// for the garment frame that follows instead of waking late from a wait (measured on
+/// 2 cores: a wake-up on the transport's signal takes 80-100 µs, a spin 20-30 µs).
+pub const STEP_STARTED: Topic<u32> = Topic::new("sim-step-started", 0, QUEUE_DEPTH);
+
 /// Messages a subscriber queues before the oldest is overwritten. Small on purpose: every
 /// consumer wants the newest frame, a deep queue would only hold stale ones.
 pub const QUEUE_DEPTH: usize = 4;
