@@ -749,20 +749,23 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
             100.0 * OFF_BODY
         ));
     }
+    let mut drawn = None;
     if let Some(path) = picture {
         let line = if failures.is_empty() {
             format!("{}: passed", c.name)
         } else {
             format!("{}: {}", c.name, failures.join("; "))
         };
-        if let Err(e) = draw_last_frame(&p, &line, path) {
-            eprintln!("  {}: no picture: {e:#}", c.name);
+        match draw_last_frame(&p, &line, path) {
+            Ok(()) => drawn = path.file_name().map(|f| f.to_string_lossy().to_string()),
+            Err(e) => eprintln!("  {}: no picture: {e:#}", c.name),
         }
     }
     json!({
         "name": c.name,
         "what": c.what,
         "passed": failures.is_empty(),
+        "picture": drawn,
         "off_body_vertices_last": off_body,
         "penetrating_vertices_at_start": start_inside,
         "failures": failures,
@@ -806,7 +809,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
 /// The body (its collision mesh) and the garment coloured by strain, headless, to `path`.
 fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> anyhow::Result<()> {
     use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
-    let mut r = crate::render::gpu::Renderer::new_headless(640, 640)?;
+    let mut r = crate::render::gpu::Renderer::new_headless(400, 400)?;
     let body = p.cur.mesh.as_ref().map(|(m, n)| MeshData {
         positions: m.positions.clone(),
         normals: n.clone(),

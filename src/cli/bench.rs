@@ -140,7 +140,10 @@ fn stability_table(r: &Value) -> String {
     for c in r["cases"].as_array().into_iter().flatten() {
         s.push_str(&format!(
             "| {} | {} | {:.1} / {:.1} | {} | {} | {:.1}% | {} |\n",
-            c["name"].as_str().unwrap_or("?"),
+            match (c["name"].as_str(), c["picture"].as_str()) {
+                (Some(n), Some(f)) => format!("[{n}](stability-cases/{f})"),
+                (n, _) => n.unwrap_or("?").to_string(),
+            },
             if c["passed"] == true { "yes" } else { "**no**" },
             c["speed_at_worst_frame_m_s"].as_f64().unwrap_or(f64::NAN),
             c["speed_bound_m_s"].as_f64().unwrap_or(f64::NAN),
@@ -376,11 +379,12 @@ pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
             format!("failed: {e:#}\n")
         }
     };
-    let plan = if a.quick {
+    let mut plan = if a.quick {
         stability::StabilityPlan::quick()
     } else {
         stability::StabilityPlan::full()
     };
+    plan.pictures = Some(dir.join("stability-cases"));
     let st = stability::run(&plan);
     let st_md = match st {
         Ok(mut r) => {
