@@ -462,6 +462,12 @@ pub fn validate_pose(h: &FrameHeader, bodies: &[PosePayload]) -> Result<()> {
     Ok(())
 }
 
+/// Checks a received step announcement (`sim-step-started`: a header, no data).
+pub fn validate_step_started(h: &FrameHeader, data: &[u32]) -> Result<()> {
+    check_header("sim-step-started", h, data.len())?;
+    count("sim-step-started", h, "slice length", data.len(), 0)
+}
+
 /// Checks a received body message.
 pub fn validate_body(h: &FrameHeader, bodies: &[BodyPayload]) -> Result<()> {
     const T: &str = "body";
@@ -591,6 +597,21 @@ mod tests {
         };
         assert!(matches!(
             validate_pose(&h, &[PosePayload::default()]),
+            Err(PayloadError::BadMagic { .. })
+        ));
+    }
+
+    #[test]
+    fn a_step_announcement_is_a_bare_good_header() {
+        let h = pose_header(0);
+        assert_eq!(validate_step_started(&h, &[]), Ok(()));
+        assert!(validate_step_started(&pose_header(1), &[7]).is_err());
+        let bad = FrameHeader {
+            magic: 0,
+            ..pose_header(0)
+        };
+        assert!(matches!(
+            validate_step_started(&bad, &[]),
             Err(PayloadError::BadMagic { .. })
         ));
     }

@@ -126,8 +126,13 @@ pub fn run_render<T: Transport>(
                     );
                     waiting_said = true;
                 }
-                if let Some(l) = started_sub.receive_latest(|h, _| h.sequence)? {
-                    stepping = Some((l.value, Instant::now()));
+                let announced = |h: &FrameHeader, d: &[u32]| {
+                    crate::payload::validate_step_started(h, d).map(|()| h.sequence)
+                };
+                match started_sub.receive_latest(announced)?.map(|l| l.value) {
+                    Some(Ok(seq)) => stepping = Some((seq, Instant::now())),
+                    Some(Err(e)) => report.rejected.reject("render", &e),
+                    None => {}
                 }
                 // A step never takes this long: the sim died or stalled, stop spinning.
                 if spin_on_steps
