@@ -63,7 +63,11 @@ impl<S: SimStages> RecordingStages<S> {
         let p = path.to_path_buf();
         let writer = std::thread::Builder::new()
             .name("record".into())
-            .spawn(move || write_all(file, &p, &layout, strain_limit, rx))?;
+            .spawn(move || {
+                // Off the sim's core: the file is written beside the step, not in its way.
+                crate::process::realtime::pin(crate::process::realtime::Cores::Others);
+                write_all(file, &p, &layout, strain_limit, rx)
+            })?;
         Ok(Self {
             inner,
             tx: Some(tx),
