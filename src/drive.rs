@@ -534,17 +534,12 @@ impl SceneSim {
         }
     }
 
-    /// `frames` cloth frames on the current (rest) body, quasi-static: velocities are
-    /// zeroed after each frame, so vertices the collision pushes out of the body (the
-    /// garment was cut for the measurements, not for this exact mesh) do not keep that
-    /// push as speed and fling the garment away.
+    /// `frames` quasi-static cloth frames on the current (rest) body
+    /// ([`Cloth::settle_on`]), then one measured frame for the first strain map.
     pub fn settle(&mut self, frames: usize) {
         self.driver.colliders_into(&mut self.cur);
         self.prev.copy_from(&self.cur);
-        for _ in 0..frames {
-            self.cloth.step(&self.prev, &self.cur, false);
-            self.cloth.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
-        }
+        self.cloth.settle_on(&self.cur, frames);
         self.cloth.step(&self.prev, &self.cur, true);
         self.copy_strain();
     }

@@ -651,10 +651,7 @@ impl Prepared {
     pub fn settle(&mut self, frames: usize) {
         self.motion.colliders_at(0.0, &mut self.cur);
         self.prev.copy_from(&self.cur);
-        for _ in 0..frames {
-            self.cloth.step(&self.prev, &self.cur, false);
-            self.cloth.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
-        }
+        self.cloth.settle_on(&self.cur, frames);
         self.cloth.timers = Default::default();
     }
 

@@ -809,14 +809,13 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
 /// The body (its collision mesh) and the garment coloured by strain, headless, to `path`.
 fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> anyhow::Result<()> {
     use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
-    let mut r = crate::render::gpu::Renderer::new_headless(400, 400)?;
     let body = p.cur.mesh.as_ref().map(|(m, n)| MeshData {
         positions: m.positions.clone(),
         normals: n.clone(),
         triangles: m.triangles.clone(),
     });
     let limit = p.cloth.settings.strain_limit[1].max(-p.cloth.settings.strain_limit[0]);
-    r.update(&RenderFrame {
+    let frame = RenderFrame {
         body,
         garment: Some(GarmentData {
             positions: p.cloth.x.clone(),
@@ -828,14 +827,11 @@ fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> anyhow::
         }),
         overlay: line.to_string(),
         ..Default::default()
-    });
-    let img = r
-        .render()?
-        .ok_or_else(|| anyhow::anyhow!("the renderer returned no image"))?;
+    };
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    crate::render::write_png(path, &img)?;
+    crate::render::write_frame_png(&frame, 400, path)?;
     Ok(())
 }
 

@@ -39,6 +39,13 @@ struct SimArgs {
     json: bool,
 }
 
+/// The `q` quantile (0..=1) of ascending `sorted`: the element at ⌊q·n⌋ (the last for
+/// q = 1); 0 when empty.
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let at = ((q * sorted.len() as f64) as usize).min(sorted.len().saturating_sub(1));
+    sorted.get(at).copied().unwrap_or(0.0)
+}
+
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
@@ -180,9 +187,9 @@ pub fn run_scene(
         "triangles": p.cloth.tris.len(),
         "median_ms_per_frame": median(&mut sorted),
         "mean_ms_per_frame": frame_ms.iter().sum::<f64>() / frames.max(1) as f64,
-        // sorted by `median` above: the frame a real-time loop must also fit in.
-        "p95_ms_per_frame": sorted.get((sorted.len() * 95 / 100).min(sorted.len().saturating_sub(1))).copied().unwrap_or(0.0),
-        "max_ms_per_frame": sorted.last().copied().unwrap_or(0.0),
+        // `sorted` was sorted by `median`: the frames a real-time loop must also fit in.
+        "p95_ms_per_frame": quantile(&sorted, 0.95),
+        "max_ms_per_frame": quantile(&sorted, 1.0),
         "max_strain": max_s,
         "min_strain": min_s,
         "strain_limit": p.cloth.settings.strain_limit,

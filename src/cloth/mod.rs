@@ -572,6 +572,16 @@ impl Cloth {
         r
     }
 
+    /// `frames` quasi-static frames on a still `body`, velocities zeroed after each, so
+    /// the pushes out of the body (a garment cut for the measurements, not for this exact
+    /// mesh) are not kept as speed and do not fling the garment away.
+    pub fn settle_on(&mut self, body: &Colliders, frames: usize) {
+        for _ in 0..frames {
+            self.step(body, body, false);
+            self.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
+        }
+    }
+
     /// Advances one frame while the body moves from `prev` to `cur`.
     /// `measure` = run the strain stage (a headless benchmark may skip it).
     pub fn step(&mut self, prev: &Colliders, cur: &Colliders, measure: bool) -> FrameReport {

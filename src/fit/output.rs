@@ -2,7 +2,7 @@
 //! corner = the pattern's (u, v) in metres, `g` per panel), the stress-map PNG, the report.
 
 use super::{FitError, FitOutcome, Result};
-use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame, Renderer};
+use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -65,9 +65,8 @@ pub fn write_stress_png(
         path: path.display().to_string(),
         what,
     };
-    let mut r = Renderer::new_headless(800, 800).map_err(|e| err(e.to_string()))?;
     let limit = outcome.report.strain_limit[1].max(-outcome.report.strain_limit[0]);
-    r.update(&RenderFrame {
+    let frame = RenderFrame {
         body: Some(MeshData {
             positions: outcome.body.positions.clone(),
             normals: outcome.body_normals.clone(),
@@ -90,12 +89,8 @@ pub fn write_stress_png(
         ),
         acknowledgment,
         ..Default::default()
-    });
-    let img = r
-        .render()
-        .map_err(|e| err(e.to_string()))?
-        .ok_or_else(|| err("the renderer returned no image".into()))?;
-    crate::render::write_png(path, &img).map_err(|e| err(e.to_string()))
+    };
+    crate::render::write_frame_png(&frame, 800, path).map_err(|e| err(e.to_string()))
 }
 
 /// Writes `DIR/<stem>.obj`, `DIR/<stem>-stress.png` (a failure to render is reported on

@@ -178,6 +178,17 @@ pub fn srgb_to_linear(v: u8) -> f32 {
     }
 }
 
+/// Draws one `frame` headless, `size` pixels square, and writes it to `path` (the stress
+/// maps of `tryon fit` and the last frames of `bench stability`).
+pub fn write_frame_png(frame: &RenderFrame, size: u32, path: &Path) -> Result<()> {
+    let mut r = gpu::Renderer::new_headless(size, size)?;
+    r.update(frame);
+    let img = r
+        .render()?
+        .ok_or_else(|| Error::Readback("the renderer returned no image".into()))?;
+    write_png(path, &img)
+}
+
 /// Writes an image as an 8-bit RGBA PNG.
 pub fn write_png(path: &Path, img: &Image) -> Result<()> {
     let err = |reason: String| Error::Png {

@@ -75,20 +75,9 @@ impl ShmTransport {
 
     fn factory<E: Element>(&self, topic: Topic<E>) -> Result<(String, Factory<E>)> {
         let service = super::service_name(&self.session, topic.name);
-        let err = |message: String| TransportError::Service {
-            service: service.clone(),
-            message,
-        };
-        let name: ServiceName = service
-            .as_str()
-            .try_into()
-            .map_err(|e| err(format!("{e:?}")))?;
-        // Another process may be creating the same service right now: retry briefly.
-        let mut last = String::new();
-        for _ in 0..50 {
-            match self
-                .node
-                .service_builder(&name)
+        let f = open_or_create(&service, |name| {
+            self.node
+                .service_builder(name)
                 .publish_subscribe::<[E]>()
                 .user_header::<FrameHeader>()
                 .enable_safe_overflow(true)
@@ -99,46 +88,44 @@ impl ShmTransport {
                 .max_publishers(MAX_PUBLISHERS)
                 .max_nodes(16)
                 .open_or_create()
-            {
-                Ok(f) => return Ok((service, f)),
-                Err(e) => last = format!("{e:?}"),
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        Err(err(last))
+        })?;
+        Ok((service, f))
     }
-}
 
-impl ShmTransport {
     /// The `<topic>.ready` event service beside a topic's publish-subscribe service.
     fn event_factory(&self, service: &str) -> Result<EventFactory> {
-        let ready = format!("{service}.ready");
-        let err = |message: String| TransportError::Service {
-            service: ready.clone(),
-            message,
-        };
-        let name: ServiceName = ready
-            .as_str()
-            .try_into()
-            .map_err(|e| err(format!("{e:?}")))?;
-        let mut last = String::new();
-        for _ in 0..50 {
-            match self
-                .node
-                .service_builder(&name)
+        open_or_create(&format!("{service}.ready"), |name| {
+            self.node
+                .service_builder(name)
                 .event()
                 .max_notifiers(MAX_PUBLISHERS)
                 .max_listeners(MAX_SUBSCRIBERS)
                 .max_nodes(16)
                 .open_or_create()
-            {
-                Ok(f) => return Ok(f),
-                Err(e) => last = format!("{e:?}"),
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        Err(err(last))
+        })
     }
+}
+
+/// Opens or creates the service `service` with `open`, retrying briefly: another process
+/// may be creating the same service right now.
+fn open_or_create<T, E: std::fmt::Debug>(
+    service: &str,
+    open: impl Fn(&ServiceName) -> std::result::Result<T, E>,
+) -> Result<T> {
+    let err = |message: String| TransportError::Service {
+        service: service.to_string(),
+        message,
+    };
+    let name: ServiceName = service.try_into().map_err(|e| err(format!("{e:?}")))?;
+    let mut last = String::new();
+    for _ in 0..50 {
+        match open(&name) {
+            Ok(f) => return Ok(f),
+            Err(e) => last = format!("{e:?}"),
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Err(err(last))
 }
 
 /// Counts nodes of any session whose process died (the next node creation removes them).
