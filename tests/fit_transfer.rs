@@ -48,7 +48,7 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 33.7 mm RMS here (600 vertices), 13.8 mm in `--case loop` (the garment never comes fully to rest, and friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
+#[ignore = "fails with the present cloth solver: measured 28.4 mm RMS here (600 vertices), 16.3 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),
@@ -99,4 +99,32 @@ fn the_demo_fast_path_puts_the_default_shirt_on_the_users_avatar_without_resizin
         tshirt(Grade::M, Preset::Standard).tri_uv
     );
     assert!(rep.frames_untangle <= 60 && rep.frames_drape <= 60);
+}
+
+/// The loop's first leg, for `fitting_a_fitted_shirt_again_onto_the_same_body_...`.
+fn refit_rms(substep_friction: bool) -> f32 {
+    let a = body(Preset::Standard);
+    let mut o = quick();
+    o.settings.substep_friction = substep_friction;
+    let first = fit(&tshirt(Grade::M, Preset::Standard), &a, &a, &o).unwrap();
+    let again = fit(&first.garment, &a, &a, &o).unwrap();
+    rms_distance(&first.garment.positions, &again.garment.positions)
+}
+
+#[test]
+fn fitting_a_fitted_shirt_again_onto_the_same_body_leaves_it_where_it_was() {
+    // Without the substep-end friction the sweeps slide contact vertices along the skin
+    // unopposed and the shirt creeps: the figure printed is the reason for the setting.
+    let with = refit_rms(true);
+    let without = refit_rms(false);
+    eprintln!(
+        "refit RMS: {:.2} mm with substep friction, {:.2} mm without",
+        with * 1e3,
+        without * 1e3
+    );
+    assert!(
+        with <= 0.005,
+        "refit moved the shirt {:.2} mm RMS",
+        with * 1e3
+    );
 }

@@ -109,6 +109,12 @@ pub struct SolverSettings {
     pub max_speed: f32,
     /// What a frame ends on (see [`LastWord`]).
     pub last_word: LastWord,
+    /// Coulomb friction once more at the end of each substep, against the whole
+    /// normal push the contact made in it (all sweeps): the sweeps' own tangential moves
+    /// are then held too, so a garment at rest on a body stays put instead of creeping.
+    /// On in the fit; off in the built-in scenes (on the walking avatar it held the shirt
+    /// against the skin's stretch and the 2K walk cost 6 to 10 ms/frame against 4.8).
+    pub substep_friction: bool,
 }
 
 impl Default for SolverSettings {
@@ -132,6 +138,7 @@ impl Default for SolverSettings {
             limit_rounds: 4,
             max_speed: 50.0,
             last_word: LastWord::Contact,
+            substep_friction: false,
         }
     }
 }
@@ -297,6 +304,9 @@ pub struct Cloth {
     /// Garment triangles left out of the solver as degenerate (see [`MIN_QUALITY`]).
     pub degenerate_triangles: usize,
     x0: Vec<Vec3>,
+    /// Per vertex, this substep: total normal push of the body contacts (m), the last
+    /// contact normal and the body surface's motion there (for `substep_friction`).
+    contact: Vec<(f32, Vec3, Vec3)>,
     last_good_x: Vec<Vec3>,
     last_good_v: Vec<Vec3>,
     /// Positions before the frame-end strain limit (its velocity filter).
@@ -510,6 +520,7 @@ impl Cloth {
             speed_clamps: 0,
             degenerate_triangles,
             x0: g.positions.clone(),
+            contact: vec![(0.0, Vec3::ZERO, Vec3::ZERO); n],
             last_good_x: g.positions.clone(),
             last_good_v: vec![Vec3::ZERO; n],
             pre_final: vec![Vec3::ZERO; n],
@@ -649,6 +660,9 @@ impl Cloth {
             self.time(2, |c| c.project_constraints(s1));
             if self.self_col.is_some() {
                 self.time(3, |c| c.collide_self());
+            }
+            if s.substep_friction && s.friction > 0.0 {
+                self.time(1, |c| c.substep_friction());
             }
             if !self.time(4, |c| c.update_velocities(h)) {
                 rollbacks += 1;
@@ -837,6 +851,9 @@ impl Cloth {
         let g = Vec3::from(self.settings.gravity) * h;
         let damp = (-self.settings.damping * h).exp();
         self.x0.copy_from_slice(&self.x);
+        if self.settings.substep_friction {
+            self.contact.fill((0.0, Vec3::ZERO, Vec3::ZERO));
+        }
         for i in 0..self.x.len() {
             if self.w[i] == 0.0 {
                 continue;
@@ -881,6 +898,8 @@ impl Cloth {
                     if mu > 0.0 {
                         collision::apply_friction(&mut x, x0, n, disp, depth, mu);
                     }
+                    let c = &mut self.contact[i];
+                    *c = (c.0 + depth, n, disp);
                 }
             }
             self.x[i] = x;
@@ -946,11 +965,13 @@ impl Cloth {
                             self.x0[i] += n * pre;
                         }
                         let mut nx = x + n * depth;
+                        let disp = self.mesh_p1[j] - self.mesh_p0[j];
+                        let disp = disp / self.nsub.max(1) as f32;
                         if mu > 0.0 {
-                            let disp = self.mesh_p1[j] - self.mesh_p0[j];
-                            let disp = disp / self.nsub.max(1) as f32;
                             collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
                         }
+                        let c = &mut self.contact[i];
+                        *c = (c.0 + depth, n, disp);
                         self.x[i] = nx;
                         self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
                         contacts += 1;
@@ -960,6 +981,21 @@ impl Cloth {
         }
         self.counts.vertex_contacts += contacts;
         self.counts.history_saves += saves;
+    }
+
+    /// Friction against the substep's whole contact push (see
+    /// [`SolverSettings::substep_friction`]), on resting contacts only: a vertex pushed
+    /// a cloth thickness or more in one substep is being untangled or pinched, and held
+    /// there it was dragged along by the pinching limb (MakeHuman gym pose: max stretch
+    /// 2.0 so, 0.16 without those vertices).
+    fn substep_friction(&mut self) {
+        let mu = self.settings.friction;
+        let resting = self.settings.thickness;
+        for ((x, x0), &(depth, n, disp)) in self.x.iter_mut().zip(&self.x0).zip(&self.contact) {
+            if depth > 0.0 && depth < resting {
+                collision::apply_friction(x, *x0, n, disp, depth, mu);
+            }
+        }
     }
 
     /// Long edges over thin capsules: push both ends out where the edge's midsection pierces.

@@ -142,6 +142,10 @@ impl Default for FitOptions {
                 // 98.8% of the triangles within the limits, 99.7% so); what is left
                 // inside the skin goes out after the drape.
                 last_word: crate::cloth::LastWord::Strain,
+                // Without it the shirt creeps on a static body (the sweeps move contact
+                // vertices along the skin unopposed): fitting a fitted shirt again onto
+                // the same body moved it 12 mm RMS, with it 2.9 mm.
+                substep_friction: true,
                 ..SolverSettings::default()
             },
             density: 0.15,
