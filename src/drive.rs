@@ -333,13 +333,26 @@ pub fn joint_pose_from_body(b: &BodyPayload) -> JointPose {
     p
 }
 
-/// The recording the built-in scenes and the demo move with (a synthetic walk).
+/// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).
 pub fn default_recording() -> PathBuf {
-    let here = Path::new("recordings/walk.mcap");
+    recording("walk.mcap")
+}
+
+/// The walk `tryon bench latency` replays: 10 s, nine whole strides, so looping it has no
+/// seam (the 4 s walk ends mid-stride: a pose jump at every loop).
+pub fn seamless_walk() -> PathBuf {
+    recording("walk-10s.mcap")
+}
+
+/// `recordings/NAME` from the working directory, else from the crate root.
+fn recording(name: &str) -> PathBuf {
+    let here = Path::new("recordings").join(name);
     if here.is_file() {
-        return here.to_path_buf();
+        return here;
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/walk.mcap")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("recordings")
+        .join(name)
 }
 
 /// A recording cleaned and retargeted onto a rest skeleton once, so any time can be asked

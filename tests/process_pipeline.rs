@@ -164,9 +164,12 @@ fn child_process_role() {
             serde_json::to_value(run_capture(&t, &mut src, &opts, &stop).unwrap()).unwrap()
         }
         "sim" => {
+            let realtime = env("TRYON_TEST_REALTIME") == "1";
             let opts = SimOptions {
                 every_pose: every,
                 wait_for_render: env("TRYON_TEST_NO_RENDER") != "1",
+                spin_wait: realtime,
+                fifo_steps: realtime,
                 ..SimOptions::default()
             };
             let r = run_sim(&t, &mut GridStages::new(), &opts, &stop).unwrap();
@@ -335,6 +338,34 @@ fn the_in_process_run_gives_the_same_garment_positions_as_the_three_processes() 
     // Bit-identical: the transport changes nothing, and dt comes from capture timestamps.
     assert_eq!(shm, threads);
     assert_ne!(shm[0].1, shm[29].1, "the garment moved");
+}
+
+#[test]
+fn a_sim_that_busy_waits_and_steps_in_sched_fifo_gives_the_same_frames() {
+    // `tryon sim --realtime`: no sleep between poses, each step in SCHED_FIFO where
+    // permitted (where not, the steps run in normal scheduling: same frames).
+    let dir = tempfile::tempdir().unwrap();
+    let s = session("rt");
+    let render = spawn_role(dir.path(), &s, "render", "", &[("TRYON_TEST_EVERY", "1")]);
+    let sim = spawn_role(
+        dir.path(),
+        &s,
+        "sim",
+        "",
+        &[("TRYON_TEST_EVERY", "1"), ("TRYON_TEST_REALTIME", "1")],
+    );
+    let capture = spawn_role(
+        dir.path(),
+        &s,
+        "capture",
+        "",
+        &[("TRYON_TEST_FRAMES", "30"), ("TRYON_TEST_SPEED", "4")],
+    );
+    capture.finish(WITHIN);
+    sim.finish(WITHIN);
+    let shm = frames_of(&render.finish(WITHIN));
+    assert_eq!(shm.len(), 30);
+    assert_eq!(shm, in_process_frames(30));
 }
 
 #[test]

@@ -405,23 +405,32 @@ pub fn sim(argv: Vec<String>) -> anyhow::Result<()> {
         None => Box::new(sim),
     };
     let transport = ShmTransport::new(&a.p.session, &format!("sim-{}", std::process::id()))?;
-    let opts = SimOptions {
+    let mut opts = SimOptions {
         wait_for_render: !a.no_wait_for_render,
         every_pose: a.every_pose,
         rate_hz: a.rate,
         max_frames: a.p.frames,
+        ..SimOptions::default()
     };
     let pinned = crate::process::realtime::latency_critical("sim");
     if a.realtime {
         if !pinned {
             eprintln!("sim: --realtime needs a core of its own (one core here): normal scheduling");
-        } else if crate::process::realtime::fifo() {
-            eprintln!(
-                "sim: real-time scheduling (SCHED_FIFO {}) on its own core",
-                crate::process::realtime::FIFO_PRIORITY
-            );
         } else {
-            eprintln!("sim: --realtime: SCHED_FIFO is not permitted here: normal scheduling");
+            opts.spin_wait = true;
+            // Probe once: permitted here?
+            opts.fifo_steps =
+                crate::process::realtime::fifo() && crate::process::realtime::normal();
+            if opts.fifo_steps {
+                eprintln!(
+                    "sim: its own core, busy-waiting for poses, each step in SCHED_FIFO {}",
+                    crate::process::realtime::FIFO_PRIORITY
+                );
+            } else {
+                eprintln!(
+                    "sim: its own core, busy-waiting for poses (SCHED_FIFO is not permitted here)"
+                );
+            }
         }
     }
     let report = run_sim(&transport, stages.as_mut(), &opts, &stop_flag())?;
@@ -573,7 +582,8 @@ fn read_json(path: &Path) -> anyhow::Result<serde_json::Value> {
 /// Inputs of one pipeline run.
 #[derive(clap::Args, Debug, Clone)]
 struct Inputs {
-    /// Pose recording to replay (default: the synthetic recording in recordings/).
+    /// Pose recording to replay (default: the synthetic walk in recordings/; for
+    /// `bench latency` its 10 s version, which loops without a seam).
     #[arg(long)]
     recording: Option<PathBuf>,
     /// Scene: a built-in name or a TOML file.
@@ -626,6 +636,10 @@ fn run_three_processes(
                 format!("{}", n as f64 / 30.0),
             ]);
         }
+    } else if frames.is_some() {
+        // At the recorded pace too: `frames` frames, the recording looped where it is
+        // shorter (the built-in walk is 120 frames; a p99 of 115 is the second worst).
+        capture.push("--loop".into());
     }
     let mut sim = common("sim");
     sim.extend(["--scene".into(), inputs.scene.clone()]);
@@ -820,7 +834,12 @@ struct BenchLatencyArgs {
 
 /// `tryon bench latency`: the three processes at the recorded pace, then as fast as possible.
 pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
-    let a: BenchLatencyArgs = crate::cli::parse(argv)?;
+    let mut a: BenchLatencyArgs = crate::cli::parse(argv)?;
+    let recording = a
+        .inputs
+        .recording
+        .get_or_insert_with(crate::drive::seamless_walk)
+        .clone();
     let mut runs = serde_json::Map::new();
     // The renderer draws every frame it gets but writes only every 30th PNG, at 640x360:
     // its draw time is reported beside the hops, not inside them.
@@ -860,6 +879,7 @@ pub fn bench_latency(argv: Vec<String>) -> anyhow::Result<()> {
         "render_frame_time": lat.hops.get("render"),
         "warmup_frames": lat.warmup_frames,
         "sim_realtime_requested": !a.no_realtime,
+        "recording": recording.display().to_string(),
         "note": "hops and end_to_end: recorded pace (30 Hz input); render time on this machine's \
                  renderer, which says little about a kiosk GPU",
         "runs": runs,

@@ -94,8 +94,9 @@ pub const FIFO_PRIORITY: i32 = 20;
 
 /// Puts the calling thread in SCHED_FIFO at [`FIFO_PRIORITY`]: nothing of normal
 /// priority preempts it on its core. Only for a thread pinned to a core of its own
-/// ([`pin`]): a FIFO thread runs until it blocks, and the sim spins before each pose (the
-/// kernel still keeps 5% of every second for the others, `sched_rt_runtime_us`).
+/// ([`pin`]), and only while it works: a FIFO thread runs until it blocks, and one that
+/// also spins is stopped by the kernel for 50 ms of every second (`sched_rt_runtime_us`),
+/// so the sim enters it for each step and leaves it with [`normal`].
 pub fn fifo() -> bool {
     // SAFETY: sched_param is plain data; pid 0 is the calling thread.
     unsafe {
@@ -103,6 +104,15 @@ pub fn fifo() -> bool {
             sched_priority: FIFO_PRIORITY,
         };
         libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0
+    }
+}
+
+/// Back to normal scheduling (SCHED_OTHER; the thread keeps its nice value).
+pub fn normal() -> bool {
+    // SAFETY: as in `fifo`.
+    unsafe {
+        let p = libc::sched_param { sched_priority: 0 };
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &p) == 0
     }
 }
 

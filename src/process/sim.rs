@@ -31,6 +31,14 @@ pub struct SimOptions {
     pub rate_hz: Option<f64>,
     /// Stop after this many steps.
     pub max_frames: Option<u64>,
+    /// Busy-poll for the next pose instead of sleeping until it is due (`--realtime`, on
+    /// a core of its own): a core that idles between poses ran the next step 30-40%
+    /// slower here (a VM's idle vCPU), p95 9.3-9.6 ms against 5.5-5.9 spinning.
+    pub spin_wait: bool,
+    /// SCHED_FIFO during each step only (`--realtime`): nothing preempts a step, and the
+    /// spin between steps stays in normal scheduling, where the kernel's real-time
+    /// throttle (95% of each second) does not stop it.
+    pub fifo_steps: bool,
 }
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -86,7 +94,11 @@ pub fn run_sim<T: Transport>(
 
     let mut report = SimReport::default();
     let mut scratch: Vec<f32> = Vec::with_capacity(garment_slice_len(nv, nt));
-    let mut poller = Poller::default();
+    let mut poller = if opts.spin_wait {
+        Poller::spinning()
+    } else {
+        Poller::default()
+    };
     let mut interp = PoseInterpolator::default();
     let mut last_capture_ns: Option<u64> = None;
     let mut next_tick = Instant::now();
@@ -180,6 +192,7 @@ pub fn run_sim<T: Transport>(
         };
 
         started_pub.send(&header, &[])?;
+        let fifo = opts.fifo_steps && crate::process::realtime::fifo();
         let t0 = Instant::now();
         let out = stages.step(&pose, dt);
         let step_s = t0.elapsed().as_secs_f64();
@@ -206,6 +219,9 @@ pub fn run_sim<T: Transport>(
             scratch.extend(out.strain.iter().take(nt).flat_map(|s| s.to_array()));
             scratch.resize(garment_slice_len(nv, nt), f32::NAN);
             garment_pub.send(&h, &[&scratch])?;
+        }
+        if fifo {
+            crate::process::realtime::normal();
         }
         report.frames_published += 1;
         if report.frames_published.is_multiple_of(300) {
