@@ -54,7 +54,10 @@ pub fn run_render<T: Transport>(
     // The sim's step in progress (its sequence, when we heard of it): until its frame
     // comes the loop spins, so the frame is taken the moment it is published.
     let mut stepping: Option<(u64, Instant)> = None;
-    // Not on one core: the spin would take it from the sim's step.
+    // Only where this loop has two cores or more (this thread's affinity, after `pin`):
+    // on one it would take the core from the sim's step, and pinned beside capture and
+    // the rasteriser on a 2-core machine it made the sim→render p99 worse (session 6,
+    // 4 runs: 114-4374 µs spinning, 45-205 µs in 8 runs without).
     let spin_on_steps = std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2;
     let mut report = RenderReport::default();
     let mut topology: Option<Topology> = None;
