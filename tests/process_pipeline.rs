@@ -315,13 +315,17 @@ fn in_process_frames(frames: u64) -> Vec<(u64, Vec<[f32; 3]>)> {
     sink.frames
 }
 
-#[test]
-fn the_in_process_run_gives_the_same_garment_positions_as_the_three_processes() {
+/// The garment frames of a 30-frame run of the three processes (every frame in order);
+/// `sim_env` adds to the sim's environment.
+fn three_process_frames(tag: &str, sim_env: &[(&str, &str)]) -> Vec<(u64, Vec<[f32; 3]>)> {
     let dir = tempfile::tempdir().unwrap();
-    let s = session("same");
-    let every = [("TRYON_TEST_EVERY", "1")];
-    let render = spawn_role(dir.path(), &s, "render", "", &every);
-    let sim = spawn_role(dir.path(), &s, "sim", "", &every);
+    let s = session(tag);
+    let every = ("TRYON_TEST_EVERY", "1");
+    let render = spawn_role(dir.path(), &s, "render", "", &[every]);
+    let sim_env: Vec<_> = std::iter::once(every)
+        .chain(sim_env.iter().copied())
+        .collect();
+    let sim = spawn_role(dir.path(), &s, "sim", "", &sim_env);
     let capture = spawn_role(
         dir.path(),
         &s,
@@ -331,7 +335,12 @@ fn the_in_process_run_gives_the_same_garment_positions_as_the_three_processes() 
     );
     capture.finish(WITHIN);
     sim.finish(WITHIN);
-    let shm = frames_of(&render.finish(WITHIN));
+    frames_of(&render.finish(WITHIN))
+}
+
+#[test]
+fn the_in_process_run_gives_the_same_garment_positions_as_the_three_processes() {
+    let shm = three_process_frames("same", &[]);
     let threads = in_process_frames(30);
     assert_eq!(shm.len(), 30);
     assert_eq!(threads.len(), 30);
@@ -344,26 +353,7 @@ fn the_in_process_run_gives_the_same_garment_positions_as_the_three_processes() 
 fn a_sim_that_busy_waits_and_steps_in_sched_fifo_gives_the_same_frames() {
     // `tryon sim --realtime`: no sleep between poses, each step in SCHED_FIFO where
     // permitted (where not, the steps run in normal scheduling: same frames).
-    let dir = tempfile::tempdir().unwrap();
-    let s = session("rt");
-    let render = spawn_role(dir.path(), &s, "render", "", &[("TRYON_TEST_EVERY", "1")]);
-    let sim = spawn_role(
-        dir.path(),
-        &s,
-        "sim",
-        "",
-        &[("TRYON_TEST_EVERY", "1"), ("TRYON_TEST_REALTIME", "1")],
-    );
-    let capture = spawn_role(
-        dir.path(),
-        &s,
-        "capture",
-        "",
-        &[("TRYON_TEST_FRAMES", "30"), ("TRYON_TEST_SPEED", "4")],
-    );
-    capture.finish(WITHIN);
-    sim.finish(WITHIN);
-    let shm = frames_of(&render.finish(WITHIN));
+    let shm = three_process_frames("rt", &[("TRYON_TEST_REALTIME", "1")]);
     assert_eq!(shm.len(), 30);
     assert_eq!(shm, in_process_frames(30));
 }

@@ -874,6 +874,8 @@ impl Cloth {
         };
         let mut contacts = 0u64;
         let mut saves = 0u64;
+        // Only `substep_friction` reads the contacts' record.
+        let record = self.settings.substep_friction;
         for i in 0..self.x.len() {
             let mut bits = self.near[i];
             if bits == 0 || self.w[i] == 0.0 {
@@ -898,8 +900,10 @@ impl Cloth {
                     if mu > 0.0 {
                         collision::apply_friction(&mut x, x0, n, disp, depth, mu);
                     }
-                    let c = &mut self.contact[i];
-                    *c = (c.0 + depth, n, disp);
+                    if record {
+                        let c = &mut self.contact[i];
+                        *c = (c.0 + depth, n, disp);
+                    }
                 }
             }
             self.x[i] = x;
@@ -965,13 +969,17 @@ impl Cloth {
                             self.x0[i] += n * pre;
                         }
                         let mut nx = x + n * depth;
-                        let disp = self.mesh_p1[j] - self.mesh_p0[j];
-                        let disp = disp / self.nsub.max(1) as f32;
-                        if mu > 0.0 {
-                            collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
+                        if mu > 0.0 || record {
+                            let disp = self.mesh_p1[j] - self.mesh_p0[j];
+                            let disp = disp / self.nsub.max(1) as f32;
+                            if mu > 0.0 {
+                                collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
+                            }
+                            if record {
+                                let c = &mut self.contact[i];
+                                *c = (c.0 + depth, n, disp);
+                            }
                         }
-                        let c = &mut self.contact[i];
-                        *c = (c.0 + depth, n, disp);
                         self.x[i] = nx;
                         self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
                         contacts += 1;
