@@ -4,7 +4,7 @@ use tryon::bench::stability::{self, StabilityPlan, CASES};
 
 #[test]
 fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // The cases that pass today (session 5); the rest are the all-pass test below.
+    // The cases that pass today (session 7); the rest are the all-pass test below.
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
@@ -12,6 +12,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
         "control-standing-still",
         "inextensible-1pct",
         "very-stiff-bending",
+        "one-substep-per-frame",
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
         "turn-180-in-one-frame",
@@ -27,8 +28,8 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 11 of 13 quick cases pass (issue 8 closing \
-            note: one substep per frame and deep squat fail); run with --ignored"]
+#[ignore = "known failure: on the skinned avatar 12 of 13 quick cases pass (issue 8 closing \
+            note: the deep squat fails); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();

@@ -127,6 +127,15 @@ pub struct Case {
     pub frames: usize,
 }
 
+/// Sweeps of the one-substep case. A hanging garment is carried by its sweeps (each
+/// passes the weight about one ring of triangles on) before the frame-end limit: with the
+/// scenes' 2 per substep alone the shirt slid off the body from the first frame. Measured
+/// (walking, quick timeline): 544 vertices hold with the scenes' 16 × 2 per frame in the
+/// one substep; 2,114 slid off with those, kept 1-2% inside with 64, held with 128.
+fn one_substep_sweeps(s: &SolverSettings, vertices: usize) -> u32 {
+    s.substeps.max(1) * s.iterations.max(1) * (vertices as u32 / 500).max(1)
+}
+
 fn smooth(s: f32) -> f32 {
     let s = s.clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
@@ -284,10 +293,11 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     );
     push(
         CASES[3],
-        "one substep per 1/30 s frame (adaptive substeps off), walking",
+        "one substep per 1/30 s frame (adaptive substeps off), the frame's sweeps in it, walking",
         SolverSettings {
             substeps: 1,
             max_substeps: 1,
+            iterations: one_substep_sweeps(&s0, g0.vertex_count()),
             ..s0
         },
         g0.clone(),
