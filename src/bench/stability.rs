@@ -127,13 +127,14 @@ pub struct Case {
     pub frames: usize,
 }
 
-/// Sweeps of the one-substep case. A hanging garment is carried by its sweeps (each
-/// passes the weight about one ring of triangles on) before the frame-end limit: with the
-/// scenes' 2 per substep alone the shirt slid off the body from the first frame. Measured
-/// (walking, quick timeline): 544 vertices hold with the scenes' 16 × 2 per frame in the
-/// one substep; 2,114 slid off with those, kept 1-2% inside with 64, held with 128.
-fn one_substep_sweeps(s: &SolverSettings, vertices: usize) -> u32 {
-    s.substeps.max(1) * s.iterations.max(1) * (vertices as u32 / 500).max(1)
+/// Sweeps of the one-substep case: 64 per 1,000 garment vertices, at least 64. A hanging
+/// garment is carried by its sweeps (each passes the weight about one ring of triangles
+/// on) before the frame-end limit: with the scenes' 2 per substep alone the shirt slid off
+/// the body from the first frame. Measured (walking, quick timeline): 545 vertices slid
+/// off with 32 sweeps (the scenes' 16 × 2 per frame) and held with 64 and 96; 2,114 slid
+/// off with 32, kept 1-2% inside with 64, held with 128.
+fn one_substep_sweeps(vertices: usize) -> u32 {
+    (64 * vertices as u32 / 1000).max(64)
 }
 
 fn smooth(s: f32) -> f32 {
@@ -297,7 +298,7 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
         SolverSettings {
             substeps: 1,
             max_substeps: 1,
-            iterations: one_substep_sweeps(&s0, g0.vertex_count()),
+            iterations: one_substep_sweeps(g0.vertex_count()),
             ..s0
         },
         g0.clone(),
