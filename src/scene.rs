@@ -299,7 +299,8 @@ pub struct GarmentSpec {
     /// tshirt | long-sleeve | pants | skirt (procedural), ignored when `file` is set.
     pub kind: String,
     pub grade: String,
-    /// Target vertex count (procedural; resampling target for files when set).
+    /// Target vertex count: a procedural garment is cut at it, a garment file with more
+    /// vertices is downsampled to it ([`crate::garment::downsample`]).
     pub vertices: usize,
     /// A garment file: Berkeley combined OBJ, `-m.obj` (paired with `-w.obj`), MakeHuman
     /// `.mhclo`, or a plain OBJ.
@@ -483,6 +484,9 @@ impl Scene {
         let m = self.measurements()?;
         if let Some(f) = &self.garment.file {
             let mut g = crate::garment::load(f, self.body.file.as_deref())?;
+            if g.vertex_count() > self.garment.vertices {
+                g = crate::garment::downsample::downsample(&g, self.garment.vertices)?;
+            }
             if self.body.file.is_none() && !crate::garment::obj::is_tryon_obj(f) {
                 place_on_body(&mut g, &m);
             }

@@ -11,6 +11,7 @@
 //! [`fabric`] (Berkeley `Materials/*.json`), [`resample`] (downsample / refine with the
 //! fine↔coarse embedding).
 
+pub mod downsample;
 pub mod fabric;
 pub mod mhclo;
 pub mod obj;

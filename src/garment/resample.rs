@@ -4,8 +4,8 @@
 //! coarse triangle and barycentric coordinates it lies on), so a fine mesh can be shown
 //! on a coarse simulation.
 //!
-//! Limits: loaded garments (Berkeley, MakeHuman) are simulated at their own resolution;
-//! mesh decimation of arbitrary garments is not implemented.
+//! Any garment (a loaded Berkeley or MakeHuman mesh) is downsampled by
+//! [`super::downsample::downsample`]; the embedding works for both.
 
 use super::procedural::{build, GarmentKind};
 use super::{Garment, Grade, Result};

@@ -1,0 +1,147 @@
+//! Downsampling any garment (issue 4, resolution): material area, outlines, seams, and
+//! the fine mesh shown on the coarse one.
+
+use std::path::PathBuf;
+use tryon::garment::downsample::downsample;
+use tryon::garment::procedural::{build, GarmentKind};
+use tryon::garment::resample::Embedding;
+use tryon::garment::{Garment, Grade};
+use tryon::measurements::{Measurements, Preset};
+
+/// Edges used by one triangle: (count, total length).
+fn outline(g: &Garment) -> (usize, f32) {
+    let mut e: Vec<(u32, u32)> = g
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    e.sort_unstable();
+    let mut n = 0;
+    let mut len = 0.0;
+    let mut i = 0;
+    while i < e.len() {
+        let mut j = i + 1;
+        while j < e.len() && e[j] == e[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            n += 1;
+            len += g.positions[e[i].0 as usize].distance(g.positions[e[i].1 as usize]);
+        }
+        i = j;
+    }
+    (n, len)
+}
+
+/// Vertices on triangles of two panels or more (the seams).
+fn seam_vertices(g: &Garment) -> usize {
+    let mut first = vec![u16::MAX; g.vertex_count()];
+    let mut seam = vec![false; g.vertex_count()];
+    for (t, tri) in g.triangles.iter().enumerate() {
+        for &v in tri {
+            let p = g.tri_panel[t];
+            if first[v as usize] == u16::MAX {
+                first[v as usize] = p;
+            } else if first[v as usize] != p {
+                seam[v as usize] = true;
+            }
+        }
+    }
+    seam.iter().filter(|&&s| s).count()
+}
+
+fn check(fine: &Garment, target: usize) -> Garment {
+    let coarse = downsample(fine, target).unwrap();
+    let n = coarse.vertex_count();
+    assert!(
+        n <= target && n * 20 >= target * 19,
+        "{n} vertices for {target}"
+    );
+    let (a, b) = (fine.material_area(), coarse.material_area());
+    assert!((a - b).abs() / a < 0.01, "{}: {a} m² → {b} m²", fine.name);
+    // The outline keeps its length (its vertices only slide along it; the fine one's
+    // wiggles, a procedural cut-out's steps, are cut straight: 2.2-2.3% shorter at 500).
+    let (lf, lc) = (outline(fine).1, outline(&coarse).1);
+    assert!((lf - lc).abs() / lf < 0.05, "outline {lf} m → {lc} m");
+    // Every triangle is a proper one in the pattern.
+    for t in 0..coarse.triangles.len() {
+        assert!(coarse.material_area_of(t) > 0.0, "triangle {t} flipped");
+    }
+    // The fine mesh shown on the coarse one stays on it.
+    let e = Embedding::new(fine, &coarse);
+    let mut shown = Vec::new();
+    e.apply(&coarse.positions, &coarse.triangles, &mut shown);
+    let worst = shown
+        .iter()
+        .zip(&fine.positions)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0f32, f32::max);
+    // (within 3 cm, as for a re-cut: where a coarse triangle spans a curved stretch)
+    assert!(worst < 0.03, "fine mesh {worst} m off the coarse one");
+    coarse
+}
+
+#[test]
+fn a_fine_procedural_shirt_downsampled_to_500_vertices_keeps_its_area_outline_and_seams() {
+    let m = Measurements::preset(Preset::Standard);
+    let fine = build(GarmentKind::Tshirt, Grade::M, &m, 8000).unwrap();
+    let coarse = check(&fine, 500);
+    assert_eq!(coarse.panels, fine.panels);
+    for p in 0..fine.panels.len() as u16 {
+        assert!(coarse.tri_panel.contains(&p), "panel {p} lost");
+    }
+    assert!(seam_vertices(&coarse) > 0, "the seams came apart");
+}
+
+#[test]
+fn the_berkeley_tshirt_downsamples_from_3546_to_300_1000_and_2000_vertices() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
+    if !p.exists() {
+        eprintln!("skip: {} is absent", p.display());
+        return;
+    }
+    let fine = tryon::garment::load(&p, None).unwrap();
+    assert_eq!(fine.vertex_count(), 3546);
+    for target in [300, 1000, 2000] {
+        check(&fine, target);
+    }
+}
+
+#[test]
+fn a_garment_with_fewer_vertices_than_the_target_comes_back_unchanged_and_an_absurd_target_is_refused(
+) {
+    let m = Measurements::preset(Preset::Standard);
+    let g = build(GarmentKind::Skirt, Grade::M, &m, 400).unwrap();
+    let same = downsample(&g, 10_000).unwrap();
+    assert_eq!(same.positions, g.positions);
+    let e = downsample(&g, 3).unwrap_err().to_string();
+    assert!(e.contains("below 50"), "{e}");
+}
+
+#[test]
+fn a_scene_naming_a_fine_garment_file_simulates_it_at_the_scenes_vertex_count() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
+    if !p.exists() {
+        eprintln!("skip: {} is absent", p.display());
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("berkeley.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[garment]\nfile = \"{}\"\nvertices = 800\n",
+            p.display().to_string().replace('\\', "/")
+        ),
+    )
+    .unwrap();
+    let s = tryon::scene::Scene::from_file(&scene).unwrap();
+    let g = s.garment().unwrap();
+    assert!(
+        (760..=800).contains(&g.vertex_count()),
+        "{}",
+        g.vertex_count()
+    );
+}
