@@ -16,6 +16,7 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
         "arm-swing-4x-speed",
         "body-jumps-1m-in-one-frame",
         "turn-180-in-one-frame",
+        "crossed-arms-pinch",
         "arms-overhead",
         "garment-starts-3cm-inside",
         "degenerate-triangles",
@@ -27,8 +28,8 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 11 of 13 quick cases pass (issue 8 closing \
-            note: crossed arms and the deep squat fail); run with --ignored"]
+#[ignore = "known failure: on the skinned avatar 12 of 13 quick cases pass (issue 8 closing \
+            note: the deep squat fails); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();

@@ -122,18 +122,9 @@ impl Builder {
         let mut v_prev: Vec<f32> = vec![0.0; n + 1];
         let mut uv_rows: Vec<(Vec<f32>, Vec<f32>)> = Vec::with_capacity(rings.len());
         for (r, ring) in rings.iter().enumerate() {
-            // u: arc length of the smooth ring through the vertices, not of the chords,
-            // so a row's material length (the girth) does not shrink with fewer columns
-            // (16 columns would lose 0.64% of it).
-            let q = |k: usize| pos(ring[k % n]);
-            let turn = |k: usize| {
-                let (a, b) = (q(k + n) - q(k + n - 1), q(k + 1) - q(k));
-                a.angle_between(b)
-            };
             let mut s = vec![0.0f32; n + 1];
             for k in 0..n {
-                let chord = q(k).distance(q(k + 1));
-                s[k + 1] = s[k] + chord * arc_over_chord(0.5 * (turn(k) + turn(k + 1)));
+                s[k + 1] = s[k] + pos(ring[k]).distance(pos(ring[(k + 1) % n]));
             }
             let mut v = vec![0.0f32; n + 1];
             if r > 0 {
@@ -287,34 +278,6 @@ impl Builder {
     }
 }
 
-/// Arc length over chord length of a circular arc that turns `phi` (rad): the chord of a
-/// smooth curve through polygon vertices that each turn about `phi`. Sharp turns (a
-/// flattened ring's ends, corners) are not arcs: 1.
-fn arc_over_chord(phi: f32) -> f32 {
-    if !(1e-4..=0.6).contains(&phi) {
-        return 1.0;
-    }
-    (0.5 * phi) / (0.5 * phi).sin()
-}
-
-/// `uv` (the [`super::flatten_triangle`] chart of `p`) stretched by `f` along the image
-/// of the 3D direction `d3` in the triangle's plane.
-fn stretch_along(uv: [Vec2; 3], p: [Vec3; 3], d3: Vec3, f: f32) -> [Vec2; 3] {
-    let e1 = p[1] - p[0];
-    let l1 = e1.length();
-    if l1 < 1e-12 || f == 1.0 {
-        return uv;
-    }
-    let u = e1 / l1;
-    let e2 = p[2] - p[0];
-    let w = (e2 - u * e2.dot(u)).normalize_or_zero();
-    let d = Vec2::new(d3.dot(u), d3.dot(w)).normalize_or_zero();
-    uv.map(|q| {
-        let r = q - uv[0];
-        uv[0] + r + d * (r.dot(d) * (f - 1.0))
-    })
-}
-
 pub(crate) fn closest_on_segment(p: Vec3, a: Vec3, b: Vec3) -> Vec3 {
     let ab = b - a;
     let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
@@ -342,14 +305,6 @@ fn ellipse_a_for_b(p: f32, b: f32) -> f32 {
 }
 
 const DEPTH_RATIO: f32 = 0.72;
-/// Half the angle of the torso ring an armhole takes (at each side, θ = 0 and π): 0.16
-/// of the ring, about 58° in all.
-const ARMHOLE_HALF_ANGLE: f32 = 0.16 * PI;
-/// Distance along a sleeve (or leg) over which its opening's shape turns into the tube's
-/// circle (m). It was three rows: 2 cm at 20K vertices, 12 at 500. Measured on the quick
-/// stability cases over 9 garment sizes (427..708 vertices): 6 cm let raised arms out of
-/// the sleeves more often (arms overhead passed 2 of 9, 5 with three rows, 7 with 10 cm).
-const SLEEVE_ROUNDING: f32 = 0.10;
 const BODY_Z: f32 = -0.015;
 
 fn build_at(
@@ -391,48 +346,14 @@ fn shirt(
     let y_hem = (l.hip_y - 0.06 * ls).max(l.crotch_y + 0.03);
     let y_round = sh_y - 0.06; // where the shoulder rounding starts
     let y_arm = sh_y - 0.13; // armpit: the armhole's bottom
-                             // The armholes are cut along grid lines (a ring at the armpit, columns at the
-                             // armhole's sides), so the cut and the sleeve's girth do not depend on the
-                             // resolution: cut at the nearest column or row they changed the material area by up
-                             // to 5% between 300 and 20K vertices.
-    let rows_lo = (((y_arm - y_hem) / h).ceil() as usize).max(2);
-    let rows_hi = (((y_top - y_arm) / h).ceil() as usize).max(2);
-    let rows = rows_lo + rows_hi;
-    let row_y = |r: usize| {
-        if r <= rows_lo {
-            y_hem + (y_arm - y_hem) * r as f32 / rows_lo as f32
-        } else {
-            y_arm + (y_top - y_arm) * (r - rows_lo) as f32 / rows_hi as f32
-        }
-    };
+    let rows = (((y_top - y_hem) / h).ceil() as usize).max(4);
     let mut n = (((m.chest + ease + gs) / h).round() as usize).max(16);
     n += (4 - n % 4) % 4;
-    // Columns per armhole (even: centred on a side vertex) and per panel between them.
-    let alpha = ARMHOLE_HALF_ANGLE;
-    let nh = ((((2.0 * alpha / (2.0 * PI)) * n as f32) / 2.0).round() as usize * 2).max(2);
-    let nf = n / 2 - nh;
-    let theta = |k: usize| {
-        // Side (θ = 0) → half armhole → front panel → armhole at θ = π → back → half.
-        let half = nh / 2;
-        let per_side = |k: usize| {
-            if k <= half {
-                alpha * k as f32 / half as f32
-            } else if k <= half + nf {
-                alpha + (PI - 2.0 * alpha) * (k - half) as f32 / nf as f32
-            } else {
-                PI - alpha + alpha * (k - half - nf) as f32 / half as f32
-            }
-        };
-        if k <= n / 2 {
-            per_side(k)
-        } else {
-            2.0 * PI - per_side(n - k)
-        }
-    };
+    let theta = |k: usize| 2.0 * PI * k as f32 / n as f32;
     let mut rings = Vec::with_capacity(rows + 1);
     let mut ring_y = Vec::with_capacity(rows + 1);
     for r in 0..=rows {
-        let y = row_y(r);
+        let y = y_hem + (y_top - y_hem) * r as f32 / rows as f32;
         // A straight (box) cut: one girth from hem to armpit, an elliptic cylinder, so
         // the front and back panels develop exactly onto the plane.
         let girth = m.chest.max(m.waist).max(m.hip) + ease + gs;
@@ -456,22 +377,22 @@ fn shirt(
     }
     let front = b.panel("front");
     let back = b.panel("back");
-    // Armhole: the quads at the sides (θ within ±α of 0 and π) above the armpit ring;
-    // neckline: a scoop, deeper at the front.
+    // Armhole: quads near the sides (θ ≈ 0, π) above the armpit; neckline: front scoop.
+    let hole = 0.16 * n as f32; // columns per armhole (about 58° of the ring)
     let neck_w = m.neck / (2.0 * PI) * 1.25 + 0.015;
     let pos = b.g.positions.clone();
     let keep = |r: usize, k: usize| -> bool {
         let yc = 0.5 * (ring_y[r] + ring_y[r + 1]);
-        let tc = 0.5 * (theta(k) + theta(k + 1));
-        let side_dist = [0.0, PI, 2.0 * PI]
+        let kc = k as f32 + 0.5;
+        let side_dist = [0.0, n as f32 * 0.5, n as f32]
             .iter()
-            .map(|s| (tc - s).abs())
+            .map(|s| (kc - s).abs())
             .fold(f32::MAX, f32::min);
-        if r >= rows_lo && side_dist < alpha {
+        if yc > y_arm && side_dist < hole * 0.5 {
             return false;
         }
-        // The quad's centre column, so the scoop is symmetric.
-        let x = 0.5 * (pos[rings[r][k] as usize].x + pos[rings[r][(k + 1) % n] as usize].x);
+        let p = pos[rings[r][k] as usize];
+        let x = p.x;
         let front_side = k < n / 2;
         let depth = if front_side { 0.085 } else { 0.025 };
         let e = (x / neck_w).powi(2) + ((y_top - yc) / depth).powi(2);
@@ -613,7 +534,7 @@ fn sleeve_tapered(
     // Rows spaced about h at the opening's farthest vertex; the first `nb` of them (the
     // cap band) also take up the opening's slant.
     let rows = (((length - s_far) / h).ceil() as usize).max(3);
-    let nb = (((ext + SLEEVE_ROUNDING) / h).ceil() as usize + 1).min(rows);
+    let nb = ((ext / h).ceil() as usize + 3).min(rows);
     let s_nb = s_far + (length - s_far).max(h) * nb as f32 / rows as f32;
     let tail = rows - nb;
     let s1 = s_far;
@@ -639,12 +560,9 @@ fn sleeve_tapered(
                 let ak = (loop_pts[k] - origin).dot(dir);
                 let (axial, blend) = if r <= nb {
                     let step = (s_nb - ak) / nb as f32;
-                    // The shape turns round within SLEEVE_ROUNDING of the opening (the
-                    // opening's own shape runs inside the arm where it is kept longer),
-                    // a distance, not a number of rows, so the surface and with it the
-                    // sleeve's material area are the same at every resolution.
-                    let walked = step * r as f32;
-                    (ak + walked, (walked / SLEEVE_ROUNDING).min(1.0))
+                    // The shape turns round within three rows (the opening's own shape
+                    // runs inside the arm where it is kept longer).
+                    (ak + step * r as f32, (r as f32 / 3.0).min(1.0))
                 } else {
                     let end = s_far + (length - s_far).max(h);
                     (
@@ -667,15 +585,9 @@ fn sleeve_tapered(
     let range = b.tube(&rings, &[(0, pid)], &|_, _| true, true);
     // The cap band joining the (non-planar) opening to the tube (its `nb` rows) takes its
     // placed shape as rest (an eased seam band); the rest is its straight pattern.
-    // Its rings are polygons of n chords: around the arm the pattern is the arc, so the
-    // flattened triangles are widened by arc/chord there (otherwise the sleeve's girth,
-    // and its area, would shrink with the resolution: 1.1% at 12 columns).
-    let widen = arc_over_chord(2.0 * PI / n as f32);
     for t in range.start..(range.start + 2 * nb * n).min(range.end) {
         let p = b.g.triangles[t].map(|i| b.g.positions[i as usize]);
-        let ctr = (p[0] + p[1] + p[2]) / 3.0 - origin;
-        let around = dir.cross(ctr - dir * ctr.dot(dir)).normalize_or_zero();
-        b.g.tri_uv[t] = stretch_along(super::flatten_triangle(p), p, around, widen);
+        b.g.tri_uv[t] = super::flatten_triangle(p);
     }
     b.orient_outward(range, (origin, origin + dir * length));
 }
