@@ -29,14 +29,7 @@ fn a_recut_garment_keeps_its_material_area_within_two_and_a_half_percent_and_emb
     assert!((a - b).abs() / a < 0.025, "fine {a} m², coarse {b} m²");
     // The fine mesh shown on the coarse one lands on it (within 3 cm at the cut outlines,
     // where the coarse neck and armholes are cut a coarse edge away).
-    let e = Embedding::new(&fine, &coarse);
-    let mut shown = Vec::new();
-    e.apply(&coarse.positions, &coarse.triangles, &mut shown);
-    let worst = shown
-        .iter()
-        .zip(&fine.positions)
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0f32, f32::max);
+    let worst = Embedding::new(&fine, &coarse).max_error(&fine, &coarse);
     assert!(worst < 0.03, "{worst}");
 }
 

@@ -50,6 +50,18 @@ fn seam_vertices(g: &Garment) -> usize {
     seam.iter().filter(|&&s| s).count()
 }
 
+/// The Berkeley isotropic T-shirt (3,546 vertices), or None with the skip reason printed.
+fn berkeley_tshirt() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skip: {} is absent", p.display());
+        None
+    }
+}
+
 fn check(fine: &Garment, target: usize) -> Garment {
     let coarse = downsample(fine, target).unwrap();
     let n = coarse.vertex_count();
@@ -68,14 +80,7 @@ fn check(fine: &Garment, target: usize) -> Garment {
         assert!(coarse.material_area_of(t) > 0.0, "triangle {t} flipped");
     }
     // The fine mesh shown on the coarse one stays on it.
-    let e = Embedding::new(fine, &coarse);
-    let mut shown = Vec::new();
-    e.apply(&coarse.positions, &coarse.triangles, &mut shown);
-    let worst = shown
-        .iter()
-        .zip(&fine.positions)
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0f32, f32::max);
+    let worst = Embedding::new(fine, &coarse).max_error(fine, &coarse);
     // (within 3 cm, as for a re-cut: where a coarse triangle spans a curved stretch)
     assert!(worst < 0.03, "fine mesh {worst} m off the coarse one");
     coarse
@@ -95,12 +100,7 @@ fn a_fine_procedural_shirt_downsampled_to_500_vertices_keeps_its_area_outline_an
 
 #[test]
 fn the_berkeley_tshirt_downsamples_from_3546_to_300_1000_and_2000_vertices() {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
-    if !p.exists() {
-        eprintln!("skip: {} is absent", p.display());
-        return;
-    }
+    let Some(p) = berkeley_tshirt() else { return };
     let fine = tryon::garment::load(&p, None).unwrap();
     assert_eq!(fine.vertex_count(), 3546);
     for target in [300, 1000, 2000] {
@@ -121,12 +121,7 @@ fn a_garment_with_fewer_vertices_than_the_target_comes_back_unchanged_and_an_abs
 
 #[test]
 fn a_scene_naming_a_fine_garment_file_simulates_it_at_the_scenes_vertex_count() {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
-    if !p.exists() {
-        eprintln!("skip: {} is absent", p.display());
-        return;
-    }
+    let Some(p) = berkeley_tshirt() else { return };
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("berkeley.toml");
     std::fs::write(

@@ -35,13 +35,20 @@ struct Mesh {
     corner: Vec<bool>,
 }
 
-fn quality([a, b, c]: [Vec2; 3]) -> f32 {
-    let area = 0.5 * (b - a).perp_dot(c - a);
+/// Signed material area (positive for the pattern's orientation), as
+/// [`Garment::material_area_of`] but of corners not yet stored.
+fn signed_area([a, b, c]: [Vec2; 3]) -> f32 {
+    0.5 * (b - a).perp_dot(c - a)
+}
+
+/// Signed, so a flipped triangle scores below zero.
+fn quality(uv: [Vec2; 3]) -> f32 {
+    let [a, b, c] = uv;
     let s = (b - a).length_squared() + (c - b).length_squared() + (a - c).length_squared();
     if s <= 0.0 {
         0.0
     } else {
-        4.0 * 3f32.sqrt() * area / s
+        4.0 * 3f32.sqrt() * signed_area(uv) / s
     }
 }
 
@@ -163,7 +170,7 @@ impl Mesh {
         let mut changed: Vec<(u32, [Vec2; 3])> = Vec::new();
         for (k, &t) in star.iter().enumerate() {
             let uv = self.uv[t as usize];
-            before += 0.5 * (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
+            before += signed_area(uv);
             if edge.contains(&t) {
                 continue;
             }
@@ -186,7 +193,7 @@ impl Mesh {
             if n0.dot(n1) <= 0.3 * n0.length() * n1.length() {
                 return false;
             }
-            after += 0.5 * (nuv[1] - nuv[0]).perp_dot(nuv[2] - nuv[0]);
+            after += signed_area(nuv);
             changed.push((t, nuv));
         }
         if (after - before).abs() > STAR_AREA_TOLERANCE * before.abs() {
@@ -256,31 +263,31 @@ pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
             _ => true,
         };
     }
-    let key = |m: &Mesh, a: u32, b: u32| (m.x[a as usize].distance(m.x[b as usize]) * 1e6) as u64;
+    // Both directions of an edge, keyed by its length in µm. Positions never move, so an
+    // entry stays current while both ends are alive and still share a triangle.
     let mut heap = BinaryHeap::new();
+    let push_edge = |heap: &mut BinaryHeap<_>, m: &Mesh, a: u32, b: u32| {
+        let l = (m.x[a as usize].distance(m.x[b as usize]) * 1e6) as u64;
+        heap.push(Reverse((l, a, b)));
+        heap.push(Reverse((l, b, a)));
+    };
     for t in &g.triangles {
         for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let l = key(&m, a, b);
-            heap.push(Reverse((l, a, b)));
-            heap.push(Reverse((l, b, a)));
+            push_edge(&mut heap, &m, t[k], t[(k + 1) % 3]);
         }
     }
     let mut left = n;
     while left > target {
-        let Some(Reverse((l, a, b))) = heap.pop() else {
+        let Some(Reverse((_, a, b))) = heap.pop() else {
             break;
         };
         if m.gone[a as usize] || m.gone[b as usize] || m.edge_tris(a, b).is_empty() {
             continue;
         }
-        let _ = l; // positions never move, so a live edge's entry is current
         if m.collapse(a, b) {
             left -= 1;
             for v in m.neighbours(b) {
-                let l = key(&m, b, v);
-                heap.push(Reverse((l, b, v)));
-                heap.push(Reverse((l, v, b)));
+                push_edge(&mut heap, &m, b, v);
             }
         }
     }

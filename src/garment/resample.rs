@@ -132,6 +132,18 @@ impl Embedding {
     }
 
     /// Fine positions from the coarse simulation's positions (`tris` = coarse triangles).
+    /// Farthest a fine vertex lands from its own position when shown on `coarse` as
+    /// placed (m): how well the coarse mesh carries the fine one.
+    pub fn max_error(&self, fine: &Garment, coarse: &Garment) -> f32 {
+        let mut shown = Vec::new();
+        self.apply(&coarse.positions, &coarse.triangles, &mut shown);
+        shown
+            .iter()
+            .zip(&fine.positions)
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0f32, f32::max)
+    }
+
     pub fn apply(&self, coarse_x: &[Vec3], tris: &[[u32; 3]], out: &mut Vec<Vec3>) {
         out.clear();
         for ((&t, w), &o) in self.triangle.iter().zip(&self.bary).zip(&self.offset) {
