@@ -398,6 +398,9 @@ impl Scene {
                 // One sweep: with two the 20K walk cost 1,050 ms/frame against 237 (its
                 // frame-end limit then works on more violators, not fewer, as on the 2K).
                 s.solver.iterations = 1;
+                // Its sweeps alone let it sag (40% of the area over the limit): a coarse
+                // level of 2K vertices carries the load.
+                s.solver.coarse_vertices = 2000;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;

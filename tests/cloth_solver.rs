@@ -238,3 +238,53 @@ fn a_tshirt_on_the_avatar_mesh_with_the_edge_membrane_settles_without_blowing_up
     );
     assert!(fit.area_over_limit < 0.05, "{:?}", fit);
 }
+
+/// The fraction of area over the limit in the worst of `frames` frames, and the worst
+/// stretch, for a 1 m sheet of 100×100 vertices hanging from its top row with one sweep
+/// per substep and `coarse_vertices`.
+fn fine_sheet_hanging(coarse_vertices: u32, frames: usize) -> (f32, f32) {
+    let mut g = sheet(100, 1.0, Vec3::ZERO);
+    for p in &mut g.positions {
+        let z = p.z;
+        p.z = 0.0;
+        p.y = 1.0 - z;
+    }
+    let s = SolverSettings {
+        membrane: tryon::cloth::Membrane::Edges,
+        membrane_stiffness: 1.0,
+        bending_stiffness: 0.5,
+        substeps: 16,
+        iterations: 1,
+        coarse_vertices,
+        ..Default::default()
+    };
+    let mut c = Cloth::new(&g, 0.2, s);
+    let top = c.x.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+    for i in 0..c.x.len() {
+        if c.x[i].y > top - 1e-4 {
+            c.w[i] = 0.0;
+        }
+    }
+    let none = Colliders {
+        capsules: vec![],
+        mesh: None,
+    };
+    let (mut over, mut stretch) = (0.0f32, 0.0f32);
+    for _ in 0..frames {
+        let r = c.step(&none, &none, true);
+        over = over.max(r.fit.area_over_limit);
+        stretch = stretch.max(r.fit.max_stretch);
+    }
+    assert!(!c.has_nan());
+    (over, stretch)
+}
+
+#[test]
+fn a_coarse_level_keeps_a_fine_hanging_sheet_within_its_limit_where_the_sweeps_alone_let_it_sag() {
+    let (over, stretch) = fine_sheet_hanging(2000, 8);
+    let (over_alone, stretch_alone) = fine_sheet_hanging(0, 8);
+    eprintln!("coarse level: {over} of the area over, max stretch {stretch}; alone: {over_alone}, {stretch_alone}");
+    assert!(over < 1e-3 && stretch < 0.101, "{over} {stretch}");
+    // What the coarse level is for: without it the frame-end limit gives up on this sheet.
+    assert!(over_alone > 0.1, "{over_alone}");
+}

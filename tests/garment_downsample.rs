@@ -79,8 +79,20 @@ fn check(fine: &Garment, target: usize) -> Garment {
     for t in 0..coarse.triangles.len() {
         assert!(coarse.material_area_of(t) > 0.0, "triangle {t} flipped");
     }
-    // The fine mesh shown on the coarse one stays on it.
-    let worst = Embedding::new(fine, &coarse).max_error(fine, &coarse);
+    // The fine mesh shown on the coarse one stays on it, each vertex on a coarse
+    // triangle of its own panel (material space, so the two sleeves never swap).
+    let emb = Embedding::new(fine, &coarse);
+    let mut panels_of = vec![Vec::new(); fine.vertex_count()];
+    for (t, tri) in fine.triangles.iter().enumerate() {
+        for &v in tri {
+            panels_of[v as usize].push(fine.tri_panel[t]);
+        }
+    }
+    for (v, &t) in emb.triangle.iter().enumerate() {
+        let p = coarse.tri_panel[t as usize];
+        assert!(panels_of[v].contains(&p), "vertex {v} on panel {p}, its own {:?}", panels_of[v]);
+    }
+    let worst = emb.max_error(fine, &coarse);
     // (within 3 cm, as for a re-cut: where a coarse triangle spans a curved stretch)
     assert!(worst < 0.03, "fine mesh {worst} m off the coarse one");
     coarse

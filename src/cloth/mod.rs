@@ -30,6 +30,7 @@
 //! centroid (an active set: violators and their neighbours). Bending: distance constraints across each interior
 //! edge toward the flat (material) opposite-vertex distance.
 
+pub mod coarse;
 pub mod collision;
 pub mod limit;
 pub mod self_collision;
@@ -115,6 +116,11 @@ pub struct SolverSettings {
     /// On in the fit; off in the built-in scenes (on the walking avatar it held the shirt
     /// against the skin's stretch and the 2K walk cost 6 to 10 ms/frame against 4.8).
     pub substep_friction: bool,
+    /// A coarse level of about this many vertices for a finer garment (0: none): every
+    /// sweep caps the coarse edges' stretch at half the strain limit and carries that
+    /// correction to the fine vertices ([`coarse::CoarseLevel`]). For garments far over
+    /// 2K vertices, whose sweeps alone let them sag.
+    pub coarse_vertices: u32,
 }
 
 impl Default for SolverSettings {
@@ -139,6 +145,7 @@ impl Default for SolverSettings {
             max_speed: 50.0,
             last_word: LastWord::Contact,
             substep_friction: false,
+            coarse_vertices: 0,
         }
     }
 }
@@ -192,6 +199,8 @@ impl SolverSettings {
         fix!(shock, |v: f32| (0.0..=1.0).contains(&v));
         fix!(limit_rounds, |v: u32| v <= 1000);
         fix!(max_speed, |v: f32| v.is_finite() && v > 0.0);
+        fix!(coarse_vertices, |v: u32| v == 0
+            || (50..=1_000_000).contains(&v));
         fix!(gravity, |v: [f32; 3]| v.iter().all(|x| x.is_finite()));
         fix!(strain_limit, |v: [f32; 2]| v[0].is_finite()
             && v[1].is_finite()
@@ -230,6 +239,10 @@ pub const RIGID_JUMP: f32 = 0.25;
 
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
+/// The coarse level's stretch cap as a share of the upper strain limit. Walking 20K
+/// shirt, 24 frames: at 1 (+10%) a third of the area ended over the limit; at 0.5, 0.25
+/// and 0.1 most frames ended within it, a few at 0.1-0.6% of the area over.
+const COARSE_STRETCH: f32 = 0.25;
 /// Rest triangles with 2·area / (longest edge)² below this are slivers, left out of the
 /// solver (an equilateral triangle is 0.87; the procedural garments' worst is 0.05).
 pub const MIN_QUALITY: f32 = 1e-3;
@@ -239,20 +252,21 @@ pub const MIN_QUALITY: f32 = 1e-3;
 const DEEP_REACH: f32 = 0.1;
 
 /// The pipeline stages, in order; `stages_ran` reports which ones executed.
-pub const STAGES: [&str; 6] = [
+pub const STAGES: [&str; 7] = [
     "predict",
     "collide_body",
     "project_constraints",
     "collide_self",
     "update_velocities",
     "measure_strain",
+    "coarse_level",
 ];
 
 /// Accumulated time per stage (seconds) and call counts.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimers {
-    pub seconds: [f64; 6],
-    pub calls: [u64; 6],
+    pub seconds: [f64; 7],
+    pub calls: [u64; 7],
 }
 
 /// A bending constraint between the two vertices opposite an interior edge.
@@ -294,7 +308,7 @@ pub struct Cloth {
     pub eta: Vec<[f32; 2]>,
     pub settings: SolverSettings,
     pub timers: StageTimers,
-    pub stages_ran: [bool; 6],
+    pub stages_ran: [bool; 7],
     /// Total counts since the start.
     pub nan_rollbacks: u64,
     pub clamped_settings: Vec<&'static str>,
@@ -312,6 +326,8 @@ pub struct Cloth {
     /// Positions before the frame-end strain limit (its velocity filter).
     pre_final: Vec<Vec3>,
     self_col: Option<self_collision::SelfCollision>,
+    /// The coarse level ([`SolverSettings::coarse_vertices`]).
+    coarse: Option<coarse::CoarseLevel>,
     caps0: Vec<CapsuleQ>,
     caps1: Vec<CapsuleQ>,
     /// Per vertex: bit k set when capsule k is near this frame (broad phase).
@@ -464,6 +480,15 @@ impl Cloth {
         let self_col = settings.self_collision.then(|| {
             self_collision::SelfCollision::new(n, &tris, settings.self_radius * mean_edge)
         });
+        // Only where the garment is well over the coarse level's size.
+        let want_coarse =
+            settings.coarse_vertices > 0 && 2 * n > 3 * settings.coarse_vertices as usize;
+        let coarse = want_coarse
+            .then(|| {
+                let stretch = COARSE_STRETCH * settings.strain_limit[1];
+                coarse::CoarseLevel::new(g, settings.coarse_vertices as usize, stretch)
+            })
+            .and_then(|r| r.map_err(|e| eprintln!("coarse level not built: {e}")).ok());
         let ntri = tris.len();
         let mut vert_tri_start = vec![0u32; n + 1];
         for t in &tris {
@@ -513,7 +538,7 @@ impl Cloth {
             eta: vec![[1.0, 1.0]; ntri],
             settings,
             timers: StageTimers::default(),
-            stages_ran: [false; 6],
+            stages_ran: [false; 7],
             nan_rollbacks: 0,
             clamped_settings: clamped,
             bad_collider_frames: 0,
@@ -525,6 +550,7 @@ impl Cloth {
             last_good_v: vec![Vec3::ZERO; n],
             pre_final: vec![Vec3::ZERO; n],
             self_col,
+            coarse,
             caps0: Vec::new(),
             caps1: Vec::new(),
             near: vec![0; n],
@@ -1069,6 +1095,17 @@ impl Cloth {
                     &self.edge_rest,
                     k_mem,
                 ),
+            }
+            if let Some(c) = &mut self.coarse {
+                // Its own stage, inside project_constraints' timer: taken off there so
+                // that the shares add up.
+                let t = Instant::now();
+                c.correct(&mut self.x, &self.w);
+                let dt = t.elapsed().as_secs_f64();
+                self.timers.seconds[6] += dt;
+                self.timers.seconds[2] -= dt;
+                self.timers.calls[6] += 1;
+                self.stages_ran[6] = true;
             }
             if k_bend > 0.0 {
                 for hg in &self.hinges {

@@ -10,7 +10,7 @@
 use super::procedural::{build, GarmentKind};
 use super::{Garment, Grade, Result};
 use crate::measurements::Measurements;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Fine vertices expressed on coarse triangles.
 #[derive(Clone, Debug, Default)]
@@ -76,56 +76,112 @@ fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
     [1.0 - v - w, v, w]
 }
 
-impl Embedding {
-    /// Embeds `fine` (same pattern, same placement) in `coarse` by nearest triangle.
-    /// Build-time only (O(fine × coarse / bucket)); uses a coarse-triangle grid.
-    pub fn new(fine: &Garment, coarse: &Garment) -> Embedding {
-        let mut e = Embedding::default();
-        let cell = 0.05f32;
-        let key = |p: Vec3| {
-            let g = (p / cell).floor();
-            (g.x as i32, g.y as i32, g.z as i32)
-        };
-        let mut buckets: std::collections::BTreeMap<(i32, i32, i32), Vec<u32>> = Default::default();
-        for (t, tri) in coarse.triangles.iter().enumerate() {
-            let c = tri
-                .iter()
-                .map(|&i| coarse.positions[i as usize])
-                .sum::<Vec3>()
-                / 3.0;
-            buckets.entry(key(c)).or_default().push(t as u32);
+/// A material-space match farther than this from the vertex as placed (m) is not used.
+const FAR_MATCH: f32 = 0.01;
+
+/// The coarse triangle nearest to `p` in space (of `panel`, where given) and the
+/// barycentric coordinates there (brute force: only for the few vertices that material
+/// space does not place).
+fn nearest_in_space(coarse: &Garment, p: Vec3, panel: Option<u16>) -> (u32, [f32; 3]) {
+    let mut best = (f32::MAX, 0u32, [1.0, 0.0, 0.0]);
+    for (t, tri) in coarse.triangles.iter().enumerate() {
+        if panel.is_some_and(|q| coarse.tri_panel[t] != q) {
+            continue;
         }
-        for &p in &fine.positions {
-            let (kx, ky, kz) = key(p);
-            let mut best = (f32::MAX, 0u32, [1.0, 0.0, 0.0]);
-            for r in 1..4 {
-                for dx in -r..=r {
-                    for dy in -r..=r {
-                        for dz in -r..=r {
-                            if let Some(ts) = buckets.get(&(kx + dx, ky + dy, kz + dz)) {
+        let [a, b, c] = tri.map(|i| coarse.positions[i as usize]);
+        let w = closest_on_triangle(p, a, b, c);
+        let d = (a * w[0] + b * w[1] + c * w[2]).distance_squared(p);
+        if d < best.0 {
+            best = (d, t as u32, w);
+        }
+    }
+    (best.1, best.2)
+}
+
+impl Embedding {
+    /// Embeds `fine` in `coarse` through material space: each fine vertex lies at its
+    /// pattern coordinates in the coarse triangle of the same panel that covers them, or
+    /// the nearest one where the coarse outline cuts a corner. Where the two garments do
+    /// not have the same panels (two sleeves share a name and their charts overlap, so
+    /// only the panel index tells them apart), or a material match lands far from the
+    /// vertex as placed, the nearest triangle in space. The offset along the coarse
+    /// normal is measured as placed. Build-time only.
+    pub fn new(fine: &Garment, coarse: &Garment) -> Embedding {
+        let same_panels = fine.panels == coarse.panels
+            && fine.tri_panel.len() == fine.triangles.len()
+            && coarse.tri_panel.len() == coarse.triangles.len();
+        let panel_of = |g: &Garment, t: usize| if same_panels { g.tri_panel[t] } else { 0 };
+        // Material position of each fine vertex: its first triangle's corner.
+        let mut at: Vec<Option<(u16, Vec2)>> = vec![None; fine.positions.len()];
+        for (t, tri) in fine.triangles.iter().enumerate() {
+            for (k, &v) in tri.iter().enumerate() {
+                if at[v as usize].is_none() {
+                    at[v as usize] = Some((panel_of(fine, t), fine.tri_uv[t][k]));
+                }
+            }
+        }
+        // Coarse triangles on a pattern grid per panel (cells of 5 cm).
+        let cell = 0.05f32;
+        let key = |u: Vec2| ((u.x / cell).floor() as i32, (u.y / cell).floor() as i32);
+        let mut grid: std::collections::HashMap<(u16, i32, i32), Vec<u32>> = Default::default();
+        for (t, uv) in coarse.tri_uv.iter().enumerate() {
+            let lo = uv[0].min(uv[1]).min(uv[2]);
+            let hi = uv[0].max(uv[1]).max(uv[2]);
+            let (a, b) = (key(lo), key(hi));
+            let p = panel_of(coarse, t);
+            for cx in a.0..=b.0 {
+                for cy in a.1..=b.1 {
+                    grid.entry((p, cx, cy)).or_default().push(t as u32);
+                }
+            }
+        }
+        let mut e = Embedding::default();
+        for (v, &p) in fine.positions.iter().enumerate() {
+            let found = at[v]
+                .as_ref()
+                .filter(|_| same_panels)
+                .and_then(|(panel, u)| {
+                    let (kx, ky) = key(*u);
+                    let mut best: Option<(f32, u32, [f32; 3])> = None;
+                    for r in 0..4i32 {
+                        for dx in -r..=r {
+                            for dy in -r..=r {
+                                if dx.abs().max(dy.abs()) != r {
+                                    continue;
+                                }
+                                let Some(ts) = grid.get(&(*panel, kx + dx, ky + dy)) else {
+                                    continue;
+                                };
                                 for &t in ts {
-                                    let [a, b, c] = coarse.triangles[t as usize]
-                                        .map(|i| coarse.positions[i as usize]);
-                                    let w = closest_on_triangle(p, a, b, c);
-                                    let q = a * w[0] + b * w[1] + c * w[2];
-                                    let d = q.distance_squared(p);
-                                    if d < best.0 {
-                                        best = (d, t, w);
+                                    let [a, b, c] =
+                                        coarse.tri_uv[t as usize].map(|q| q.extend(0.0));
+                                    let w = closest_on_triangle(u.extend(0.0), a, b, c);
+                                    let d = (a * w[0] + b * w[1] + c * w[2])
+                                        .distance_squared(u.extend(0.0));
+                                    if best.is_none_or(|b| d < b.0) {
+                                        best = Some((d, t, w));
                                     }
                                 }
                             }
                         }
+                        if best.is_some_and(|b| b.0 == 0.0) || (best.is_some() && r >= 1) {
+                            break;
+                        }
                     }
-                }
-                if best.0 < f32::MAX {
-                    break;
-                }
-            }
-            let [a, b, c] = coarse.triangles[best.1 as usize].map(|i| coarse.positions[i as usize]);
+                    best.map(|(_, t, w)| (t, w))
+                });
+            let placed = |&(t, w): &(u32, [f32; 3])| {
+                let [a, b, c] = coarse.triangles[t as usize].map(|i| coarse.positions[i as usize]);
+                (a * w[0] + b * w[1] + c * w[2]).distance(p) < FAR_MATCH
+            };
+            let found = found.filter(placed);
+            let panel = at[v].as_ref().filter(|_| same_panels).map(|a| a.0);
+            let (t, w) = found.unwrap_or_else(|| nearest_in_space(coarse, p, panel));
+            let [a, b, c] = coarse.triangles[t as usize].map(|i| coarse.positions[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
-            let q = a * best.2[0] + b * best.2[1] + c * best.2[2];
-            e.triangle.push(best.1);
-            e.bary.push(best.2);
+            let q = a * w[0] + b * w[1] + c * w[2];
+            e.triangle.push(t);
+            e.bary.push(w);
             e.offset.push((p - q).dot(n));
         }
         e
