@@ -90,7 +90,11 @@ fn check(fine: &Garment, target: usize) -> Garment {
     }
     for (v, &t) in emb.triangle.iter().enumerate() {
         let p = coarse.tri_panel[t as usize];
-        assert!(panels_of[v].contains(&p), "vertex {v} on panel {p}, its own {:?}", panels_of[v]);
+        assert!(
+            panels_of[v].contains(&p),
+            "vertex {v} on panel {p}, its own {:?}",
+            panels_of[v]
+        );
     }
     let worst = emb.max_error(fine, &coarse);
     // (within 3 cm, as for a re-cut: where a coarse triangle spans a curved stretch)
