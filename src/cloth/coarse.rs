@@ -52,11 +52,15 @@ impl CoarseLevel {
             .enumerate()
             .map(|(i, &p)| (key(p), i as u32))
             .collect();
-        let fine_of: Vec<u32> = coarse
+        let fine_of = coarse
             .positions
             .iter()
-            .map(|&p| index.get(&key(p)).copied().unwrap_or(0))
-            .collect();
+            .map(|&p| index.get(&key(p)).copied())
+            .collect::<Option<Vec<u32>>>()
+            .ok_or_else(|| crate::garment::GarmentError::Build {
+                name: fine.name.clone(),
+                what: "a downsampled vertex is not one of the garment's own".into(),
+            })?;
         let mut edges: Vec<([u32; 2], f32)> = Vec::new();
         for (t, tri) in coarse.triangles.iter().enumerate() {
             let uv = coarse.tri_uv[t];

@@ -116,10 +116,11 @@ pub struct SolverSettings {
     /// On in the fit; off in the built-in scenes (on the walking avatar it held the shirt
     /// against the skin's stretch and the 2K walk cost 6 to 10 ms/frame against 4.8).
     pub substep_friction: bool,
-    /// A coarse level of about this many vertices for a finer garment (0: none): every
-    /// sweep caps the coarse edges' stretch at half the strain limit and carries that
-    /// correction to the fine vertices ([`coarse::CoarseLevel`]). For garments far over
-    /// 2K vertices, whose sweeps alone let them sag.
+    /// A coarse level of about this many vertices for a finer garment (0: none; built for
+    /// a garment over 1.5 × this): every sweep caps the coarse edges' stretch at a quarter
+    /// of the upper strain limit and carries that correction to the fine vertices
+    /// ([`coarse::CoarseLevel`]). For garments far over 2K vertices, whose sweeps alone
+    /// let them sag.
     pub coarse_vertices: u32,
 }
 
@@ -240,8 +241,8 @@ pub const RIGID_JUMP: f32 = 0.25;
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
 const CONTACT_WEIGHT: f32 = 0.1;
 /// The coarse level's stretch cap as a share of the upper strain limit. Walking 20K
-/// shirt, 24 frames: at 1 (+10%) a third of the area ended over the limit; at 0.5, 0.25
-/// and 0.1 most frames ended within it, a few at 0.1-0.6% of the area over.
+/// shirt, 24 frames: at 1 (+10%) a third of the area ended over the limit, at 0.5 up to
+/// 10% on some frames; at 0.25 and 0.1 most frames ended within it, a few at 0.1-0.6%.
 const COARSE_STRETCH: f32 = 0.25;
 /// Rest triangles with 2·area / (longest edge)² below this are slivers, left out of the
 /// solver (an equilateral triangle is 0.87; the procedural garments' worst is 0.05).
@@ -377,7 +378,7 @@ pub struct Cloth {
 impl Cloth {
     /// Builds the simulation state of `g` (fabric density kg/m²).
     pub fn new(g: &Garment, density: f32, settings: SolverSettings) -> Cloth {
-        let (settings, clamped) = settings.sanitized();
+        let (settings, mut clamped) = settings.sanitized();
         let density = if density.is_finite() && density > 0.0 {
             density
         } else {
@@ -489,6 +490,9 @@ impl Cloth {
                 coarse::CoarseLevel::new(g, settings.coarse_vertices as usize, stretch)
             })
             .and_then(|r| r.map_err(|e| eprintln!("coarse level not built: {e}")).ok());
+        if want_coarse && coarse.is_none() {
+            clamped.push("coarse_vertices");
+        }
         let ntri = tris.len();
         let mut vert_tri_start = vec![0u32; n + 1];
         for t in &tris {
@@ -1646,11 +1650,29 @@ mod tests {
         let s = SolverSettings {
             dt: f32::NAN,
             iterations: 0,
+            coarse_vertices: 10,
             ..Default::default()
         };
         let (s, c) = s.sanitized();
         assert_eq!(s.dt, 1.0 / 30.0);
-        assert!(c.contains(&"dt") && c.contains(&"iterations"));
+        assert_eq!(s.coarse_vertices, 0);
+        assert!(c.contains(&"dt") && c.contains(&"iterations") && c.contains(&"coarse_vertices"));
+    }
+
+    #[test]
+    fn a_coarse_level_is_built_only_for_a_garment_well_over_its_size() {
+        let g = crate::garment::procedural::sheet(30, 1.0, Vec3::ZERO);
+        let with = |coarse_vertices| {
+            let s = SolverSettings {
+                coarse_vertices,
+                ..Default::default()
+            };
+            Cloth::new(&g, 0.2, s)
+        };
+        // 900 vertices: a 600-vertex level is not worth it, a 300-vertex one is.
+        let (big, small) = (with(600), with(300));
+        assert!(big.coarse.is_none() && big.clamped_settings.is_empty());
+        assert!(small.coarse.as_ref().is_some_and(|c| c.vertices <= 300));
     }
 }
 
