@@ -21,22 +21,14 @@ fn sphere(c: Vec3, r: f32) -> Colliders {
     }
 }
 
-/// A vertical sheet hanging from its pinned top row.
-fn hanging_sheet(limit: f32) -> Cloth {
-    let mut g = sheet(16, 0.5, Vec3::ZERO);
+/// A vertical sheet of n×n vertices and `size` metres hanging from its pinned top row.
+fn pinned_hanging_sheet(n: usize, size: f32, s: SolverSettings) -> Cloth {
+    let mut g = sheet(n, size, Vec3::ZERO);
     for p in &mut g.positions {
         let z = p.z;
         p.z = 0.0;
         p.y = 1.0 - z;
     }
-    let s = SolverSettings {
-        strain_limit: [-limit, limit],
-        // Shock propagation and enough active-set rounds carry the pinned row's support
-        // down the sheet (the default settings trade this for speed and stability).
-        shock: 0.5,
-        limit_rounds: 12,
-        ..Default::default()
-    };
     let mut c = Cloth::new(&g, 0.2, s);
     let top = c.x.iter().map(|p| p.y).fold(f32::MIN, f32::max);
     for i in 0..c.x.len() {
@@ -45,6 +37,19 @@ fn hanging_sheet(limit: f32) -> Cloth {
         }
     }
     c
+}
+
+/// A 0.5 m sheet hanging from its pinned top row.
+fn hanging_sheet(limit: f32) -> Cloth {
+    let s = SolverSettings {
+        strain_limit: [-limit, limit],
+        // Shock propagation and enough active-set rounds carry the pinned row's support
+        // down the sheet (the default settings trade this for speed and stability).
+        shock: 0.5,
+        limit_rounds: 12,
+        ..Default::default()
+    };
+    pinned_hanging_sheet(16, 0.5, s)
 }
 
 #[test]
@@ -243,12 +248,6 @@ fn a_tshirt_on_the_avatar_mesh_with_the_edge_membrane_settles_without_blowing_up
 /// stretch, for a 1 m sheet of 100×100 vertices hanging from its top row with one sweep
 /// per substep and `coarse_vertices`.
 fn fine_sheet_hanging(coarse_vertices: u32, frames: usize) -> (f32, f32) {
-    let mut g = sheet(100, 1.0, Vec3::ZERO);
-    for p in &mut g.positions {
-        let z = p.z;
-        p.z = 0.0;
-        p.y = 1.0 - z;
-    }
     let s = SolverSettings {
         membrane: tryon::cloth::Membrane::Edges,
         membrane_stiffness: 1.0,
@@ -258,13 +257,7 @@ fn fine_sheet_hanging(coarse_vertices: u32, frames: usize) -> (f32, f32) {
         coarse_vertices,
         ..Default::default()
     };
-    let mut c = Cloth::new(&g, 0.2, s);
-    let top = c.x.iter().map(|p| p.y).fold(f32::MIN, f32::max);
-    for i in 0..c.x.len() {
-        if c.x[i].y > top - 1e-4 {
-            c.w[i] = 0.0;
-        }
-    }
+    let mut c = pinned_hanging_sheet(100, 1.0, s);
     let none = Colliders {
         capsules: vec![],
         mesh: None,
