@@ -79,15 +79,11 @@ fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
 /// A material-space match farther than this from the vertex as placed (m) is not used.
 const FAR_MATCH: f32 = 0.01;
 
-/// The coarse triangle nearest to `p` in space (of `panel`, where given) and the
-/// barycentric coordinates there (brute force: only for the few vertices that material
-/// space does not place).
-fn nearest_in_space(coarse: &Garment, p: Vec3, panel: Option<u16>) -> (u32, [f32; 3]) {
+/// The coarse triangle nearest to `p` in space, of any panel, by brute force: only for a
+/// vertex with no coarse triangle within 3 cells (15 cm) of it.
+fn nearest_anywhere(coarse: &Garment, p: Vec3) -> (u32, [f32; 3]) {
     let mut best = (f32::MAX, 0u32, [1.0, 0.0, 0.0]);
     for (t, tri) in coarse.triangles.iter().enumerate() {
-        if panel.is_some_and(|q| coarse.tri_panel[t] != q) {
-            continue;
-        }
         let [a, b, c] = tri.map(|i| coarse.positions[i as usize]);
         let w = closest_on_triangle(p, a, b, c);
         let d = (a * w[0] + b * w[1] + c * w[2]).distance_squared(p);
@@ -98,86 +94,122 @@ fn nearest_in_space(coarse: &Garment, p: Vec3, panel: Option<u16>) -> (u32, [f32
     (best.1, best.2)
 }
 
+/// Coarse triangles bucketed on a grid of 5 cm cells, in pattern space per panel or in
+/// space.
+struct Buckets {
+    cells: std::collections::HashMap<(u16, i32, i32, i32), Vec<u32>>,
+}
+
+const BUCKET: f32 = 0.05;
+
+fn cell_of(p: Vec3) -> [i32; 3] {
+    (p / BUCKET).floor().as_ivec3().to_array()
+}
+
+impl Buckets {
+    /// Each triangle in every cell its box (`corners`) overlaps, under `panel`.
+    fn new(n: usize, corners: impl Fn(usize) -> [Vec3; 3], panel: impl Fn(usize) -> u16) -> Self {
+        let mut cells: std::collections::HashMap<_, Vec<u32>> = Default::default();
+        for t in 0..n {
+            let [a, b, c] = corners(t);
+            let (lo, hi) = (cell_of(a.min(b).min(c)), cell_of(a.max(b).max(c)));
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        cells.entry((panel(t), x, y, z)).or_default().push(t as u32);
+                    }
+                }
+            }
+        }
+        Buckets { cells }
+    }
+
+    /// The triangle nearest to `q` (of `corners`) in the cells up to 3 rings around it:
+    /// the first ring that holds any, and one more unless `q` lies inside one.
+    fn nearest(
+        &self,
+        panel: u16,
+        q: Vec3,
+        corners: impl Fn(usize) -> [Vec3; 3],
+    ) -> Option<(u32, [f32; 3])> {
+        let k = cell_of(q);
+        let mut best: Option<(f32, u32, [f32; 3])> = None;
+        let mut last_ring = 3;
+        for r in 0..=3i32 {
+            for dx in -r..=r {
+                for dy in -r..=r {
+                    for dz in -r..=r {
+                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
+                            continue;
+                        }
+                        let Some(ts) = self.cells.get(&(panel, k[0] + dx, k[1] + dy, k[2] + dz))
+                        else {
+                            continue;
+                        };
+                        for &t in ts {
+                            let [a, b, c] = corners(t as usize);
+                            let w = closest_on_triangle(q, a, b, c);
+                            let d = (a * w[0] + b * w[1] + c * w[2]).distance_squared(q);
+                            if best.is_none_or(|b| d < b.0) {
+                                best = Some((d, t, w));
+                            }
+                        }
+                    }
+                }
+            }
+            if best.is_some_and(|b| b.0 == 0.0) || r >= last_ring {
+                break;
+            }
+            if best.is_some() {
+                last_ring = r + 1;
+            }
+        }
+        best.map(|(_, t, w)| (t, w))
+    }
+}
+
 impl Embedding {
     /// Embeds `fine` in `coarse` through material space: each fine vertex lies at its
     /// pattern coordinates in the coarse triangle of the same panel that covers them, or
     /// the nearest one where the coarse outline cuts a corner. Where the two garments do
     /// not have the same panels (two sleeves share a name and their charts overlap, so
     /// only the panel index tells them apart), or a material match lands far from the
-    /// vertex as placed, the nearest triangle in space. The offset along the coarse
-    /// normal is measured as placed. Build-time only.
+    /// vertex as placed, the nearest triangle in space (of the vertex's panel where the
+    /// panels agree). The offset along the coarse normal is measured as placed.
+    /// Build-time only.
     pub fn new(fine: &Garment, coarse: &Garment) -> Embedding {
         let same_panels = fine.panels == coarse.panels
             && fine.tri_panel.len() == fine.triangles.len()
             && coarse.tri_panel.len() == coarse.triangles.len();
-        let panel_of = |g: &Garment, t: usize| if same_panels { g.tri_panel[t] } else { 0 };
-        // Material position of each fine vertex: its first triangle's corner.
+        let placed = |t: usize| coarse.triangles[t].map(|i| coarse.positions[i as usize]);
+        let pattern = |t: usize| coarse.tri_uv[t].map(|u| u.extend(0.0));
+        let coarse_panel = |t: usize| if same_panels { coarse.tri_panel[t] } else { 0 };
+        // Panel and pattern position of each fine vertex: its first triangle's corner.
         let mut at: Vec<Option<(u16, Vec2)>> = vec![None; fine.positions.len()];
-        for (t, tri) in fine.triangles.iter().enumerate() {
-            for (k, &v) in tri.iter().enumerate() {
-                if at[v as usize].is_none() {
-                    at[v as usize] = Some((panel_of(fine, t), fine.tri_uv[t][k]));
+        if same_panels {
+            for (t, tri) in fine.triangles.iter().enumerate() {
+                for (k, &v) in tri.iter().enumerate() {
+                    at[v as usize].get_or_insert((fine.tri_panel[t], fine.tri_uv[t][k]));
                 }
             }
         }
-        // Coarse triangles on a pattern grid per panel (cells of 5 cm).
-        let cell = 0.05f32;
-        let key = |u: Vec2| ((u.x / cell).floor() as i32, (u.y / cell).floor() as i32);
-        let mut grid: std::collections::HashMap<(u16, i32, i32), Vec<u32>> = Default::default();
-        for (t, uv) in coarse.tri_uv.iter().enumerate() {
-            let lo = uv[0].min(uv[1]).min(uv[2]);
-            let hi = uv[0].max(uv[1]).max(uv[2]);
-            let (a, b) = (key(lo), key(hi));
-            let p = panel_of(coarse, t);
-            for cx in a.0..=b.0 {
-                for cy in a.1..=b.1 {
-                    grid.entry((p, cx, cy)).or_default().push(t as u32);
-                }
-            }
-        }
+        let n = coarse.triangles.len();
+        let in_pattern = same_panels.then(|| Buckets::new(n, pattern, coarse_panel));
+        let in_space = Buckets::new(n, placed, coarse_panel);
         let mut e = Embedding::default();
         for (v, &p) in fine.positions.iter().enumerate() {
-            let found = at[v]
-                .as_ref()
-                .filter(|_| same_panels)
-                .and_then(|(panel, u)| {
-                    let (kx, ky) = key(*u);
-                    let mut best: Option<(f32, u32, [f32; 3])> = None;
-                    for r in 0..4i32 {
-                        for dx in -r..=r {
-                            for dy in -r..=r {
-                                if dx.abs().max(dy.abs()) != r {
-                                    continue;
-                                }
-                                let Some(ts) = grid.get(&(*panel, kx + dx, ky + dy)) else {
-                                    continue;
-                                };
-                                for &t in ts {
-                                    let [a, b, c] =
-                                        coarse.tri_uv[t as usize].map(|q| q.extend(0.0));
-                                    let w = closest_on_triangle(u.extend(0.0), a, b, c);
-                                    let d = (a * w[0] + b * w[1] + c * w[2])
-                                        .distance_squared(u.extend(0.0));
-                                    if best.is_none_or(|b| d < b.0) {
-                                        best = Some((d, t, w));
-                                    }
-                                }
-                            }
-                        }
-                        if best.is_some_and(|b| b.0 == 0.0) || (best.is_some() && r >= 1) {
-                            break;
-                        }
-                    }
-                    best.map(|(_, t, w)| (t, w))
-                });
-            let placed = |&(t, w): &(u32, [f32; 3])| {
-                let [a, b, c] = coarse.triangles[t as usize].map(|i| coarse.positions[i as usize]);
+            let panel = at[v].map_or(0, |a| a.0);
+            let on_it = |&(t, w): &(u32, [f32; 3])| {
+                let [a, b, c] = placed(t as usize);
                 (a * w[0] + b * w[1] + c * w[2]).distance(p) < FAR_MATCH
             };
-            let found = found.filter(placed);
-            let panel = at[v].as_ref().filter(|_| same_panels).map(|a| a.0);
-            let (t, w) = found.unwrap_or_else(|| nearest_in_space(coarse, p, panel));
-            let [a, b, c] = coarse.triangles[t as usize].map(|i| coarse.positions[i as usize]);
+            let (t, w) = at[v]
+                .zip(in_pattern.as_ref())
+                .and_then(|((panel, u), g)| g.nearest(panel, u.extend(0.0), pattern))
+                .filter(on_it)
+                .or_else(|| in_space.nearest(panel, p, placed))
+                .unwrap_or_else(|| nearest_anywhere(coarse, p));
+            let [a, b, c] = placed(t as usize);
             let n = (b - a).cross(c - a).normalize_or_zero();
             let q = a * w[0] + b * w[1] + c * w[2];
             e.triangle.push(t);
