@@ -32,6 +32,7 @@
 
 pub mod coarse;
 pub mod collision;
+pub mod distance;
 pub mod limit;
 pub mod self_collision;
 pub mod strain;
@@ -122,6 +123,12 @@ pub struct SolverSettings {
     /// ([`coarse::CoarseLevel`]). For garments far over 2K vertices, whose sweeps alone
     /// let them sag.
     pub coarse_vertices: u32,
+    /// The edge membrane's and the hinges' sweeps four constraints at a time
+    /// ([`distance`]): 1.5-2× faster per sweep, in a slightly different order (so other
+    /// trajectories). On in the built-in scenes; off in the fit, whose settings were
+    /// measured one at a time (with batches the MakeHuman gym-pose fit failed: 96.4% of
+    /// the triangles within the limits and 9 vertices inside the body, against 99.9% and 0).
+    pub batched_sweeps: bool,
 }
 
 impl Default for SolverSettings {
@@ -147,6 +154,7 @@ impl Default for SolverSettings {
             last_word: LastWord::Contact,
             substep_friction: false,
             coarse_vertices: 0,
+            batched_sweeps: false,
         }
     }
 }
@@ -172,6 +180,7 @@ impl SolverSettings {
             substeps: 16,
             max_substeps: 64,
             iterations: 2,
+            batched_sweeps: true,
             ..SolverSettings::default()
         }
     }
@@ -303,6 +312,14 @@ pub struct Cloth {
     /// distance constraints.
     edges: Vec<[u32; 2]>,
     edge_rest: Vec<f32>,
+    /// The same edges and the hinges (as pairs d, c) in batches of four, for
+    /// `batched_sweeps` (empty otherwise).
+    edge_batches: distance::Batches,
+    hinge_batches: distance::Batches,
+    /// Positions and weights (w_solve, w) in the batched layout during the sweeps.
+    padded: distance::Padded,
+    padded_w_solve: Vec<f32>,
+    padded_w: Vec<f32>,
     /// Edges whose length can let a thin capsule pass between their ends.
     long_edges: Vec<[u32; 2]>,
     /// (η1, η2) per triangle from the last `measure_strain`.
@@ -522,6 +539,17 @@ impl Cloth {
             .collect();
         let edges: Vec<[u32; 2]> = edge_order.iter().map(|&k| edge_list[k]).collect();
         let edge_rest: Vec<f32> = edge_order.iter().map(|&k| lens[k]).collect();
+        let (edge_batches, hinge_batches) =
+            if settings.batched_sweeps && settings.membrane == Membrane::Edges {
+                let pairs: Vec<[u32; 2]> = hinges.iter().map(|h| [h.d, h.c]).collect();
+                let rest: Vec<f32> = hinges.iter().map(|h| h.rest).collect();
+                (
+                    distance::Batches::new(&edges, &edge_rest, n),
+                    distance::Batches::new(&pairs, &rest, n),
+                )
+            } else {
+                Default::default()
+            };
         let long_edges = edge_list
             .iter()
             .zip(&lens)
@@ -538,6 +566,11 @@ impl Cloth {
             hinges,
             edges,
             edge_rest,
+            edge_batches,
+            hinge_batches,
+            padded: distance::Padded::default(),
+            padded_w_solve: Vec::new(),
+            padded_w: Vec::new(),
             long_edges,
             eta: vec![[1.0, 1.0]; ntri],
             settings,
@@ -1081,26 +1114,45 @@ impl Cloth {
         let hi = 1.0 + lim[1];
         let k_mem = self.settings.membrane_stiffness;
         let k_bend = self.settings.bending_stiffness;
+        let batched = !self.edge_batches.is_empty();
+        if batched && k_bend > 0.0 {
+            distance::padded_weights(&self.w, &mut self.padded_w);
+        }
         for it in 0..self.settings.iterations {
-            match self.settings.membrane {
-                Membrane::Triangles => project_triangles(
-                    &mut self.x,
-                    &self.w_solve,
-                    &self.tris,
-                    &self.rest,
-                    lo,
-                    hi,
+            if batched {
+                // Contact changed w_solve since the last sweep.
+                distance::padded_weights(&self.w_solve, &mut self.padded_w_solve);
+                self.padded.load(&self.x);
+                distance::project(
+                    &mut self.padded,
+                    &self.padded_w_solve,
+                    &self.edge_batches,
                     k_mem,
-                ),
-                Membrane::Edges => project_edges(
-                    &mut self.x,
-                    &self.w_solve,
-                    &self.edges,
-                    &self.edge_rest,
-                    k_mem,
-                ),
+                );
+            } else {
+                match self.settings.membrane {
+                    Membrane::Triangles => project_triangles(
+                        &mut self.x,
+                        &self.w_solve,
+                        &self.tris,
+                        &self.rest,
+                        lo,
+                        hi,
+                        k_mem,
+                    ),
+                    Membrane::Edges => project_edges(
+                        &mut self.x,
+                        &self.w_solve,
+                        &self.edges,
+                        &self.edge_rest,
+                        k_mem,
+                    ),
+                }
             }
             if let Some(c) = &mut self.coarse {
+                if batched {
+                    self.padded.store(&mut self.x);
+                }
                 // Its own stage, inside project_constraints' timer: taken off there so
                 // that the shares add up.
                 let t = Instant::now();
@@ -1110,23 +1162,24 @@ impl Cloth {
                 self.timers.seconds[2] -= dt;
                 self.timers.calls[6] += 1;
                 self.stages_ran[6] = true;
+                if batched {
+                    self.padded.load(&self.x);
+                }
             }
             if k_bend > 0.0 {
-                for hg in &self.hinges {
-                    let (c, d) = (hg.c as usize, hg.d as usize);
-                    let ws = self.w[c] + self.w[d];
-                    if ws <= 0.0 {
-                        continue;
-                    }
-                    let delta = self.x[c] - self.x[d];
-                    let len = delta.length();
-                    if len < 1e-9 {
-                        continue;
-                    }
-                    let corr = delta * (k_bend * (hg.rest - len) / (len * ws));
-                    self.x[c] += corr * self.w[c];
-                    self.x[d] -= corr * self.w[d];
+                if batched {
+                    distance::project(
+                        &mut self.padded,
+                        &self.padded_w,
+                        &self.hinge_batches,
+                        k_bend,
+                    );
+                } else {
+                    project_hinges(&mut self.x, &self.w, &self.hinges, k_bend);
                 }
+            }
+            if batched {
+                self.padded.store(&mut self.x);
             }
             // Contact last in each sweep, so the sweep ends collision-free; the last
             // sweep first re-limits strain on the violating triangles and their
@@ -1448,6 +1501,26 @@ fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k:
     }
 }
 
+/// Bending as distance constraints across each hinge, one at a time (see [`distance`]
+/// for the batched sweep).
+fn project_hinges(x: &mut [Vec3], w: &[f32], hinges: &[Hinge], k_bend: f32) {
+    for hg in hinges {
+        let (c, d) = (hg.c as usize, hg.d as usize);
+        let ws = w[c] + w[d];
+        if ws <= 0.0 {
+            continue;
+        }
+        let delta = x[c] - x[d];
+        let len = delta.length();
+        if len < 1e-9 {
+            continue;
+        }
+        let corr = delta * (k_bend * (hg.rest - len) / (len * ws));
+        x[c] += corr * w[c];
+        x[d] -= corr * w[d];
+    }
+}
+
 /// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
 #[allow(clippy::too_many_arguments)]
 fn project_triangles(
@@ -1643,6 +1716,36 @@ mod tests {
             }
         }
         assert!(plain.w.iter().all(|w| w.is_finite() && *w > 0.0));
+    }
+
+    #[test]
+    fn a_shirts_edges_and_hinges_go_into_nearly_full_batches_of_four_where_asked() {
+        use crate::garment::procedural::{build, GarmentKind};
+        use crate::garment::Grade;
+        use crate::measurements::{Measurements, Preset};
+        let m = Measurements::preset(Preset::Standard);
+        let g = build(GarmentKind::Tshirt, Grade::M, &m, 2000).unwrap();
+        let c = Cloth::new(&g, 0.15, SolverSettings::on_avatar());
+        let edges = c.edge_batches.pairs().count();
+        let hinges = c.hinge_batches.pairs().count();
+        assert_eq!((edges, hinges), (c.edges.len(), c.hinges.len()));
+        let full = |b: usize, n: usize| b * 4 < n * 102 / 100;
+        assert!(
+            full(c.edge_batches.len(), edges),
+            "{} for {edges}",
+            c.edge_batches.len()
+        );
+        assert!(
+            full(c.hinge_batches.len(), hinges),
+            "{} for {hinges}",
+            c.hinge_batches.len()
+        );
+        let plain = SolverSettings {
+            batched_sweeps: false,
+            ..SolverSettings::on_avatar()
+        };
+        let c = Cloth::new(&g, 0.15, plain);
+        assert!(c.edge_batches.is_empty() && c.hinge_batches.is_empty());
     }
 
     #[test]
