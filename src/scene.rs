@@ -401,6 +401,10 @@ impl Scene {
                 // Its sweeps alone let it sag (40% of the area over the limit): a coarse
                 // level of 2K vertices carries the load.
                 s.solver.coarse_vertices = 2000;
+                // One at a time: with batched sweeps (60 frames) 28 frames ended within
+                // the limit against 32, max stretch 1.9 against 0.67, 113 vertices inside
+                // the body at the end against 40 (at 377 against 415 ms/frame).
+                s.solver.batched_sweeps = false;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;
