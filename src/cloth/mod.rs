@@ -357,6 +357,10 @@ pub struct Cloth {
     /// Per cloth vertex: nearest body-mesh vertex (MAX: none), searched on the grid at
     /// a frame's first substep and followed by a greedy walk over `mesh_adj` after that.
     mesh_near: Vec<u32>,
+    /// Per vertex: the body point and normal its substep's first contact pass used; the
+    /// sweeps' passes (same body, same substep fraction) read them here, in vertex order,
+    /// instead of from the body's arrays.
+    mesh_plane: Vec<(Vec3, Vec3)>,
     /// Body-mesh vertex adjacency (CSR), rebuilt when the body mesh's topology changes.
     mesh_adj_start: Vec<u32>,
     mesh_adj: Vec<u32>,
@@ -596,6 +600,7 @@ impl Cloth {
             mesh_p1: Vec::new(),
             mesh_n: Vec::new(),
             mesh_near: vec![u32::MAX; n],
+            mesh_plane: vec![(Vec3::ZERO, Vec3::ZERO); n],
             mesh_adj_start: Vec::new(),
             mesh_adj: Vec::new(),
             mesh_tri_count: usize::MAX,
@@ -1016,8 +1021,13 @@ impl Cloth {
                 };
                 if let Some(j) = near {
                     let j = j as usize;
-                    let p = self.mesh_p0[j].lerp(self.mesh_p1[j], s1);
-                    let n = self.mesh_n[j];
+                    let (p, n) = if friction {
+                        let plane = (self.mesh_p0[j].lerp(self.mesh_p1[j], s1), self.mesh_n[j]);
+                        self.mesh_plane[i] = plane;
+                        plane
+                    } else {
+                        self.mesh_plane[i]
+                    };
                     let sd = (x - p).dot(n);
                     if sd < th {
                         let depth = th - sd;
