@@ -41,7 +41,7 @@ use crate::garment::Garment;
 use collision::{CapsuleQ, Colliders, CollisionCounts, MeshGrid};
 use glam::{Vec2, Vec3};
 use std::time::Instant;
-use strain::{FitStats, TriRest};
+use strain::{violates, FitStats, TriRest};
 
 /// How the membrane (stretch/shear) is projected in each sweep.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -1314,11 +1314,13 @@ impl Cloth {
         let lim = self.settings.strain_limit;
         let (lo, hi) = (1.0 + lim[0], 1.0 + lim[1]);
         self.active.clear();
-        for (k, (t, r)) in self.tris.iter().zip(&self.rest).enumerate() {
-            if violates(&self.x, t, r, lo, hi, 1e-4) {
-                self.active.push(k as u32);
-            }
-        }
+        strain::scan_violators(
+            &self.x,
+            &self.tris,
+            &self.rest,
+            (lo, hi, 1e-4),
+            &mut self.active,
+        );
         self.limit_rounds_from_active(rounds)
     }
 
@@ -1552,21 +1554,6 @@ fn project_triangles(
 #[inline(always)]
 fn project_one(x: &mut [Vec3], w: &[f32], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, k_mem: f32) {
     project_one_biased(x, w, t, r, lo, hi, k_mem, 0.0)
-}
-
-/// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`.
-#[inline(always)]
-fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
-    // Eigenvalues of FᵀF against the squared limits: the test without the singular
-    // vectors (it runs for every triangle every substep).
-    let p0 = x[t[0] as usize];
-    let (f0, f1) = r.deformation(x[t[1] as usize] - p0, x[t[2] as usize] - p0);
-    let (a, b, c) = (f0.dot(f0), f0.dot(f1), f1.dot(f1));
-    let m = 0.5 * (a + c);
-    let hd = 0.5 * (a - c);
-    let d = (hd * hd + b * b).sqrt();
-    let (h, l) = (hi + tol, (lo - tol).max(0.0));
-    m + d > h * h || m - d < l * l
 }
 
 #[inline(always)]

@@ -158,8 +158,134 @@ pub fn colors(eta: &[[f32; 2]], limit: f32, out: &mut Vec<[f32; 3]>) {
     );
 }
 
+/// True when a triangle's principal stretches are outside [lo, hi] by more than `tol`:
+/// the eigenvalues of FᵀF against the squared limits, without the singular vectors.
+#[inline(always)]
+pub fn violates(x: &[Vec3], t: &[u32; 3], r: &TriRest, lo: f32, hi: f32, tol: f32) -> bool {
+    let p0 = x[t[0] as usize];
+    let (f0, f1) = r.deformation(x[t[1] as usize] - p0, x[t[2] as usize] - p0);
+    let (a, b, c) = (f0.dot(f0), f0.dot(f1), f1.dot(f1));
+    let m = 0.5 * (a + c);
+    let hd = 0.5 * (a - c);
+    let d = (hd * hd + b * b).sqrt();
+    let (h, l) = (hi + tol, (lo - tol).max(0.0));
+    m + d > h * h || m - d < l * l
+}
+
+/// Appends to `out` the index of every triangle that [`violates`] the limits: the check
+/// every substep makes of the whole garment. Four triangles at a time on x86_64 (SSE,
+/// the same arithmetic, so the same answer), one at a time elsewhere.
+pub fn scan_violators(
+    x: &[Vec3],
+    tris: &[[u32; 3]],
+    rest: &[TriRest],
+    (lo, hi, tol): (f32, f32, f32),
+    out: &mut Vec<u32>,
+) {
+    let n = tris.len().min(rest.len());
+    let mut k = 0;
+    #[cfg(target_arch = "x86_64")]
+    if tris[..n].iter().flatten().all(|&v| (v as usize) < x.len()) {
+        // SAFETY: SSE is part of the x86_64 baseline; every index was checked above.
+        unsafe { sse::scan(x, &tris[..n], &rest[..n], (lo, hi, tol), out) };
+        k = n - n % 4;
+    }
+    for i in k..n {
+        if violates(x, &tris[i], &rest[i], lo, hi, tol) {
+            out.push(i as u32);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod sse {
+    use super::TriRest;
+    use glam::Vec3;
+    use std::arch::x86_64::*;
+
+    /// The whole groups of four; the caller does the rest.
+    pub unsafe fn scan(
+        x: &[Vec3],
+        tris: &[[u32; 3]],
+        rest: &[TriRest],
+        (lo, hi, tol): (f32, f32, f32),
+        out: &mut Vec<u32>,
+    ) {
+        let (h, l) = (hi + tol, (lo - tol).max(0.0));
+        let (h2, l2) = (_mm_set1_ps(h * h), _mm_set1_ps(l * l));
+        let half = _mm_set1_ps(0.5);
+        let xp = x.as_ptr() as *const f32;
+        for (g, (t, r)) in tris.chunks_exact(4).zip(rest.chunks_exact(4)).enumerate() {
+            let at = |corner: usize, comp: usize| {
+                let v = |l: usize| *xp.add(3 * t[l][corner] as usize + comp);
+                _mm_set_ps(v(3), v(2), v(1), v(0))
+            };
+            let p0 = [at(0, 0), at(0, 1), at(0, 2)];
+            let e1 = [0, 1, 2].map(|c| _mm_sub_ps(at(1, c), p0[c]));
+            let e2 = [0, 1, 2].map(|c| _mm_sub_ps(at(2, c), p0[c]));
+            // dm_inv rows of the four triangles, transposed: P, Q, R, S across lanes.
+            let d = [0, 1, 2, 3].map(|l| _mm_loadu_ps(r[l].dm_inv.as_ptr()));
+            let (t0, t1) = (_mm_unpacklo_ps(d[0], d[1]), _mm_unpacklo_ps(d[2], d[3]));
+            let (t2, t3) = (_mm_unpackhi_ps(d[0], d[1]), _mm_unpackhi_ps(d[2], d[3]));
+            let (pp, qq) = (_mm_movelh_ps(t0, t1), _mm_movehl_ps(t1, t0));
+            let (rr, ss) = (_mm_movelh_ps(t2, t3), _mm_movehl_ps(t3, t2));
+            let f0 = [0, 1, 2].map(|c| _mm_add_ps(_mm_mul_ps(e1[c], pp), _mm_mul_ps(e2[c], rr)));
+            let f1 = [0, 1, 2].map(|c| _mm_add_ps(_mm_mul_ps(e1[c], qq), _mm_mul_ps(e2[c], ss)));
+            let dot = |u: &[__m128; 3], v: &[__m128; 3]| {
+                _mm_add_ps(
+                    _mm_add_ps(_mm_mul_ps(u[0], v[0]), _mm_mul_ps(u[1], v[1])),
+                    _mm_mul_ps(u[2], v[2]),
+                )
+            };
+            let (a, b, c) = (dot(&f0, &f0), dot(&f0, &f1), dot(&f1, &f1));
+            let m = _mm_mul_ps(half, _mm_add_ps(a, c));
+            let hd = _mm_mul_ps(half, _mm_sub_ps(a, c));
+            let dd = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(hd, hd), _mm_mul_ps(b, b)));
+            let over = _mm_or_ps(
+                _mm_cmpgt_ps(_mm_add_ps(m, dd), h2),
+                _mm_cmplt_ps(_mm_sub_ps(m, dd), l2),
+            );
+            let mut bits = _mm_movemask_ps(over);
+            while bits != 0 {
+                let l = bits.trailing_zeros();
+                bits &= bits - 1;
+                out.push((4 * g) as u32 + l);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_four_at_a_time_scan_finds_exactly_the_violators_the_one_at_a_time_check_does() {
+        let mut x = Vec::new();
+        let mut tris = Vec::new();
+        let mut rest = Vec::new();
+        let r = TriRest::new([Vec2::ZERO, Vec2::X * 0.02, Vec2::Y * 0.02]).unwrap();
+        for k in 0..203u32 {
+            let s = k as f32;
+            let (a, b) = (1.0 + 0.15 * (s * 0.7).sin(), 1.0 + 0.15 * (s * 1.3).cos());
+            let o = Vec3::new(s, 0.0, 0.0);
+            x.extend([
+                o,
+                o + Vec3::X * 0.02 * a,
+                o + Vec3::new(0.0, 0.02 * b, 0.003 * s.sin()),
+            ]);
+            tris.push([3 * k, 3 * k + 1, 3 * k + 2]);
+            rest.push(r);
+        }
+        x[40] = Vec3::NAN; // a NaN corner violates nothing, in both
+        x[61] = x[60]; // a collapsed edge
+        let mut fast = Vec::new();
+        scan_violators(&x, &tris, &rest, (0.9, 1.1, 1e-4), &mut fast);
+        let slow: Vec<u32> = (0..tris.len() as u32)
+            .filter(|&k| violates(&x, &tris[k as usize], &rest[k as usize], 0.9, 1.1, 1e-4))
+            .collect();
+        assert_eq!(fast, slow);
+        assert!(slow.len() > 20 && slow.len() < 180, "{} of 203", slow.len());
+    }
+
     use super::*;
 
     #[test]
