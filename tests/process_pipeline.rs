@@ -123,6 +123,11 @@ impl FrameSink for Collect {
         assert_eq!(f.triangles.len(), 2 * (GRID - 1) * (GRID - 1));
         self.frames
             .push((f.header.sequence, f.garment.positions.to_vec()));
+        // The first frame shown, for tests that must act mid-stream.
+        let marker = env("TRYON_TEST_SHOWN");
+        if self.frames.len() == 1 && !marker.is_empty() {
+            std::fs::write(marker, b"1").unwrap();
+        }
         Ok(true)
     }
 }
@@ -241,6 +246,20 @@ impl Role {
 }
 
 use libc::{SIGINT, SIGKILL};
+
+/// Waits (up to 60 s) until the renderer started with `TRYON_TEST_SHOWN = marker` has
+/// shown a frame: killing or interrupting the roles before that would test their start-up,
+/// which on a loaded machine takes longer than any fixed wait.
+fn wait_until_shown(marker: &Path) {
+    let t0 = Instant::now();
+    while !marker.exists() {
+        assert!(
+            t0.elapsed() < WITHIN,
+            "no frame reached the renderer within {WITHIN:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
 
 fn session(name: &str) -> String {
     format!("t-{name}-{}", std::process::id())
@@ -550,7 +569,9 @@ fn malformed_poses_are_rejected_and_counted_and_the_sim_carries_on() {
 fn ctrl_c_ends_every_process_cleanly_with_its_report() {
     let dir = tempfile::tempdir().unwrap();
     let s = session("sigint");
-    let render = spawn_role(dir.path(), &s, "render", "", &[]);
+    let shown = dir.path().join("shown");
+    let marker = [("TRYON_TEST_SHOWN", shown.to_str().unwrap())];
+    let render = spawn_role(dir.path(), &s, "render", "", &marker);
     let sim = spawn_role(dir.path(), &s, "sim", "", &[]);
     let capture = spawn_role(
         dir.path(),
@@ -559,7 +580,7 @@ fn ctrl_c_ends_every_process_cleanly_with_its_report() {
         "",
         &[("TRYON_TEST_FRAMES", "100000")],
     );
-    std::thread::sleep(Duration::from_millis(800));
+    wait_until_shown(&shown);
     for r in [&capture, &sim, &render] {
         r.signal(SIGINT);
     }
@@ -578,12 +599,16 @@ fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
     let dir = tempfile::tempdir().unwrap();
     let s = session("killall");
     let frames = [("TRYON_TEST_FRAMES", "100000")];
+    let shown = dir.path().join("shown");
+    let marker = [("TRYON_TEST_SHOWN", shown.to_str().unwrap())];
     let first = [
-        spawn_role(dir.path(), &s, "render", "1", &[]),
+        spawn_role(dir.path(), &s, "render", "1", &marker),
         spawn_role(dir.path(), &s, "sim", "1", &[]),
         spawn_role(dir.path(), &s, "capture", "1", &frames),
     ];
-    std::thread::sleep(Duration::from_millis(800));
+    // Mid-stream: a process killed while it creates its services leaves them half made
+    // (iceoryx2 then reports HangsInCreation to the next start; see the README).
+    wait_until_shown(&shown);
     for mut r in first {
         r.signal(SIGKILL);
         r.child.wait().unwrap();
