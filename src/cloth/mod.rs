@@ -1497,19 +1497,7 @@ const INTERLEAVE_GAP: usize = 3;
 /// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).
 fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k: f32) {
     for (e, &l0) in edges.iter().zip(rest) {
-        let (i, j) = (e[0] as usize, e[1] as usize);
-        let ws = w[i] + w[j];
-        if ws <= 0.0 {
-            continue;
-        }
-        let d = x[j] - x[i];
-        let l = d.length();
-        if l < 1e-9 {
-            continue;
-        }
-        let corr = d * (k * (l - l0) / (l * ws));
-        x[i] += corr * w[i];
-        x[j] -= corr * w[j];
+        project_pair(x, w, e[0] as usize, e[1] as usize, l0, k);
     }
 }
 
@@ -1517,20 +1505,26 @@ fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k:
 /// for the batched sweep).
 fn project_hinges(x: &mut [Vec3], w: &[f32], hinges: &[Hinge], k_bend: f32) {
     for hg in hinges {
-        let (c, d) = (hg.c as usize, hg.d as usize);
-        let ws = w[c] + w[d];
-        if ws <= 0.0 {
-            continue;
-        }
-        let delta = x[c] - x[d];
-        let len = delta.length();
-        if len < 1e-9 {
-            continue;
-        }
-        let corr = delta * (k_bend * (hg.rest - len) / (len * ws));
-        x[c] += corr * w[c];
-        x[d] -= corr * w[d];
+        project_pair(x, w, hg.d as usize, hg.c as usize, hg.rest, k_bend);
     }
+}
+
+/// One distance constraint: i and j moved toward `l0` apart by the share `k`, in
+/// proportion to their inverse masses.
+#[inline(always)]
+fn project_pair(x: &mut [Vec3], w: &[f32], i: usize, j: usize, l0: f32, k: f32) {
+    let ws = w[i] + w[j];
+    if ws <= 0.0 {
+        return;
+    }
+    let d = x[j] - x[i];
+    let l = d.length();
+    if l < 1e-9 {
+        return;
+    }
+    let corr = d * (k * (l - l0) / (l * ws));
+    x[i] += corr * w[i];
+    x[j] -= corr * w[j];
 }
 
 /// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
