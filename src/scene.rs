@@ -405,12 +405,21 @@ impl Scene {
                 // the limit against 32, max stretch 1.9 against 0.67, 113 vertices inside
                 // the body at the end against 40 (at 377 against 415 ms/frame).
                 s.solver.batched_sweeps = false;
+                // And bending with the true masses: with the contact weights (60 frames)
+                // max stretch 1.30 against 0.67, 45 vertices inside against 40.
+                s.solver.contact_weighted_bending = false;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;
                 s.body.motion = "static".into();
             }
-            "long-sleeve-walk" => s.garment.kind = "long-sleeve".into(),
+            "long-sleeve-walk" => {
+                s.garment.kind = "long-sleeve".into();
+                // Bending with the true masses: with the contact weights (90 frames) the
+                // same strain and penetration (16 against 17 vertices inside) at 16-17
+                // against 11 ms/frame, the frame-end limit working harder.
+                s.solver.contact_weighted_bending = false;
+            }
             "pants-walk" => s.garment.kind = "pants".into(),
             "skirt-walk" => s.garment.kind = "skirt".into(),
             _ => return Err(SceneError::Unknown(name.into())),

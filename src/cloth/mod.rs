@@ -129,6 +129,13 @@ pub struct SolverSettings {
     /// measured one at a time (with batches the MakeHuman gym-pose fit failed: 96.4% of
     /// the triangles within the limits and 9 vertices inside the body, against 99.9% and 0).
     pub batched_sweeps: bool,
+    /// The bending hinges see a vertex in contact as heavier, as the membrane does
+    /// ([`CONTACT_WEIGHT`]), so bending moves it less into the body than its free
+    /// neighbours. With the true masses there, the hinges and the contact pass fought
+    /// every sweep and the garment kept jittering after the body stopped (2K shirt, full
+    /// stability run: deep squat and arms overhead missed the kinetic-energy test). On in
+    /// the built-in scenes; off in the fit, whose settings were measured without it.
+    pub contact_weighted_bending: bool,
 }
 
 impl Default for SolverSettings {
@@ -155,6 +162,7 @@ impl Default for SolverSettings {
             substep_friction: false,
             coarse_vertices: 0,
             batched_sweeps: false,
+            contact_weighted_bending: false,
         }
     }
 }
@@ -181,6 +189,7 @@ impl SolverSettings {
             max_substeps: 64,
             iterations: 2,
             batched_sweeps: true,
+            contact_weighted_bending: true,
             ..SolverSettings::default()
         }
     }
@@ -1125,7 +1134,8 @@ impl Cloth {
         let k_mem = self.settings.membrane_stiffness;
         let k_bend = self.settings.bending_stiffness;
         let batched = !self.edge_batches.is_empty();
-        if batched && k_bend > 0.0 {
+        let bend_on_contact = self.settings.contact_weighted_bending;
+        if batched && k_bend > 0.0 && !bend_on_contact {
             distance::padded_weights(&self.w, &mut self.padded_w);
         }
         for it in 0..self.settings.iterations {
@@ -1178,14 +1188,19 @@ impl Cloth {
             }
             if k_bend > 0.0 {
                 if batched {
-                    distance::project(
-                        &mut self.padded,
-                        &self.padded_w,
-                        &self.hinge_batches,
-                        k_bend,
-                    );
+                    let w = if bend_on_contact {
+                        &self.padded_w_solve
+                    } else {
+                        &self.padded_w
+                    };
+                    distance::project(&mut self.padded, w, &self.hinge_batches, k_bend);
                 } else {
-                    project_hinges(&mut self.x, &self.w, &self.hinges, k_bend);
+                    let w = if bend_on_contact {
+                        &self.w_solve
+                    } else {
+                        &self.w
+                    };
+                    project_hinges(&mut self.x, w, &self.hinges, k_bend);
                 }
             }
             if batched {
