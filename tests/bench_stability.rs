@@ -39,13 +39,15 @@ fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
 
 #[test]
 fn the_full_stability_cases_that_pass_on_the_2k_shirt_keep_passing() {
-    // The default `tryon bench stability` (2K shirt, 1 s transitions): 11 of 13 pass
-    // (session 10). ±1% leaves 27% of the triangles outside, crossed arms 2.7% of the
-    // vertices inside; until session 9 the deep squat and arms overhead failed too.
+    // The default `tryon bench stability` (2K shirt, 1 s transitions): 12 of 13 pass
+    // (session 10); crossed arms leave 3.3% of the vertices inside. Until session 9 the
+    // deep squat and arms overhead failed too (jitter), and ±1% (the frame-end limit gave
+    // up on it every frame: 27% of the triangles outside).
     assert_pass(
         &StabilityPlan::full(),
         &[
             "control-standing-still",
+            "inextensible-1pct",
             "very-stiff-bending",
             "one-substep-per-frame",
             "arm-swing-4x-speed",

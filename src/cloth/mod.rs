@@ -247,10 +247,17 @@ const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
 /// The frame-end limit stops after its first pass when more than 1/this of the triangles
-/// are still outside (a blown-up frame, where more passes cost seconds). A deep squat
-/// legitimately leaves 6% outside on the 2K shirt: with 1/20 the limit gave up there every
-/// frame and 94% stayed within; with 1/5 it converges.
+/// are still outside and one of them is more than [`FINAL_GIVE_UP_STRAIN`] off (a
+/// blown-up frame, where more passes cost seconds). A deep squat legitimately leaves 6%
+/// outside on the 2K shirt: with 1/20 the limit gave up there every frame and 94% stayed
+/// within; with 1/5 it converges.
 const FINAL_GIVE_UP_SHARE: usize = 5;
+/// How far off (|η − 1|) the worst triangle left must be for the frame-end limit to give
+/// up. A near-inextensible ±1% limit leaves over 40% of the 2K shirt's triangles a little
+/// outside after the first pass every frame, none blown up: giving up on the count alone
+/// left 27% outside on the last frame (max stretch 8.5%); with all passes, 0.1% (1.1%),
+/// at 370 against 28 ms/frame.
+const FINAL_GIVE_UP_STRAIN: f32 = 0.5;
 
 /// Rigid body motion per frame (metres, any point) beyond which the garment is carried
 /// along rigidly: 0.25 m per 1/30 s frame is 7.5 m/s of the whole body.
@@ -1265,7 +1272,10 @@ impl Cloth {
             }
             // Done; or too far off to converge here (a blown-up frame: thousands of
             // violators), where more passes cost seconds and the next frame goes on anyway.
-            if left == 0 || left > self.tris.len() / FINAL_GIVE_UP_SHARE {
+            if left == 0
+                || (left > self.tris.len() / FINAL_GIVE_UP_SHARE
+                    && self.worst_deviation(&self.active) > FINAL_GIVE_UP_STRAIN)
+            {
                 break;
             }
             let seed = std::mem::take(&mut self.active);
@@ -1273,6 +1283,17 @@ impl Cloth {
             self.active = seed;
         }
         left
+    }
+
+    /// The largest |η − 1| of triangles `ts` (now).
+    fn worst_deviation(&self, ts: &[u32]) -> f32 {
+        ts.iter()
+            .map(|&t| {
+                let [a, b, c] = self.tris[t as usize].map(|v| self.x[v as usize]);
+                let (s1, s2) = strain::principal_stretches(&self.rest[t as usize], a, b, c);
+                (s1 - 1.0).abs().max((s2 - 1.0).abs())
+            })
+            .fold(0.0, f32::max)
     }
 
     /// Triangles within `rings` vertex rings of `seed` (sorted, unique).
