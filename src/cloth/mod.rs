@@ -247,17 +247,15 @@ const FINAL_NEWTON_STEPS: u32 = 2;
 const FINAL_CG_ITERATIONS: u32 = 25;
 const FINAL_LIMIT_ROUNDS: u32 = 10;
 /// The frame-end limit stops after its first pass when more than 1/this of the triangles
-/// are still outside and one of them is more than [`FINAL_GIVE_UP_STRAIN`] off (a
-/// blown-up frame, where more passes cost seconds). A deep squat legitimately leaves 6%
-/// outside on the 2K shirt: with 1/20 the limit gave up there every frame and 94% stayed
-/// within; with 1/5 it converges.
+/// are still outside (a blown-up frame, where more passes cost seconds), for a ±10%
+/// limit; the share grows as the limit narrows (2/5 at ±5%, never at ±1%), since a
+/// narrower limit leaves more triangles a little outside after the sweeps. A deep squat
+/// legitimately leaves 6% outside on the 2K shirt: with 1/20 the limit gave up there every
+/// frame and 94% stayed within; with 1/5 it converges. A ±1% limit leaves over 40% of
+/// the 2K shirt outside after the first pass on every frame, none far: with 1/5 the limit
+/// gave up on all of them and 27% stayed outside (max stretch 8.5%); with all passes
+/// 0.1% (1.1%), at 360 against 28 ms/frame.
 const FINAL_GIVE_UP_SHARE: usize = 5;
-/// How far off (|η − 1|) the worst triangle left must be for the frame-end limit to give
-/// up. A near-inextensible ±1% limit leaves over 40% of the 2K shirt's triangles a little
-/// outside after the first pass every frame, none blown up: giving up on the count alone
-/// left 27% outside on the last frame (max stretch 8.5%); with all passes, 0.1% (1.1%),
-/// at 370 against 28 ms/frame.
-const FINAL_GIVE_UP_STRAIN: f32 = 0.5;
 
 /// Rigid body motion per frame (metres, any point) beyond which the garment is carried
 /// along rigidly: 0.25 m per 1/30 s frame is 7.5 m/s of the whole body.
@@ -1243,6 +1241,9 @@ impl Cloth {
             max_move: 0.5 * self.mean_edge,
         };
         let mut left = 0;
+        let width = lim[1].min(-lim[0]).clamp(1e-3, 0.1);
+        let narrower = 0.1 / width; // exactly 1 at ±10% and wider
+        let give_up_at = ((self.tris.len() / FINAL_GIVE_UP_SHARE) as f32 * narrower) as usize;
         // The first pass scans every triangle; later ones only the neighbourhood (two
         // rings) of what is left, which is usually a few dozen triangles.
         let mut cand: Vec<u32> = Vec::new();
@@ -1272,10 +1273,7 @@ impl Cloth {
             }
             // Done; or too far off to converge here (a blown-up frame: thousands of
             // violators), where more passes cost seconds and the next frame goes on anyway.
-            if left == 0
-                || (left > self.tris.len() / FINAL_GIVE_UP_SHARE
-                    && self.worst_deviation(&self.active) > FINAL_GIVE_UP_STRAIN)
-            {
+            if left == 0 || left > give_up_at {
                 break;
             }
             let seed = std::mem::take(&mut self.active);
@@ -1283,17 +1281,6 @@ impl Cloth {
             self.active = seed;
         }
         left
-    }
-
-    /// The largest |η − 1| of triangles `ts` (now).
-    fn worst_deviation(&self, ts: &[u32]) -> f32 {
-        ts.iter()
-            .map(|&t| {
-                let [a, b, c] = self.tris[t as usize].map(|v| self.x[v as usize]);
-                let (s1, s2) = strain::principal_stretches(&self.rest[t as usize], a, b, c);
-                (s1 - 1.0).abs().max((s2 - 1.0).abs())
-            })
-            .fold(0.0, f32::max)
     }
 
     /// Triangles within `rings` vertex rings of `seed` (sorted, unique).
