@@ -131,10 +131,11 @@ pub struct SolverSettings {
     pub batched_sweeps: bool,
     /// The bending hinges see a vertex in contact as heavier, as the membrane does
     /// ([`CONTACT_WEIGHT`]), so bending moves it less into the body than its free
-    /// neighbours. With the true masses there, the hinges and the contact pass fought
-    /// every sweep and the garment kept jittering after the body stopped (2K shirt, full
-    /// stability run: deep squat and arms overhead missed the kinetic-energy test). On in
-    /// the built-in scenes; off in the fit, whose settings were measured without it.
+    /// neighbours. With the true masses there the 2K shirt kept jittering after the body
+    /// stopped (full stability run: the deep squat and arms overhead missed the
+    /// kinetic-energy test; why this settles it is not understood, the hinges' own share
+    /// of the energy gained per substep was small). On in the built-in scenes but the 20K
+    /// and long-sleeve ones; off in the fit, whose settings were measured without it.
     pub contact_weighted_bending: bool,
 }
 
