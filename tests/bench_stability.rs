@@ -2,12 +2,12 @@
 
 use tryon::bench::stability::{self, StabilityPlan, CASES};
 
-/// Runs the plan and asserts that every named case passes.
-fn assert_pass(plan: &StabilityPlan, names: &[&str]) {
+/// Runs the plan and asserts that every case but the `known_failures` passes.
+fn assert_pass_but(plan: &StabilityPlan, known_failures: &[&str]) {
     let r = stability::run(plan).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
-    for name in names {
+    for name in CASES.iter().filter(|n| !known_failures.contains(n)) {
         let c = cases.iter().find(|c| c["name"] == *name).unwrap();
         assert_eq!(c["passed"], true, "{name}: {}", c["failures"]);
     }
@@ -15,25 +15,13 @@ fn assert_pass(plan: &StabilityPlan, names: &[&str]) {
 
 #[test]
 fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // The cases that pass today (session 10); the rest are the all-pass test below.
-    // Crossed arms passed until session 9; with contact-weighted bending 13 of the 544
-    // vertices (2.4%, 2% allowed) end off the body (over 9 garment sizes it passed 2
-    // times before, 0 after; the ±1% case went from 6 to 9).
-    assert_pass(
+    // 11 of 13 pass (session 10); the rest are the all-pass test below. Crossed arms
+    // passed until session 9; with contact-weighted bending 13 of the 544 vertices (2.4%,
+    // 2% allowed) end off the body (over 9 garment sizes it passed 2 times before, 0
+    // after; the ±1% case went from 6 to 9).
+    assert_pass_but(
         &StabilityPlan::quick(),
-        &[
-            "control-standing-still",
-            "inextensible-1pct",
-            "very-stiff-bending",
-            "one-substep-per-frame",
-            "arm-swing-4x-speed",
-            "body-jumps-1m-in-one-frame",
-            "turn-180-in-one-frame",
-            "arms-overhead",
-            "garment-starts-3cm-inside",
-            "degenerate-triangles",
-            "bad-stream-nan-zero-quat-1s-lost",
-        ],
+        &["crossed-arms-pinch", "deep-squat"],
     );
 }
 
@@ -43,23 +31,7 @@ fn the_full_stability_cases_that_pass_on_the_2k_shirt_keep_passing() {
     // (session 10); crossed arms leave 3.3% of the vertices inside. Until session 9 the
     // deep squat and arms overhead failed too (jitter), and ±1% (the frame-end limit gave
     // up on it every frame: 27% of the triangles outside).
-    assert_pass(
-        &StabilityPlan::full(),
-        &[
-            "control-standing-still",
-            "inextensible-1pct",
-            "very-stiff-bending",
-            "one-substep-per-frame",
-            "arm-swing-4x-speed",
-            "body-jumps-1m-in-one-frame",
-            "turn-180-in-one-frame",
-            "deep-squat",
-            "arms-overhead",
-            "garment-starts-3cm-inside",
-            "degenerate-triangles",
-            "bad-stream-nan-zero-quat-1s-lost",
-        ],
-    );
+    assert_pass_but(&StabilityPlan::full(), &["crossed-arms-pinch"]);
 }
 
 #[test]
