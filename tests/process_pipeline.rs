@@ -627,6 +627,62 @@ fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
 }
 
 #[test]
+fn a_service_left_half_made_by_a_process_killed_while_creating_it_does_not_block_the_next_start() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let s = session("halfmade");
+    let prefix = format!("tryon/{s}/");
+    let sim = spawn_role(dir.path(), &s, "sim", "1", &[]);
+    let t0 = Instant::now();
+    let mut files = Vec::new();
+    while files.len() < 4 {
+        assert!(
+            t0.elapsed() < WITHIN,
+            "the sim made no services within {WITHIN:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        files = tryon::transport::shm::static_config_files(&prefix);
+    }
+    let made: Vec<(PathBuf, String)> = files
+        .iter()
+        .map(|f| (f.clone(), std::fs::read_to_string(f).unwrap()))
+        .collect();
+    sim.signal(SIGKILL);
+    let mut child = sim.child;
+    child.wait().unwrap();
+    // A new node removes the dead sim's services; then put back what a kill inside
+    // iceoryx2's service creation leaves: the static config alone (no shared memory yet),
+    // still owner read-write (it turns read-only once the service is made), from a while ago.
+    drop(ShmTransport::new(&s, "cleaner").unwrap());
+    let then = std::time::SystemTime::now() - Duration::from_secs(5);
+    for (f, text) in &made {
+        std::fs::write(f, text).unwrap();
+        std::fs::set_permissions(f, std::fs::Permissions::from_mode(0o600)).unwrap();
+        std::fs::File::options()
+            .write(true)
+            .open(f)
+            .unwrap()
+            .set_modified(then)
+            .unwrap();
+    }
+    let every = [("TRYON_TEST_EVERY", "1")];
+    let render = spawn_role(dir.path(), &s, "render", "2", &every);
+    let sim = spawn_role(dir.path(), &s, "sim", "2", &every);
+    let short = [("TRYON_TEST_FRAMES", "20"), ("TRYON_TEST_SPEED", "4")];
+    let capture = spawn_role(dir.path(), &s, "capture", "2", &short);
+    capture.finish(WITHIN);
+    sim.finish(WITHIN);
+    let r = render.finish(WITHIN);
+    let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
+    assert_eq!(
+        seqs,
+        (0..20).collect::<Vec<_>>(),
+        "{} half-made services",
+        made.len()
+    );
+}
+
+#[test]
 fn malformed_garment_frames_are_rejected_by_the_renderer_which_carries_on() {
     let dir = tempfile::tempdir().unwrap();
     let s = session("badgarment");

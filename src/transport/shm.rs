@@ -4,7 +4,9 @@
 //! payload sized at start-up (`initial_max_slice_len`). Safe overflow is on: a slow
 //! subscriber loses its oldest samples, the publisher never blocks. Any process may start
 //! first (`open_or_create`); resources left by killed processes are removed when a node is
-//! created (`try_cleanup_dead_nodes`), so a killed process never blocks the next start.
+//! created (`try_cleanup_dead_nodes`), and a service left half made by a process killed
+//! while creating it is removed by the next opener ([`remove_half_made`]), so a killed
+//! process never blocks the next start.
 //!
 //! Beside each topic an event service `<topic>.ready`: the publisher signals every send,
 //! so a subscriber with nothing to do blocks in [`Subscribe::wait`] instead of polling
@@ -123,9 +125,83 @@ fn open_or_create<T, E: std::fmt::Debug>(
             Ok(f) => return Ok(f),
             Err(e) => last = format!("{e:?}"),
         }
+        // iceoryx2 waited its creation timeout on a service still marked as being made:
+        // its creator died while making it (nothing else takes that long).
+        if last.contains("HangsInCreation") {
+            let removed = remove_half_made(service, Config::global_config());
+            if removed > 0 {
+                eprintln!(
+                    "transport: removed {removed} half-made copy of {service} left by a process \
+                     killed while it created it"
+                );
+                continue;
+            }
+        }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     Err(err(last))
+}
+
+/// Removes the static config of `service` when it is still marked as being made (iceoryx2
+/// makes it owner read-write while it creates the service and read-only once done) and
+/// older than the creation timeout: its creator was killed in between, and every later
+/// open would wait for it and fail with `HangsInCreation`. Returns the files removed.
+fn remove_half_made(service: &str, config: &Config) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = std::path::PathBuf::from(config.global.service_dir().to_string());
+    let suffix = config
+        .global
+        .service
+        .static_config_storage_suffix
+        .to_string();
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return 0;
+    };
+    let wanted = format!("service_name = \"{service}\"");
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let path = e.path();
+        let Ok(meta) = e.metadata() else { continue };
+        let age = meta.modified().ok().and_then(|m| m.elapsed().ok());
+        let half_made = meta.permissions().mode() & 0o777 == 0o600;
+        if !path.to_string_lossy().ends_with(&suffix)
+            || !half_made
+            || age.is_none_or(|a| a < config.global.creation_timeout)
+        {
+            continue;
+        }
+        let names_it =
+            std::fs::read_to_string(&path).is_ok_and(|t| t.lines().any(|l| l.trim() == wanted));
+        if names_it && std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// The static config files of the services whose name starts with `prefix` (for
+/// instance `tryon/<session>/`): one per service, in iceoryx2's service directory.
+pub fn static_config_files(prefix: &str) -> Vec<std::path::PathBuf> {
+    let config = Config::global_config();
+    let dir = std::path::PathBuf::from(config.global.service_dir().to_string());
+    let suffix = config
+        .global
+        .service
+        .static_config_storage_suffix
+        .to_string();
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Vec::new();
+    };
+    let wanted = format!("service_name = \"{prefix}");
+    entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(&suffix))
+        .filter(|p| {
+            std::fs::read_to_string(p)
+                .is_ok_and(|t| t.lines().any(|l| l.trim().starts_with(&wanted)))
+        })
+        .collect()
 }
 
 /// Counts nodes of any session whose process died (the next node creation removes them).
