@@ -594,6 +594,20 @@ fn ctrl_c_ends_every_process_cleanly_with_its_report() {
     assert!(r["report"]["frames_shown"].as_u64().unwrap() > 0, "{r}");
 }
 
+/// Starts render, sim and capture (20 frames, every one shown) in `session` and returns
+/// the sequence numbers the renderer got, once all three have exited cleanly.
+fn short_stream(dir: &Path, session: &str) -> Vec<u64> {
+    let every = [("TRYON_TEST_EVERY", "1")];
+    let render = spawn_role(dir, session, "render", "2", &every);
+    let sim = spawn_role(dir, session, "sim", "2", &every);
+    let short = [("TRYON_TEST_FRAMES", "20"), ("TRYON_TEST_SPEED", "4")];
+    let capture = spawn_role(dir, session, "capture", "2", &short);
+    capture.finish(WITHIN);
+    sim.finish(WITHIN);
+    let r = render.finish(WITHIN);
+    frames_of(&r).iter().map(|f| f.0).collect()
+}
+
 #[test]
 fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
     let dir = tempfile::tempdir().unwrap();
@@ -614,15 +628,7 @@ fn after_all_three_are_killed_a_new_start_in_the_same_session_runs_normally() {
         r.child.wait().unwrap();
     }
     // The dead nodes' shared memory is still there; the new nodes remove it.
-    let every = [("TRYON_TEST_EVERY", "1")];
-    let render = spawn_role(dir.path(), &s, "render", "2", &every);
-    let sim = spawn_role(dir.path(), &s, "sim", "2", &every);
-    let short = [("TRYON_TEST_FRAMES", "20"), ("TRYON_TEST_SPEED", "4")];
-    let capture = spawn_role(dir.path(), &s, "capture", "2", &short);
-    capture.finish(WITHIN);
-    sim.finish(WITHIN);
-    let r = render.finish(WITHIN);
-    let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
+    let seqs = short_stream(dir.path(), &s);
     assert_eq!(seqs, (0..20).collect::<Vec<_>>());
 }
 
@@ -665,15 +671,7 @@ fn a_service_left_half_made_by_a_process_killed_while_creating_it_does_not_block
             .set_modified(then)
             .unwrap();
     }
-    let every = [("TRYON_TEST_EVERY", "1")];
-    let render = spawn_role(dir.path(), &s, "render", "2", &every);
-    let sim = spawn_role(dir.path(), &s, "sim", "2", &every);
-    let short = [("TRYON_TEST_FRAMES", "20"), ("TRYON_TEST_SPEED", "4")];
-    let capture = spawn_role(dir.path(), &s, "capture", "2", &short);
-    capture.finish(WITHIN);
-    sim.finish(WITHIN);
-    let r = render.finish(WITHIN);
-    let seqs: Vec<u64> = frames_of(&r).iter().map(|f| f.0).collect();
+    let seqs = short_stream(dir.path(), &s);
     assert_eq!(
         seqs,
         (0..20).collect::<Vec<_>>(),

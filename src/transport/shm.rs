@@ -142,47 +142,9 @@ fn open_or_create<T, E: std::fmt::Debug>(
     Err(err(last))
 }
 
-/// Removes the static config of `service` when it is still marked as being made (iceoryx2
-/// makes it owner read-write while it creates the service and read-only once done) and
-/// older than the creation timeout: its creator was killed in between, and every later
-/// open would wait for it and fail with `HangsInCreation`. Returns the files removed.
-fn remove_half_made(service: &str, config: &Config) -> usize {
-    use std::os::unix::fs::PermissionsExt;
-    let dir = std::path::PathBuf::from(config.global.service_dir().to_string());
-    let suffix = config
-        .global
-        .service
-        .static_config_storage_suffix
-        .to_string();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return 0;
-    };
-    let wanted = format!("service_name = \"{service}\"");
-    let mut removed = 0;
-    for e in entries.flatten() {
-        let path = e.path();
-        let Ok(meta) = e.metadata() else { continue };
-        let age = meta.modified().ok().and_then(|m| m.elapsed().ok());
-        let half_made = meta.permissions().mode() & 0o777 == 0o600;
-        if !path.to_string_lossy().ends_with(&suffix)
-            || !half_made
-            || age.is_none_or(|a| a < config.global.creation_timeout)
-        {
-            continue;
-        }
-        let names_it =
-            std::fs::read_to_string(&path).is_ok_and(|t| t.lines().any(|l| l.trim() == wanted));
-        if names_it && std::fs::remove_file(&path).is_ok() {
-            removed += 1;
-        }
-    }
-    removed
-}
-
-/// The static config files of the services whose name starts with `prefix` (for
-/// instance `tryon/<session>/`): one per service, in iceoryx2's service directory.
-pub fn static_config_files(prefix: &str) -> Vec<std::path::PathBuf> {
-    let config = Config::global_config();
+/// Each static config file in iceoryx2's service directory (one per service), with its
+/// metadata and the name of the service it describes.
+fn static_configs(config: &Config) -> Vec<(std::path::PathBuf, std::fs::Metadata, String)> {
     let dir = std::path::PathBuf::from(config.global.service_dir().to_string());
     let suffix = config
         .global
@@ -192,15 +154,48 @@ pub fn static_config_files(prefix: &str) -> Vec<std::path::PathBuf> {
     let Ok(entries) = std::fs::read_dir(&dir) else {
         return Vec::new();
     };
-    let wanted = format!("service_name = \"{prefix}");
+    let name_of = |text: String| {
+        text.lines().find_map(|l| {
+            let v = l.trim().strip_prefix("service_name = \"")?;
+            Some(v.strip_suffix('"')?.to_string())
+        })
+    };
     entries
         .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.to_string_lossy().ends_with(&suffix))
-        .filter(|p| {
-            std::fs::read_to_string(p)
-                .is_ok_and(|t| t.lines().any(|l| l.trim().starts_with(&wanted)))
+        .filter(|e| e.path().to_string_lossy().ends_with(&suffix))
+        .filter_map(|e| {
+            let meta = e.metadata().ok()?;
+            let name = name_of(std::fs::read_to_string(e.path()).ok()?)?;
+            Some((e.path(), meta, name))
         })
+        .collect()
+}
+
+/// Removes the static config of `service` when it is still marked as being made (iceoryx2
+/// makes it owner read-write while it creates the service and read-only once done) and
+/// older than the creation timeout: its creator was killed in between, and every later
+/// open would wait for it and fail with `HangsInCreation`. Returns the files removed.
+fn remove_half_made(service: &str, config: &Config) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    static_configs(config)
+        .into_iter()
+        .filter(|(_, meta, name)| {
+            let age = meta.modified().ok().and_then(|m| m.elapsed().ok());
+            name == service
+                && meta.permissions().mode() & 0o777 == 0o600
+                && age.is_some_and(|a| a >= config.global.creation_timeout)
+        })
+        .filter(|(path, _, _)| std::fs::remove_file(path).is_ok())
+        .count()
+}
+
+/// The static config files of the services whose name starts with `prefix` (for
+/// instance `tryon/<session>/`): one per service, in iceoryx2's service directory.
+pub fn static_config_files(prefix: &str) -> Vec<std::path::PathBuf> {
+    static_configs(Config::global_config())
+        .into_iter()
+        .filter(|(_, _, name)| name.starts_with(prefix))
+        .map(|(path, _, _)| path)
         .collect()
 }
 
