@@ -502,10 +502,7 @@ impl SceneSim {
             scene.garment()?
         };
         let fabric = scene.fabric()?;
-        let mut settings = scene.solver;
-        settings.self_collision |= scene.features.self_collision;
-        fabric.apply(&mut settings);
-        let cloth = Cloth::new(&garment, fabric.density, settings);
+        let cloth = Cloth::new(&garment, fabric.density, scene.cloth_settings(&fabric));
         let mut s = SceneSim {
             driver,
             strain_limit: cloth.settings.strain_limit[1],

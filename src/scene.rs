@@ -561,13 +561,25 @@ impl Scene {
         })
     }
 
+    /// The solver settings a run of this scene uses: the `[solver]` table, with
+    /// self-collision where the features ask for it, the fabric's stiffness, and
+    /// `keep_contact_side` off where the garment needs leg colliders (in a stride the
+    /// thighs press together and their surfaces face each other: the rule then held
+    /// vertices on the wrong thigh; `pants-walk`, 90 frames: max stretch 0.45 on 3
+    /// frames against 0.1001 on every frame).
+    pub fn cloth_settings(&self, fabric: &Fabric) -> SolverSettings {
+        let mut settings = self.solver;
+        settings.self_collision |= self.features.self_collision;
+        settings.keep_contact_side &= !self.needs_legs();
+        fabric.apply(&mut settings);
+        settings
+    }
+
     /// Everything a run needs, built once.
     pub fn prepare(&self) -> Result<Prepared> {
         let g = self.garment()?;
         let fabric = self.fabric()?;
-        let mut settings = self.solver;
-        settings.self_collision = self.solver.self_collision || self.features.self_collision;
-        fabric.apply(&mut settings);
+        let settings = self.cloth_settings(&fabric);
         let motion: Box<dyn BodyMotion> = if let Some(f) = &self.body.file {
             let mesh = crate::garment::obj::read_body_mesh(f)?;
             let normals = mesh.vertex_normals();

@@ -15,28 +15,26 @@ fn assert_pass_but(plan: &StabilityPlan, known_failures: &[&str]) {
 
 #[test]
 fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // 11 of 13 pass (session 10); the rest are the all-pass test below. Crossed arms
-    // passed until session 9; with contact-weighted bending 13 of the 544 vertices (2.4%,
-    // 2% allowed) end off the body (over 9 garment sizes it passed 2 times before, 0
-    // after; the ±1% case went from 6 to 9).
-    assert_pass_but(
-        &StabilityPlan::quick(),
-        &["crossed-arms-pinch", "deep-squat"],
-    );
+    // 12 of 13 pass (session 11); crossed arms is the all-pass test below. It passed until
+    // session 9; with contact-weighted bending 13 of the 544 vertices (2.4%, 2% allowed)
+    // end off the body, with keep_contact_side 1.5-2% end inside it. The deep squat
+    // passes since keep_contact_side (session 11; over 9 garment sizes 5 times against 0
+    // before: the cloth under the armpit went over the top of the arm coming forward).
+    assert_pass_but(&StabilityPlan::quick(), &["crossed-arms-pinch"]);
 }
 
 #[test]
 fn the_full_stability_cases_that_pass_on_the_2k_shirt_keep_passing() {
     // The default `tryon bench stability` (2K shirt, 1 s transitions): 12 of 13 pass
-    // (session 10); crossed arms leave 3.3% of the vertices inside. Until session 9 the
+    // (sessions 10 and 11); crossed arms leave 3.3-3.6% of the vertices inside. Until session 9 the
     // deep squat and arms overhead failed too (jitter), and ±1% (the frame-end limit gave
     // up on it every frame: 27% of the triangles outside).
     assert_pass_but(&StabilityPlan::full(), &["crossed-arms-pinch"]);
 }
 
 #[test]
-#[ignore = "known failure: on the skinned avatar 11 of 13 quick cases pass (issue 8 closing \
-            note: the deep squat and crossed arms fail); run with --ignored"]
+#[ignore = "known failure: on the skinned avatar 12 of 13 quick cases pass (issue 8 closing \
+            note: crossed arms leave 1.5-2% of the vertices inside); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();

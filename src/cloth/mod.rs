@@ -137,6 +137,16 @@ pub struct SolverSettings {
     /// of the energy gained per substep was small). On in the built-in scenes but the 20K
     /// and long-sleeve ones; off in the fit, whose settings were measured without it.
     pub contact_weighted_bending: bool,
+    /// Mesh body: a vertex whose nearest body vertex switches to one facing away from the
+    /// one it had (normals more than 90° apart) while it is inside that new one's plane
+    /// keeps the surface it had: it has gone into a limb, and the far side would push it
+    /// out through the limb (history-based: a fast arm then does not carry the cloth
+    /// across itself). Measured, quick stability run: the deep squat passes at 5 of 9
+    /// garment sizes against 0 (cloth under the armpit went over the top of the arm as
+    /// it came forward, and the shirt was thrown off); see README, Solver. On in
+    /// `on_avatar`; scenes turn it off for garments that need leg colliders
+    /// ([`crate::scene::Scene::cloth_settings`]).
+    pub keep_contact_side: bool,
 }
 
 impl Default for SolverSettings {
@@ -164,6 +174,7 @@ impl Default for SolverSettings {
             coarse_vertices: 0,
             batched_sweeps: false,
             contact_weighted_bending: false,
+            keep_contact_side: false,
         }
     }
 }
@@ -191,6 +202,7 @@ impl SolverSettings {
             iterations: 2,
             batched_sweeps: true,
             contact_weighted_bending: true,
+            keep_contact_side: true,
             ..SolverSettings::default()
         }
     }
@@ -995,6 +1007,7 @@ impl Cloth {
             }
         }
         if !self.mesh_p1.is_empty() {
+            let keep_side = self.settings.keep_contact_side;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
@@ -1028,6 +1041,14 @@ impl Cloth {
                     .filter(|&j| {
                         self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH
                     });
+                    let j = match j {
+                        Some(jn) if keep_side && old != u32::MAX => {
+                            let (pn, nn) = (self.mesh_p1[jn as usize], self.mesh_n[jn as usize]);
+                            let turned = nn.dot(self.mesh_n[old as usize]) < 0.0;
+                            (turned && (q - pn).dot(nn) < th).then_some(old).or(j)
+                        }
+                        _ => j,
+                    };
                     self.mesh_near[i] = j.unwrap_or(u32::MAX);
                     j
                 } else {
