@@ -408,6 +408,10 @@ impl Scene {
                 // And bending with the true masses: with the contact weights (60 frames)
                 // max stretch 1.30 against 0.67, 45 vertices inside against 40.
                 s.solver.contact_weighted_bending = false;
+                // And the nearest body surface as found: keeping the contact side (60
+                // frames) gave max stretch 2.09 on one frame against 0.67, 80 vertices
+                // inside the body at the end against 40.
+                s.solver.keep_contact_side = false;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;

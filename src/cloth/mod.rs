@@ -145,7 +145,7 @@ pub struct SolverSettings {
     /// garment sizes against 0 (cloth under the armpit went over the top of the arm as
     /// it came forward, and the shirt was thrown off); see README, Solver. On in
     /// `on_avatar`; scenes turn it off for garments that need leg colliders
-    /// ([`crate::scene::Scene::cloth_settings`]).
+    /// ([`crate::scene::Scene::cloth_settings`]), and `tshirt-20k-walk` keeps it off.
     pub keep_contact_side: bool,
 }
 
