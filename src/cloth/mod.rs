@@ -384,9 +384,9 @@ pub struct Cloth {
     /// Per cloth vertex: nearest body-mesh vertex (MAX: none), searched on the grid at
     /// a frame's first substep and followed by a greedy walk over `mesh_adj` after that.
     mesh_near: Vec<u32>,
-    /// Per vertex: the body point and normal its substep's first contact pass used; the
-    /// sweeps' passes (same body, same substep fraction) read them here, in vertex order,
-    /// instead of from the body's arrays.
+    /// Per vertex: the body point and normal its substep's first contact pass used
+    /// ([`NO_PLANE`]: none); the sweeps' passes (same body, same substep fraction) read
+    /// them here, in vertex order and without branches ([`Cloth::push_out_planes`]).
     mesh_plane: Vec<(Vec3, Vec3)>,
     /// Body-mesh vertex adjacency (CSR), rebuilt when the body mesh's topology changes.
     mesh_adj_start: Vec<u32>,
@@ -627,7 +627,7 @@ impl Cloth {
             mesh_p1: Vec::new(),
             mesh_n: Vec::new(),
             mesh_near: vec![u32::MAX; n],
-            mesh_plane: vec![(Vec3::ZERO, Vec3::ZERO); n],
+            mesh_plane: vec![NO_PLANE; n],
             mesh_adj_start: Vec::new(),
             mesh_adj: Vec::new(),
             mesh_tri_count: usize::MAX,
@@ -1006,17 +1006,19 @@ impl Cloth {
                 self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
             }
         }
-        if !self.mesh_p1.is_empty() {
+        // The nearest body vertex is searched once per substep (the first call, with
+        // friction); the sweeps' passes reuse its plane.
+        if !friction && !self.mesh_p1.is_empty() {
+            contacts += self.push_out_planes();
+        } else if !self.mesh_p1.is_empty() {
             let keep_side = self.settings.keep_contact_side;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
                 }
                 let x = self.x[i];
-                // The nearest body vertex is searched once per substep (the first call,
-                // with friction) and reused by the sweeps' contact passes.
                 let q = x;
-                let near = if friction {
+                let near = {
                     let old = self.mesh_near[i];
                     let walk = || {
                         (old != u32::MAX).then(|| {
@@ -1050,33 +1052,26 @@ impl Cloth {
                         _ => j,
                     };
                     self.mesh_near[i] = j.unwrap_or(u32::MAX);
+                    if j.is_none() {
+                        self.mesh_plane[i] = NO_PLANE;
+                    }
                     j
-                } else {
-                    let j = self.mesh_near[i];
-                    (j != u32::MAX).then_some(j)
                 };
                 if let Some(j) = near {
                     let j = j as usize;
-                    let (p, n) = if friction {
-                        let plane = (self.mesh_p0[j].lerp(self.mesh_p1[j], s1), self.mesh_n[j]);
-                        self.mesh_plane[i] = plane;
-                        plane
-                    } else {
-                        self.mesh_plane[i]
-                    };
+                    let (p, n) = (self.mesh_p0[j].lerp(self.mesh_p1[j], s1), self.mesh_n[j]);
+                    self.mesh_plane[i] = (p, n);
                     let sd = (x - p).dot(n);
                     if sd < th {
                         let depth = th - sd;
-                        if friction {
-                            // Pre-stabilisation: the part of the push that was already
-                            // penetration at the substep's start (by this surface) moves the
-                            // start too, so it does not turn into velocity (a 4 cm untangling
-                            // push in a 2 ms substep would fling the vertex at 20 m/s).
-                            let s0 = s1 - 1.0 / self.nsub.max(1) as f32;
-                            let p0 = self.mesh_p0[j].lerp(self.mesh_p1[j], s0);
-                            let pre = (th - (self.x0[i] - p0).dot(n)).clamp(0.0, depth);
-                            self.x0[i] += n * pre;
-                        }
+                        // Pre-stabilisation: the part of the push that was already
+                        // penetration at the substep's start (by this surface) moves the
+                        // start too, so it does not turn into velocity (a 4 cm untangling
+                        // push in a 2 ms substep would fling the vertex at 20 m/s).
+                        let s0 = s1 - 1.0 / self.nsub.max(1) as f32;
+                        let p0 = self.mesh_p0[j].lerp(self.mesh_p1[j], s0);
+                        let pre = (th - (self.x0[i] - p0).dot(n)).clamp(0.0, depth);
+                        self.x0[i] += n * pre;
                         let mut nx = x + n * depth;
                         if mu > 0.0 || record {
                             let disp = self.mesh_p1[j] - self.mesh_p0[j];
@@ -1098,6 +1093,29 @@ impl Cloth {
         }
         self.counts.vertex_contacts += contacts;
         self.counts.history_saves += saves;
+    }
+
+    /// The sweeps' contact pass against the mesh body: every vertex pushed out to the
+    /// cloth thickness off the plane its substep's first pass found, without friction.
+    /// Branch-free (most vertices are off the body, and which ones is unpredictable).
+    /// Returns the contacts.
+    fn push_out_planes(&mut self) -> u64 {
+        let th = self.settings.thickness;
+        let mut contacts = 0u64;
+        for ((x, &(p, n)), (ws, &w)) in self
+            .x
+            .iter_mut()
+            .zip(&self.mesh_plane)
+            .zip(self.w_solve.iter_mut().zip(&self.w))
+        {
+            // NaN off a NO_PLANE, and f32::max drops a NaN: no push.
+            let depth = (th - (*x - p).dot(n)).max(0.0);
+            *x += n * depth;
+            let touched = depth > 0.0;
+            contacts += touched as u64;
+            *ws = if touched { w * CONTACT_WEIGHT } else { *ws };
+        }
+        contacts
     }
 
     /// Friction against the substep's whole contact push (see
@@ -1536,6 +1554,10 @@ fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> Vec<usize> {
 }
 
 const INTERLEAVE_WINDOW: usize = 32;
+
+/// A vertex without a body plane: its signed distance to it is NaN, which
+/// [`Cloth::push_out_planes`] takes as no contact.
+const NO_PLANE: (Vec3, Vec3) = (Vec3::NAN, Vec3::ZERO);
 const INTERLEAVE_GAP: usize = 3;
 
 /// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
