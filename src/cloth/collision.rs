@@ -299,23 +299,43 @@ pub fn vertex_adjacency(n: usize, tris: &[[u32; 3]], start: &mut Vec<u32>, adj: 
 /// steps when `from` was the nearest a substep ago; the grid search finds it otherwise).
 #[inline]
 pub fn walk_nearest(p: &[Vec3], start: &[u32], adj: &[u32], from: u32, q: Vec3) -> u32 {
+    walk_nearest_margin(p, start, adj, from, q).0
+}
+
+/// [`walk_nearest`], and the margin by which its result won: how much nearer `q` it is
+/// than any of its neighbours (m; 0 when the walk ran out of steps). A query moved by
+/// less than half the margin walks to the same vertex at once (triangle inequality).
+pub fn walk_nearest_margin(
+    p: &[Vec3],
+    start: &[u32],
+    adj: &[u32],
+    from: u32,
+    q: Vec3,
+) -> (u32, f32) {
     let mut cur = from as usize;
     let mut best = p[cur].distance_squared(q);
     for _ in 0..16 {
         let mut next = cur;
+        let mut runner_up = f32::MAX;
         for &j in &adj[start[cur] as usize..start[cur + 1] as usize] {
             let d = p[j as usize].distance_squared(q);
             if d < best {
                 best = d;
                 next = j as usize;
             }
+            runner_up = runner_up.min(d);
         }
         if next == cur {
-            break;
+            let margin = if runner_up < f32::MAX {
+                runner_up.sqrt() - best.sqrt()
+            } else {
+                f32::MAX
+            };
+            return (cur as u32, margin.max(0.0));
         }
         cur = next;
     }
-    cur as u32
+    (cur as u32, 0.0)
 }
 
 /// Closest points between segments p0-p1 and q0-q1: (s, t) parameters.

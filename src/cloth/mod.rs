@@ -388,6 +388,11 @@ pub struct Cloth {
     /// ([`NO_PLANE`]: none); the sweeps' passes (same body, same substep fraction) read
     /// them here, in vertex order and without branches ([`Cloth::push_out_planes`]).
     mesh_plane: Vec<(Vec3, Vec3)>,
+    /// Per vertex: where its last walk to the nearest body vertex was asked from, and
+    /// by how much that walk's result won ([`collision::walk_nearest_margin`]; 0: walk
+    /// again). Valid within a frame.
+    walk_from: Vec<Vec3>,
+    walk_margin: Vec<f32>,
     /// Body-mesh vertex adjacency (CSR), rebuilt when the body mesh's topology changes.
     mesh_adj_start: Vec<u32>,
     mesh_adj: Vec<u32>,
@@ -628,6 +633,8 @@ impl Cloth {
             mesh_n: Vec::new(),
             mesh_near: vec![u32::MAX; n],
             mesh_plane: vec![NO_PLANE; n],
+            walk_from: vec![Vec3::ZERO; n],
+            walk_margin: vec![0.0; n],
             mesh_adj_start: Vec::new(),
             mesh_adj: Vec::new(),
             mesh_tri_count: usize::MAX,
@@ -1020,25 +1027,41 @@ impl Cloth {
                 let q = x;
                 let near = {
                     let old = self.mesh_near[i];
-                    let walk = || {
-                        (old != u32::MAX).then(|| {
-                            collision::walk_nearest(
+                    // The grid only looks one cell around: a vertex pushed deeper than
+                    // that (by the frame-end strain limit, or a fast body part) keeps the
+                    // surface it had by walking from it, instead of losing contact and
+                    // falling through the body.
+                    let found = if self.grid_search || old == u32::MAX {
+                        self.grid.nearest(&self.mesh_p1, q)
+                    } else {
+                        None
+                    };
+                    // Within a frame (same body positions) a walk from `old` that won by
+                    // a margin returns `old` again while the query has moved less than
+                    // half of it: skipped, with the same result.
+                    let (from, margin) = (self.walk_from[i], self.walk_margin[i]);
+                    let mut walked = None;
+                    let j = match found {
+                        Some(j) => Some(j),
+                        None if old == u32::MAX => None,
+                        None if !self.grid_search
+                            && (q - from).length_squared() < (WALK_SKIP * margin).powi(2) =>
+                        {
+                            walked = Some((old, margin));
+                            Some(old)
+                        }
+                        None => {
+                            let (j, m) = collision::walk_nearest_margin(
                                 &self.mesh_p1,
                                 &self.mesh_adj_start,
                                 &self.mesh_adj,
                                 old,
                                 q,
-                            )
-                        })
-                    };
-                    // The grid only looks one cell around: a vertex pushed deeper than
-                    // that (by the frame-end strain limit, or a fast body part) keeps the
-                    // surface it had by walking from it, instead of losing contact and
-                    // falling through the body.
-                    let j = if self.grid_search || old == u32::MAX {
-                        self.grid.nearest(&self.mesh_p1, q).or_else(walk)
-                    } else {
-                        walk()
+                            );
+                            self.walk_from[i] = q;
+                            walked = Some((j, m));
+                            Some(j)
+                        }
                     }
                     .filter(|&j| {
                         self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH
@@ -1052,6 +1075,10 @@ impl Cloth {
                         _ => j,
                     };
                     self.mesh_near[i] = j.unwrap_or(u32::MAX);
+                    self.walk_margin[i] = match walked {
+                        Some((w, m)) if j == Some(w) => m,
+                        _ => 0.0,
+                    };
                     if j.is_none() {
                         self.mesh_plane[i] = NO_PLANE;
                     }
@@ -1554,6 +1581,10 @@ fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> Vec<usize> {
 }
 
 const INTERLEAVE_WINDOW: usize = 32;
+
+/// A walk is skipped while the query moved less than this share of its margin: half
+/// would be exact in exact arithmetic; the rest covers rounding.
+const WALK_SKIP: f32 = 0.45;
 
 /// A vertex without a body plane: its signed distance to it is NaN, which
 /// [`Cloth::push_out_planes`] takes as no contact.
