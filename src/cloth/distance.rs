@@ -27,6 +27,9 @@ pub struct Batches {
     a: Vec<[u32; LANES]>,
     b: Vec<[u32; LANES]>,
     rest: Vec<[f32; LANES]>,
+    /// The largest vertex index in any lane (the padding vertex's where lanes are empty):
+    /// positions and weights longer than it need no check per batch.
+    max_index: u32,
 }
 
 impl Batches {
@@ -73,6 +76,7 @@ impl Batches {
                     break;
                 }
             }
+            out.max_index = a.iter().chain(&b).fold(out.max_index, |m, &v| m.max(v));
             out.a.push(a);
             out.b.push(b);
             out.rest.push(r);
@@ -136,10 +140,12 @@ pub fn padded_weights(w: &[f32], out: &mut Vec<f32>) {
 /// `k`, in proportion to its inverse masses `w` (padded; pinned ends, w = 0, stay).
 pub fn project(p: &mut Padded, w: &[f32], c: &Batches, k: f32) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: SSE and SSE2 are part of the x86_64 baseline; a batch with an index past
-    // the padded arrays goes to the scalar code instead.
-    unsafe {
-        sse::project(p, w, c, k)
+    // SAFETY: SSE and SSE2 are part of the x86_64 baseline; batches with an index past
+    // the padded arrays go to the scalar code instead.
+    if (c.max_index as usize) < p.x.len().min(w.len()) {
+        unsafe { sse::project(p, w, c, k) }
+    } else {
+        project_scalar(p, w, c, k)
     }
     #[cfg(not(target_arch = "x86_64"))]
     project_scalar(p, w, c, k)
@@ -205,17 +211,13 @@ mod sse {
         ]
     }
 
+    /// Safety: every index in `c` is below `p.x.len()` and `wv.len()`.
     pub unsafe fn project(p: &mut Padded, wv: &[f32], c: &Batches, k: f32) {
-        let n = p.x.len().min(wv.len());
         let w = wv.as_ptr();
         let kk = _mm_set1_ps(k);
         let zero = _mm_setzero_ps();
         let eps = _mm_set1_ps(1e-18);
         for ((a, b), r) in c.a.iter().zip(&c.b).zip(&c.rest) {
-            if a.iter().chain(b).any(|&v| v as usize >= n) {
-                super::project_batch_scalar(p, wv, a, b, r, k);
-                continue;
-            }
             let x = p.x.as_mut_ptr() as *mut f32;
             let ld = |i: u32| _mm_load_ps(x.add(4 * i as usize));
             let pa = transpose([ld(a[0]), ld(a[1]), ld(a[2]), ld(a[3])]);
