@@ -525,6 +525,53 @@ mod tests {
     }
 
     #[test]
+    fn a_walk_asked_again_from_less_than_half_its_margin_away_ends_where_it_did() {
+        // A bumpy 30 x 30 sheet, walks from scattered starts to scattered queries.
+        let n = 30;
+        let p: Vec<Vec3> = (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f32, (k / n) as f32);
+                Vec3::new(i * 0.02, 0.01 * (i * 0.7).sin() * (j * 0.9).cos(), j * 0.02)
+            })
+            .collect();
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let v = (j * n + i) as u32;
+                let n = n as u32;
+                tris.push([v, v + 1, v + n + 1]);
+                tris.push([v, v + n + 1, v + n]);
+            }
+        }
+        let (mut start, mut adj) = (Vec::new(), Vec::new());
+        vertex_adjacency(p.len(), &tris, &mut start, &mut adj);
+        let frac = |x: f32| x - x.floor();
+        let (mut with_margin, mut checked) = (0, 0);
+        for k in 0..500 {
+            let kf = k as f32;
+            let q = Vec3::new(frac(kf * 0.618_034), 0.0, frac(kf * 0.754_877)) * 0.58
+                + Vec3::Y * (0.03 * frac(kf * 0.569_840) - 0.015);
+            let from = (k * 37 % p.len()) as u32;
+            let (j, m) = walk_nearest_margin(&p, &start, &adj, from, q);
+            assert_eq!(j, walk_nearest(&p, &start, &adj, from, q));
+            if m <= 0.0 {
+                continue;
+            }
+            with_margin += 1;
+            for s in 0..8 {
+                let a = (k * 8 + s) as f32;
+                let dir = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin()).normalize();
+                let moved = q + dir * (crate::cloth::WALK_SKIP * m * frac(a * 0.381_966));
+                assert_eq!(walk_nearest(&p, &start, &adj, j, moved), j, "{q} + {dir}");
+                checked += 1;
+            }
+        }
+        // Walks from far off run out of steps (margin 0) about half the time.
+        assert!(with_margin > 200, "{with_margin} of 500 walks had a margin");
+        assert!(checked > 1600, "{checked}");
+    }
+
+    #[test]
     fn a_vertex_inside_a_capsule_is_pushed_out_along_the_surface_normal() {
         let c = Capsule {
             a: Vec3::ZERO,

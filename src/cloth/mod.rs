@@ -1584,7 +1584,7 @@ const INTERLEAVE_WINDOW: usize = 32;
 
 /// A walk is skipped while the query moved less than this share of its margin: half
 /// would be exact in exact arithmetic; the rest covers rounding.
-const WALK_SKIP: f32 = 0.45;
+pub(crate) const WALK_SKIP: f32 = 0.45;
 
 /// A vertex without a body plane: its signed distance to it is NaN, which
 /// [`Cloth::push_out_planes`] takes as no contact.
