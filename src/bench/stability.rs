@@ -37,6 +37,42 @@ pub const RECOVERY_FRAMES: usize = 30;
 /// A garment vertex farther than this from the body is off it (m).
 pub const OFF_BODY: f32 = 0.15;
 
+/// How far apart two body points may be to pinch cloth between them (m).
+const PINCH_REACH: f32 = 0.04;
+
+/// True when `x` (a garment vertex inside the body) is pinched by the body: its nearest
+/// body vertex lies more than 2 mm inside a body surface facing it (normals more than
+/// ~107° apart: the body intersects itself there), or such a surface is within the
+/// cloth thickness `th` of `x` (a gap narrower than the cloth).
+/// Cloth there cannot be outside both surfaces: such vertices are reported apart
+/// (`pinched_vertices_last`), and still counted as penetrating. Brute force: a measure.
+pub fn pinched(x: Vec3, body: &Colliders, th: f32) -> bool {
+    let Some((m, n)) = &body.mesh else {
+        return false;
+    };
+    let Some(j) = (0..m.positions.len()).min_by(|&a, &b| {
+        m.positions[a]
+            .distance_squared(x)
+            .total_cmp(&m.positions[b].distance_squared(x))
+    }) else {
+        return false;
+    };
+    let (pj, nj) = (m.positions[j], n[j]);
+    // Signed distance of `y` to the nearest vertex plane of the surfaces facing the
+    // nearest one, within reach (the nearest-vertex inside test, as `depth_inside`).
+    let facing = |y: Vec3| {
+        m.positions
+            .iter()
+            .zip(n)
+            .filter(|(&q, &nk)| nk.dot(nj) < -0.3 && q.distance_squared(y) < PINCH_REACH.powi(2))
+            .min_by(|a, b| a.0.distance_squared(y).total_cmp(&b.0.distance_squared(y)))
+            .map(|(&q, &nk)| (y - q).dot(nk))
+    };
+    let buried = facing(pj).is_some_and(|d| d < -0.002);
+    let squeezed = facing(x).is_some_and(|d| d < th);
+    buried || squeezed
+}
+
 /// Sizes of a stability run.
 #[derive(Clone, Debug)]
 pub struct StabilityPlan {
@@ -725,6 +761,15 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
         .iter()
         .filter(|&&q| p.cur.distance_from_body(q) > OFF_BODY)
         .count();
+    // Of the vertices inside on the last frame, those the body itself pinches.
+    let th = p.cloth.settings.thickness;
+    let (inside_last, pinched_last) = p.cloth.x.iter().fold((0, 0), |(i, k), &q| {
+        if p.cur.depth_inside(q) > 0.001 {
+            (i + 1, k + pinched(q, &p.cur, th) as usize)
+        } else {
+            (i, k)
+        }
+    });
     let mut failures = Vec::new();
     if nan || rollbacks > 0 {
         failures.push(format!("non-finite values (rollbacks {rollbacks})"));
@@ -743,7 +788,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
     }
     if pen_recovered.is_none() || pen_last >= 0.01 {
         failures.push(format!(
-            "penetrating vertices {:.1}% (last frame {:.1}%)",
+            "penetrating vertices {:.1}% (last frame {:.1}%, {pinched_last} of its {inside_last} pinched by the body)",
             100.0 * window.clone().map(|f| pen[f]).fold(f32::MAX, f32::min),
             100.0 * pen_last
         ));
@@ -772,7 +817,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
             Err(e) => eprintln!("  {}: no picture: {e:#}", c.name),
         }
     }
-    json!({
+    let mut out = json!({
         "name": c.name,
         "what": c.what,
         "passed": failures.is_empty(),
@@ -814,7 +859,11 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
         "fast_vertices_last": fast.len(),
         "fast_vertex_sample": fast.iter().take(5).map(|&i| (i, p.cloth.x[i].to_array(), p.cloth.v[i].to_array())).collect::<Vec<_>>(),
         "lowest_vertex_y_last": lowest_y,
-    })
+    });
+    // Apart from the macro above, which is at its recursion limit.
+    out["penetrating_vertices_last"] = json!(inside_last);
+    out["pinched_vertices_last"] = json!(pinched_last);
+    out
 }
 
 /// The body (its collision mesh) and the garment coloured by strain, headless, to `path`.
@@ -903,4 +952,62 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
         },
         "cases": out,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::TriMesh;
+
+    /// Two spheres of radius 0.1 on the x axis (the second's centre at `dx`), as points
+    /// with outward normals, poles on the axis included.
+    fn two_spheres(dx: f32) -> Colliders {
+        let (mut p, mut n) = (Vec::new(), Vec::new());
+        for c in [Vec3::ZERO, Vec3::X * dx] {
+            let mut dirs = vec![Vec3::X, -Vec3::X];
+            let k = 1500;
+            for i in 0..k {
+                let y = 1.0 - 2.0 * (i as f32 + 0.5) / k as f32;
+                let r = (1.0 - y * y).sqrt();
+                let a = i as f32 * 2.399_963;
+                dirs.push(Vec3::new(y, r * a.cos(), r * a.sin()));
+            }
+            for d in dirs {
+                p.push(c + d * 0.1);
+                n.push(d);
+            }
+        }
+        Colliders {
+            mesh: Some((
+                TriMesh {
+                    positions: p,
+                    triangles: Vec::new(),
+                },
+                n,
+            )),
+            ..Colliders::default()
+        }
+    }
+
+    #[test]
+    fn cloth_between_two_overlapping_body_parts_is_pinched_and_inside_one_part_is_not() {
+        let th = 0.004;
+        // 1 cm overlap: the midpoint is inside both.
+        let body = two_spheres(0.19);
+        let between = Vec3::X * 0.095;
+        assert!(body.depth_inside(between) > 0.001);
+        assert!(pinched(between, &body, th));
+        let alone = Vec3::X * -0.095;
+        assert!(body.depth_inside(alone) > 0.001);
+        assert!(!pinched(alone, &body, th));
+        // 2 mm apart: 1 mm inside the first, 3 mm from the second's surface.
+        let body = two_spheres(0.202);
+        let squeezed = Vec3::X * 0.099;
+        assert!(body.depth_inside(squeezed) > 0.0005);
+        assert!(pinched(squeezed, &body, th));
+        assert!(
+            !pinched(squeezed, &body, 0.002),
+            "a gap wider than the cloth"
+        );
+    }
 }
