@@ -1128,19 +1128,27 @@ impl Cloth {
     /// Returns the contacts.
     fn push_out_planes(&mut self) -> u64 {
         let th = self.settings.thickness;
+        // `substep_friction` reads every push of the substep, these included.
+        let record = self.settings.substep_friction;
+        let nsub = self.nsub.max(1) as f32;
         let mut contacts = 0u64;
-        for ((x, &(p, n)), (ws, &w)) in self
-            .x
-            .iter_mut()
-            .zip(&self.mesh_plane)
-            .zip(self.w_solve.iter_mut().zip(&self.w))
-        {
+        for i in 0..self.x.len() {
+            let (p, n) = self.mesh_plane[i];
             // NaN off a NO_PLANE, and f32::max drops a NaN: no push.
-            let depth = (th - (*x - p).dot(n)).max(0.0);
-            *x += n * depth;
+            let depth = (th - (self.x[i] - p).dot(n)).max(0.0);
+            self.x[i] += n * depth;
             let touched = depth > 0.0;
             contacts += touched as u64;
-            *ws = if touched { w * CONTACT_WEIGHT } else { *ws };
+            if touched {
+                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                if record {
+                    // A plane was set from this nearest vertex in the substep's first pass.
+                    let j = self.mesh_near[i] as usize;
+                    let disp = (self.mesh_p1[j] - self.mesh_p0[j]) / nsub;
+                    let c = &mut self.contact[i];
+                    *c = (c.0 + depth, n, disp);
+                }
+            }
         }
         contacts
     }
