@@ -1860,6 +1860,83 @@ mod tests {
     }
 
     #[test]
+    fn the_sweeps_branch_free_contact_pass_pushes_weights_and_records_as_a_plain_one_would() {
+        // A UV sphere of radius 0.2 and a sheet laid 1 cm into its top.
+        let (nu, nv, r) = (32u32, 16u32, 0.2f32);
+        let mut mesh = crate::geometry::TriMesh {
+            positions: Vec::new(),
+            triangles: Vec::new(),
+        };
+        for j in 0..=nv {
+            let t = std::f32::consts::PI * j as f32 / nv as f32;
+            for i in 0..nu {
+                let a = std::f32::consts::TAU * i as f32 / nu as f32;
+                mesh.positions
+                    .push(Vec3::new(t.sin() * a.cos(), t.cos(), t.sin() * a.sin()) * r);
+            }
+        }
+        for j in 0..nv {
+            for i in 0..nu {
+                let (a, b) = (j * nu + i, j * nu + (i + 1) % nu);
+                mesh.triangles.push([a, b, a + nu]);
+                mesh.triangles.push([b, b + nu, a + nu]);
+            }
+        }
+        let normals = mesh.vertex_normals();
+        assert!(normals[nu as usize].y > 0.5, "outward normals");
+        let body = Colliders {
+            capsules: vec![],
+            mesh: Some((mesh, normals)),
+        };
+        let g = crate::garment::procedural::sheet(20, 0.3, Vec3::Y * (r - 0.01));
+        let cloth = || {
+            let s = SolverSettings {
+                substep_friction: true,
+                ..SolverSettings::on_avatar()
+            };
+            let mut c = Cloth::new(&g, 0.2, s);
+            c.step(&body, &body, false);
+            // Into the body again, and an empty record: what the sweeps' pass meets.
+            for (k, x) in c.x.iter_mut().enumerate() {
+                x.y -= 0.003 * (k % 3) as f32;
+            }
+            c.contact
+                .iter_mut()
+                .for_each(|c| *c = (0.0, Vec3::ZERO, Vec3::ZERO));
+            c
+        };
+        let (mut fast, mut plain) = (cloth(), cloth());
+        let contacts = fast.push_out_planes();
+        let th = plain.settings.thickness;
+        let mut expected = 0;
+        for i in 0..plain.x.len() {
+            let j = plain.mesh_near[i];
+            if j == u32::MAX || plain.w[i] == 0.0 {
+                continue;
+            }
+            let (p, n) = plain.mesh_plane[i];
+            let sd = (plain.x[i] - p).dot(n);
+            if sd < th {
+                let depth = th - sd;
+                plain.x[i] += n * depth;
+                plain.w_solve[i] = plain.w[i] * CONTACT_WEIGHT;
+                let j = j as usize;
+                let disp = (plain.mesh_p1[j] - plain.mesh_p0[j]) / plain.nsub as f32;
+                plain.contact[i] = (depth, n, disp);
+                expected += 1;
+            }
+        }
+        assert!(
+            expected > 50,
+            "only {expected} contacts: the test is not testing"
+        );
+        assert_eq!(contacts, expected);
+        assert_eq!(fast.x, plain.x);
+        assert_eq!(fast.w_solve, plain.w_solve);
+        assert_eq!(fast.contact, plain.contact);
+    }
+
+    #[test]
     fn a_coarse_level_is_built_only_for_a_garment_well_over_its_size() {
         let g = crate::garment::procedural::sheet(30, 1.0, Vec3::ZERO);
         let with = |coarse_vertices| {
