@@ -122,6 +122,15 @@ impl Padded {
         self.x.push(P4::default());
     }
 
+    /// As [`Padded::load`], with each vertex's inverse mass in its fourth lane, where
+    /// [`project_lane_weights`] reads it (one aligned load brings position and weight).
+    pub fn load_weighted(&mut self, x: &[Vec3], w: &[f32]) {
+        self.x.clear();
+        self.x
+            .extend(x.iter().zip(w).map(|(p, &w)| P4([p.x, p.y, p.z, w])));
+        self.x.push(P4::default());
+    }
+
     pub fn store(&self, x: &mut [Vec3]) {
         for (p, q) in x.iter_mut().zip(&self.x) {
             *p = Vec3::new(q.0[0], q.0[1], q.0[2]);
@@ -143,12 +152,25 @@ pub fn project(p: &mut Padded, w: &[f32], c: &Batches, k: f32) {
     // SAFETY: SSE and SSE2 are part of the x86_64 baseline; batches with an index past
     // the padded arrays go to the scalar code instead.
     if (c.max_index as usize) < p.x.len().min(w.len()) {
-        unsafe { sse::project(p, w, c, k) }
+        unsafe { sse::project::<false>(p, w, c, k) }
     } else {
         project_scalar(p, w, c, k)
     }
     #[cfg(not(target_arch = "x86_64"))]
     project_scalar(p, w, c, k)
+}
+
+/// [`project`] with the inverse masses in the positions' fourth lane
+/// ([`Padded::load_weighted`]): the same arithmetic on the same values.
+pub fn project_lane_weights(p: &mut Padded, c: &Batches, k: f32) {
+    #[cfg(target_arch = "x86_64")]
+    if (c.max_index as usize) < p.x.len() {
+        // SAFETY: as in `project`; the weights are read from the checked positions.
+        unsafe { sse::project::<true>(p, &[], c, k) };
+        return;
+    }
+    let w: Vec<f32> = p.x.iter().map(|q| q.0[3]).collect();
+    project_scalar(p, &w, c, k)
 }
 
 /// The same sweep one constraint at a time (other targets, and the reference).
@@ -211,8 +233,9 @@ mod sse {
         ]
     }
 
-    /// Safety: every index in `c` is below `p.x.len()` and `wv.len()`.
-    pub unsafe fn project(p: &mut Padded, wv: &[f32], c: &Batches, k: f32) {
+    /// Safety: every index in `c` is below `p.x.len()` and, unless `LANE_W` (weights in
+    /// the positions' fourth lane), `wv.len()`.
+    pub unsafe fn project<const LANE_W: bool>(p: &mut Padded, wv: &[f32], c: &Batches, k: f32) {
         let w = wv.as_ptr();
         let kk = _mm_set1_ps(k);
         let zero = _mm_setzero_ps();
@@ -230,7 +253,11 @@ mod sse {
                     *w.add(v[0] as usize),
                 )
             };
-            let (wa, wb) = (wl(a), wl(b));
+            let (wa, wb) = if LANE_W {
+                (pa[3], pb[3])
+            } else {
+                (wl(a), wl(b))
+            };
             let ws = _mm_add_ps(wa, wb);
             let dx = _mm_sub_ps(pb[0], pa[0]);
             let dy = _mm_sub_ps(pb[1], pa[1]);
@@ -357,16 +384,32 @@ mod tests {
         w[0] = 0.0; // pinned
         w[5] = 0.3;
         let c = Batches::new(&e, &rest, x.len());
-        let (mut p, mut q) = (Padded::default(), Padded::default());
+        let (mut p, mut q, mut r) = (Padded::default(), Padded::default(), Padded::default());
         p.load(&x);
         q.load(&x);
+        r.load_weighted(&x, &w);
         let mut wp = Vec::new();
         padded_weights(&w, &mut wp);
         for _ in 0..5 {
             project(&mut p, &wp, &c, 0.7);
             project_scalar(&mut q, &wp, &c, 0.7);
+            project_lane_weights(&mut r, &c, 0.7);
         }
         assert_eq!(p.x, q.x, "batched and one-at-a-time sweeps differ");
+        let positions = |p: &Padded| {
+            p.x.iter()
+                .map(|q| [q.0[0], q.0[1], q.0[2]])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            positions(&r),
+            positions(&p),
+            "weights in the fourth lane differ"
+        );
+        assert!(
+            r.x.iter().zip(&wp).all(|(q, &w)| q.0[3] == w),
+            "the weights changed"
+        );
         let mut xp = x.clone();
         p.store(&mut xp);
         assert_eq!(xp[0], x[0], "a pinned vertex moved");

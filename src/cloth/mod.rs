@@ -1218,17 +1218,24 @@ impl Cloth {
         if batched && k_bend > 0.0 && !bend_on_contact {
             distance::padded_weights(&self.w, &mut self.padded_w);
         }
+        // Where both sweeps see the contact weights, they travel with the positions.
+        let lane_w = bend_on_contact || k_bend <= 0.0;
         for it in 0..self.settings.iterations {
             if batched {
                 // Contact changed w_solve since the last sweep.
-                distance::padded_weights(&self.w_solve, &mut self.padded_w_solve);
-                self.padded.load(&self.x);
-                distance::project(
-                    &mut self.padded,
-                    &self.padded_w_solve,
-                    &self.edge_batches,
-                    k_mem,
-                );
+                if lane_w {
+                    self.padded.load_weighted(&self.x, &self.w_solve);
+                    distance::project_lane_weights(&mut self.padded, &self.edge_batches, k_mem);
+                } else {
+                    distance::padded_weights(&self.w_solve, &mut self.padded_w_solve);
+                    self.padded.load(&self.x);
+                    distance::project(
+                        &mut self.padded,
+                        &self.padded_w_solve,
+                        &self.edge_batches,
+                        k_mem,
+                    );
+                }
             } else {
                 match self.settings.membrane {
                     Membrane::Triangles => project_triangles(
@@ -1262,18 +1269,22 @@ impl Cloth {
                 self.timers.seconds[2] -= dt;
                 self.timers.calls[6] += 1;
                 self.stages_ran[6] = true;
-                if batched {
+                if batched && lane_w {
+                    self.padded.load_weighted(&self.x, &self.w_solve);
+                } else if batched {
                     self.padded.load(&self.x);
                 }
             }
             if k_bend > 0.0 {
-                if batched {
-                    let w = if bend_on_contact {
-                        &self.padded_w_solve
-                    } else {
-                        &self.padded_w
-                    };
-                    distance::project(&mut self.padded, w, &self.hinge_batches, k_bend);
+                if batched && lane_w {
+                    distance::project_lane_weights(&mut self.padded, &self.hinge_batches, k_bend);
+                } else if batched {
+                    distance::project(
+                        &mut self.padded,
+                        &self.padded_w,
+                        &self.hinge_batches,
+                        k_bend,
+                    );
                 } else {
                     let w = if bend_on_contact {
                         &self.w_solve
