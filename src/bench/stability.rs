@@ -47,14 +47,7 @@ const PINCH_REACH: f32 = 0.04;
 /// Cloth there cannot be outside both surfaces: such vertices are reported apart
 /// (`pinched_vertices_last`), and still counted as penetrating. Brute force: a measure.
 pub fn pinched(x: Vec3, body: &Colliders, th: f32) -> bool {
-    let Some((m, n)) = &body.mesh else {
-        return false;
-    };
-    let Some(j) = (0..m.positions.len()).min_by(|&a, &b| {
-        m.positions[a]
-            .distance_squared(x)
-            .total_cmp(&m.positions[b].distance_squared(x))
-    }) else {
+    let (Some((m, n)), Some(j)) = (&body.mesh, body.nearest_mesh_vertex(x)) else {
         return false;
     };
     let (pj, nj) = (m.positions[j], n[j]);

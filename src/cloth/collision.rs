@@ -46,13 +46,9 @@ impl Colliders {
     /// force over the mesh).
     pub fn depth_inside(&self, p: Vec3) -> f32 {
         if let Some((m, n)) = &self.mesh {
-            let nearest = m
-                .positions
-                .iter()
-                .enumerate()
-                .map(|(j, q)| (j, q.distance_squared(p)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            return nearest.map_or(0.0, |(j, _)| -(p - m.positions[j]).dot(n[j]));
+            return self
+                .nearest_mesh_vertex(p)
+                .map_or(0.0, |j| -(p - m.positions[j]).dot(n[j]));
         }
         self.capsules
             .iter()
@@ -61,6 +57,16 @@ impl Colliders {
                 r - (p - c).length()
             })
             .fold(0.0f32, f32::max)
+    }
+
+    /// The body-mesh vertex nearest `p` (None without a mesh). Brute force: a measure.
+    pub fn nearest_mesh_vertex(&self, p: Vec3) -> Option<usize> {
+        let (m, _) = self.mesh.as_ref()?;
+        (0..m.positions.len()).min_by(|&a, &b| {
+            m.positions[a]
+                .distance_squared(p)
+                .total_cmp(&m.positions[b].distance_squared(p))
+        })
     }
 
     /// How far `p` is from the body (m): to the nearest mesh vertex when there is a mesh,
@@ -296,15 +302,10 @@ pub fn vertex_adjacency(n: usize, tris: &[[u32; 3]], start: &mut Vec<u32>, adj: 
 }
 
 /// Greedy walk over the mesh from vertex `from` toward the vertex nearest `q` (a few
-/// steps when `from` was the nearest a substep ago; the grid search finds it otherwise).
-#[inline]
-pub fn walk_nearest(p: &[Vec3], start: &[u32], adj: &[u32], from: u32, q: Vec3) -> u32 {
-    walk_nearest_margin(p, start, adj, from, q).0
-}
-
-/// [`walk_nearest`], and the margin by which its result won: how much nearer `q` it is
-/// than any of its neighbours (m; 0 when the walk ran out of steps). A query moved by
-/// less than half the margin walks to the same vertex at once (triangle inequality).
+/// steps when `from` was the nearest a substep ago; the grid search finds it otherwise),
+/// and the margin by which its result won: how much nearer `q` it is than any of its
+/// neighbours (m; 0 when the walk ran out of steps). A query moved by less than half the
+/// margin walks to the same vertex at once (triangle inequality).
 pub fn walk_nearest_margin(
     p: &[Vec3],
     start: &[u32],
@@ -553,7 +554,6 @@ mod tests {
                 + Vec3::Y * (0.03 * frac(kf * 0.569_840) - 0.015);
             let from = (k * 37 % p.len()) as u32;
             let (j, m) = walk_nearest_margin(&p, &start, &adj, from, q);
-            assert_eq!(j, walk_nearest(&p, &start, &adj, from, q));
             if m <= 0.0 {
                 continue;
             }
@@ -562,7 +562,11 @@ mod tests {
                 let a = (k * 8 + s) as f32;
                 let dir = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin()).normalize();
                 let moved = q + dir * (crate::cloth::WALK_SKIP * m * frac(a * 0.381_966));
-                assert_eq!(walk_nearest(&p, &start, &adj, j, moved), j, "{q} + {dir}");
+                assert_eq!(
+                    walk_nearest_margin(&p, &start, &adj, j, moved).0,
+                    j,
+                    "{q} + {dir}"
+                );
                 checked += 1;
             }
         }

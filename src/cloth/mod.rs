@@ -343,9 +343,10 @@ pub struct Cloth {
     /// `batched_sweeps` (empty otherwise).
     edge_batches: distance::Batches,
     hinge_batches: distance::Batches,
-    /// Positions and weights (w_solve, w) in the batched layout during the sweeps.
+    /// Positions, with the contact weights (w_solve) in the fourth lane, in the batched
+    /// layout during the sweeps; `padded_w`: the true masses, for hinges that do not see
+    /// contact.
     padded: distance::Padded,
-    padded_w_solve: Vec<f32>,
     padded_w: Vec<f32>,
     /// Edges whose length can let a thin capsule pass between their ends.
     long_edges: Vec<[u32; 2]>,
@@ -605,7 +606,6 @@ impl Cloth {
             edge_batches,
             hinge_batches,
             padded: distance::Padded::default(),
-            padded_w_solve: Vec::new(),
             padded_w: Vec::new(),
             long_edges,
             eta: vec![[1.0, 1.0]; ntri],
@@ -1018,73 +1018,12 @@ impl Cloth {
         if !friction && !self.mesh_p1.is_empty() {
             contacts += self.push_out_planes();
         } else if !self.mesh_p1.is_empty() {
-            let keep_side = self.settings.keep_contact_side;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
                 }
                 let x = self.x[i];
-                let q = x;
-                let near = {
-                    let old = self.mesh_near[i];
-                    // The grid only looks one cell around: a vertex pushed deeper than
-                    // that (by the frame-end strain limit, or a fast body part) keeps the
-                    // surface it had by walking from it, instead of losing contact and
-                    // falling through the body.
-                    let found = if self.grid_search || old == u32::MAX {
-                        self.grid.nearest(&self.mesh_p1, q)
-                    } else {
-                        None
-                    };
-                    // Within a frame (same body positions) a walk from `old` that won by
-                    // a margin returns `old` again while the query has moved less than
-                    // half of it: skipped, with the same result.
-                    let (from, margin) = (self.walk_from[i], self.walk_margin[i]);
-                    let mut walked = None;
-                    let j = match found {
-                        Some(j) => Some(j),
-                        None if old == u32::MAX => None,
-                        None if !self.grid_search
-                            && (q - from).length_squared() < (WALK_SKIP * margin).powi(2) =>
-                        {
-                            walked = Some((old, margin));
-                            Some(old)
-                        }
-                        None => {
-                            let (j, m) = collision::walk_nearest_margin(
-                                &self.mesh_p1,
-                                &self.mesh_adj_start,
-                                &self.mesh_adj,
-                                old,
-                                q,
-                            );
-                            self.walk_from[i] = q;
-                            walked = Some((j, m));
-                            Some(j)
-                        }
-                    }
-                    .filter(|&j| {
-                        self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH
-                    });
-                    let j = match j {
-                        Some(jn) if keep_side && old != u32::MAX => {
-                            let (pn, nn) = (self.mesh_p1[jn as usize], self.mesh_n[jn as usize]);
-                            let turned = nn.dot(self.mesh_n[old as usize]) < 0.0;
-                            (turned && (q - pn).dot(nn) < th).then_some(old).or(j)
-                        }
-                        _ => j,
-                    };
-                    self.mesh_near[i] = j.unwrap_or(u32::MAX);
-                    self.walk_margin[i] = match walked {
-                        Some((w, m)) if j == Some(w) => m,
-                        _ => 0.0,
-                    };
-                    if j.is_none() {
-                        self.mesh_plane[i] = NO_PLANE;
-                    }
-                    j
-                };
-                if let Some(j) = near {
+                if let Some(j) = self.nearest_body_vertex(i, x) {
                     let j = j as usize;
                     let (p, n) = (self.mesh_p0[j].lerp(self.mesh_p1[j], s1), self.mesh_n[j]);
                     self.mesh_plane[i] = (p, n);
@@ -1120,6 +1059,69 @@ impl Cloth {
         }
         self.counts.vertex_contacts += contacts;
         self.counts.history_saves += saves;
+    }
+
+    /// The body-mesh vertex nearest cloth vertex `i` at `q`, for the substep's first
+    /// contact pass: on the grid at a frame's first substep (or without a previous one),
+    /// else by a walk from the previous one; within [`DEEP_REACH`]; the previous one kept
+    /// where [`SolverSettings::keep_contact_side`] says so. Records it, and clears the
+    /// vertex's plane when there is none.
+    fn nearest_body_vertex(&mut self, i: usize, q: Vec3) -> Option<u32> {
+        let th = self.settings.thickness;
+        let old = self.mesh_near[i];
+        // The grid only looks one cell around: a vertex pushed deeper than that (by the
+        // frame-end strain limit, or a fast body part) keeps the surface it had by walking
+        // from it, instead of losing contact and falling through the body.
+        let found = if self.grid_search || old == u32::MAX {
+            self.grid.nearest(&self.mesh_p1, q)
+        } else {
+            None
+        };
+        // Within a frame (same body positions) a walk from `old` that won by a margin
+        // returns `old` again while the query has moved less than half of it: skipped,
+        // with the same result.
+        let (from, margin) = (self.walk_from[i], self.walk_margin[i]);
+        let mut walked = None;
+        let j = match found {
+            Some(j) => Some(j),
+            None if old == u32::MAX => None,
+            None if !self.grid_search
+                && (q - from).length_squared() < (WALK_SKIP * margin).powi(2) =>
+            {
+                walked = Some((old, margin));
+                Some(old)
+            }
+            None => {
+                let (j, m) = collision::walk_nearest_margin(
+                    &self.mesh_p1,
+                    &self.mesh_adj_start,
+                    &self.mesh_adj,
+                    old,
+                    q,
+                );
+                self.walk_from[i] = q;
+                walked = Some((j, m));
+                Some(j)
+            }
+        }
+        .filter(|&j| self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH);
+        let j = match j {
+            Some(jn) if self.settings.keep_contact_side && old != u32::MAX => {
+                let (pn, nn) = (self.mesh_p1[jn as usize], self.mesh_n[jn as usize]);
+                let turned = nn.dot(self.mesh_n[old as usize]) < 0.0;
+                (turned && (q - pn).dot(nn) < th).then_some(old).or(j)
+            }
+            _ => j,
+        };
+        self.mesh_near[i] = j.unwrap_or(u32::MAX);
+        self.walk_margin[i] = match walked {
+            Some((w, m)) if j == Some(w) => m,
+            _ => 0.0,
+        };
+        if j.is_none() {
+            self.mesh_plane[i] = NO_PLANE;
+        }
+        j
     }
 
     /// The sweeps' contact pass against the mesh body: every vertex pushed out to the
@@ -1218,24 +1220,12 @@ impl Cloth {
         if batched && k_bend > 0.0 && !bend_on_contact {
             distance::padded_weights(&self.w, &mut self.padded_w);
         }
-        // Where both sweeps see the contact weights, they travel with the positions.
-        let lane_w = bend_on_contact || k_bend <= 0.0;
         for it in 0..self.settings.iterations {
             if batched {
-                // Contact changed w_solve since the last sweep.
-                if lane_w {
-                    self.padded.load_weighted(&self.x, &self.w_solve);
-                    distance::project_lane_weights(&mut self.padded, &self.edge_batches, k_mem);
-                } else {
-                    distance::padded_weights(&self.w_solve, &mut self.padded_w_solve);
-                    self.padded.load(&self.x);
-                    distance::project(
-                        &mut self.padded,
-                        &self.padded_w_solve,
-                        &self.edge_batches,
-                        k_mem,
-                    );
-                }
+                // Contact changed w_solve since the last sweep: the contact weights travel
+                // with the positions.
+                self.padded.load_weighted(&self.x, &self.w_solve);
+                distance::project_lane_weights(&mut self.padded, &self.edge_batches, k_mem);
             } else {
                 match self.settings.membrane {
                     Membrane::Triangles => project_triangles(
@@ -1269,14 +1259,12 @@ impl Cloth {
                 self.timers.seconds[2] -= dt;
                 self.timers.calls[6] += 1;
                 self.stages_ran[6] = true;
-                if batched && lane_w {
+                if batched {
                     self.padded.load_weighted(&self.x, &self.w_solve);
-                } else if batched {
-                    self.padded.load(&self.x);
                 }
             }
             if k_bend > 0.0 {
-                if batched && lane_w {
+                if batched && bend_on_contact {
                     distance::project_lane_weights(&mut self.padded, &self.hinge_batches, k_bend);
                 } else if batched {
                     distance::project(
@@ -1600,6 +1588,7 @@ fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> Vec<usize> {
 }
 
 const INTERLEAVE_WINDOW: usize = 32;
+const INTERLEAVE_GAP: usize = 3;
 
 /// A walk is skipped while the query moved less than this share of its margin: half
 /// would be exact in exact arithmetic; the rest covers rounding.
@@ -1608,7 +1597,6 @@ pub(crate) const WALK_SKIP: f32 = 0.45;
 /// A vertex without a body plane: its signed distance to it is NaN, which
 /// [`Cloth::push_out_planes`] takes as no contact.
 const NO_PLANE: (Vec3, Vec3) = (Vec3::NAN, Vec3::ZERO);
-const INTERLEAVE_GAP: usize = 3;
 
 /// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
 /// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).
