@@ -22,6 +22,39 @@ pub struct TriMesh {
 }
 
 impl TriMesh {
+    /// A closed UV sphere (outward winding): `rings` bands from pole to pole, `segments`
+    /// around. For test bodies.
+    pub fn uv_sphere(centre: Vec3, r: f32, rings: u32, segments: u32) -> TriMesh {
+        let (rings, segments) = (rings.max(2), segments.max(3));
+        let mut positions = vec![centre + Vec3::Y * r];
+        for i in 1..rings {
+            let th = std::f32::consts::PI * i as f32 / rings as f32;
+            for j in 0..segments {
+                let ph = std::f32::consts::TAU * j as f32 / segments as f32;
+                let d = Vec3::new(th.sin() * ph.cos(), th.cos(), -th.sin() * ph.sin());
+                positions.push(centre + d * r);
+            }
+        }
+        positions.push(centre - Vec3::Y * r);
+        let ring = |i: u32, j: u32| 1 + (i - 1) * segments + j % segments;
+        let south = positions.len() as u32 - 1;
+        let mut triangles = Vec::new();
+        for j in 0..segments {
+            triangles.push([0, ring(1, j), ring(1, j + 1)]);
+            triangles.push([south, ring(rings - 1, j + 1), ring(rings - 1, j)]);
+            for i in 1..rings - 1 {
+                let (a, b) = (ring(i, j), ring(i, j + 1));
+                let (c, d) = (ring(i + 1, j), ring(i + 1, j + 1));
+                triangles.push([a, c, d]);
+                triangles.push([a, d, b]);
+            }
+        }
+        TriMesh {
+            positions,
+            triangles,
+        }
+    }
+
     /// Area-weighted vertex normals (unit length; zero for isolated vertices).
     pub fn vertex_normals(&self) -> Vec<Vec3> {
         let mut n = vec![Vec3::ZERO; self.positions.len()];
@@ -34,5 +67,113 @@ impl TriMesh {
         }
         n.iter_mut().for_each(|v| *v = v.normalize_or_zero());
         n
+    }
+
+    /// The mesh with every boundary loop closed by a fan to the loop's centroid (one new
+    /// vertex per loop), so that inside and outside are defined for a mesh cut open (a
+    /// collision body of the upper parts only). Closed meshes come back unchanged.
+    pub fn capped(&self) -> TriMesh {
+        use std::collections::HashMap;
+        // A boundary edge is a directed edge whose reverse is not in the mesh.
+        let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &self.triangles {
+            for k in 0..3 {
+                *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        let mut next: HashMap<u32, u32> = directed
+            .keys()
+            .filter(|&&(a, b)| !directed.contains_key(&(b, a)))
+            .map(|&(a, b)| (a, b))
+            .collect();
+        let mut out = self.clone();
+        while let Some(&start) = next.keys().min() {
+            let mut ring = vec![start];
+            let mut v = start;
+            while let Some(w) = next.remove(&v) {
+                if w == start {
+                    break;
+                }
+                ring.push(w);
+                v = w;
+            }
+            let c = ring
+                .iter()
+                .map(|&i| self.positions[i as usize])
+                .sum::<Vec3>()
+                / ring.len() as f32;
+            let ci = out.positions.len() as u32;
+            out.positions.push(c);
+            // The boundary runs with the mesh's winding, so the cap runs against it.
+            for k in 0..ring.len() {
+                out.triangles
+                    .push([ring[(k + 1) % ring.len()], ring[k], ci]);
+            }
+        }
+        out
+    }
+
+    /// Generalized winding number of the mesh at `p` (Jacobson et al. 2013): the solid
+    /// angle the triangles subtend at `p` over 4π, by Van Oosterom and Strackee's formula.
+    /// About 1 inside a closed outward mesh, 0 outside, 2 where the surface passes over
+    /// itself twice (a body intersecting itself). Brute force: a measure.
+    pub fn winding_number(&self, p: Vec3) -> f32 {
+        let mut omega = 0.0f64;
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.positions[i as usize] - p);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+            omega += 2.0 * (num as f64).atan2(den as f64);
+        }
+        (omega / (4.0 * std::f64::consts::PI)) as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_winding_number_is_one_inside_a_closed_mesh_zero_outside_and_two_where_it_overlaps_itself(
+    ) {
+        let a = TriMesh::uv_sphere(Vec3::ZERO, 0.1, 12, 16);
+        assert!((a.winding_number(Vec3::new(0.02, 0.03, -0.01)) - 1.0).abs() < 1e-3);
+        assert!(a.winding_number(Vec3::new(0.15, 0.0, 0.0)).abs() < 1e-3);
+        // Two spheres in one mesh, 2 cm of overlap on the x axis.
+        let b = TriMesh::uv_sphere(Vec3::X * 0.18, 0.1, 12, 16);
+        let mut both = a.clone();
+        let n = both.positions.len() as u32;
+        both.positions.extend(&b.positions);
+        both.triangles
+            .extend(b.triangles.iter().map(|t| t.map(|i| i + n)));
+        assert!((both.winding_number(Vec3::X * 0.09) - 2.0).abs() < 1e-3);
+        assert!((both.winding_number(Vec3::X * -0.05) - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_mesh_cut_open_is_capped_so_inside_and_outside_are_defined_again() {
+        let s = TriMesh::uv_sphere(Vec3::ZERO, 0.1, 12, 16);
+        assert_eq!(s.capped(), s, "a closed mesh comes back unchanged");
+        // Cut the top off (every triangle touching the pole's first two rings).
+        let open = TriMesh {
+            positions: s.positions.clone(),
+            triangles: s
+                .triangles
+                .iter()
+                .copied()
+                .filter(|t| t.iter().all(|&i| s.positions[i as usize].y < 0.08))
+                .collect(),
+        };
+        let inside = Vec3::new(0.0, 0.05, 0.0);
+        assert!(open.winding_number(inside) < 0.9, "the hole leaks");
+        let closed = open.capped();
+        assert_eq!(
+            closed.positions.len(),
+            s.positions.len() + 1,
+            "one loop, one cap"
+        );
+        assert!((closed.winding_number(inside) - 1.0).abs() < 1e-3);
+        assert!(closed.winding_number(Vec3::new(0.0, 0.2, 0.0)).abs() < 1e-3);
     }
 }
