@@ -141,8 +141,8 @@ pub struct StabilityPlan {
     pub transition: usize,
     /// Membrane model for every case.
     pub membrane: crate::cloth::Membrane,
-    /// The skinned avatar with the avatar solver settings (`SolverSettings::on_avatar`,
-    /// what the built-in scenes run) instead of the capsule body with the defaults.
+    /// The skinned avatar instead of the capsule stand-in; both run the built-in scenes'
+    /// settings (`SolverSettings::on_avatar`).
     pub avatar: bool,
     /// Run only the cases whose name contains one of these (empty: every case).
     pub only: Vec<String>,
@@ -302,14 +302,11 @@ pub fn cases(plan: &StabilityPlan) -> anyhow::Result<Vec<Case>> {
     let m = Measurements::preset(Preset::Standard);
     let rest = m.rest_joints(RestPose::A);
     let g0 = build(GarmentKind::Tshirt, Grade::M, &m, plan.vertices)?;
-    let base = if plan.avatar {
-        SolverSettings::on_avatar()
-    } else {
-        SolverSettings::default()
-    };
+    // The scenes' settings on either body: with the bare defaults (4 substeps, contact
+    // last) the T-shirt slid off the standing capsule body (544 of 544 vertices).
     let s0 = SolverSettings {
         membrane: plan.membrane,
-        ..base
+        ..SolverSettings::on_avatar()
     };
     let dt = 1.0 / RATE_HZ;
     let st = plan.settle;
@@ -1007,7 +1004,7 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
         "bench": "stability",
         "vertices": plan.vertices,
         "membrane": plan.membrane,
-        "body": if plan.avatar { "skinned avatar (mesh collider), SolverSettings::on_avatar" } else { "capsule stand-in, SolverSettings::default" },
+        "body": if plan.avatar { "skinned avatar (mesh collider), SolverSettings::on_avatar" } else { "capsule stand-in, SolverSettings::on_avatar" },
         "rate_hz": RATE_HZ,
         "cases_passed": passed,
         "cases_total": out.len(),

@@ -45,7 +45,7 @@ struct StabilityArgs {
     /// Membrane model for every case: triangles | edges (default: the avatar's, edges).
     #[arg(long)]
     membrane: Option<String>,
-    /// The capsule stand-in body with the solver defaults instead of the skinned avatar.
+    /// The capsule stand-in body instead of the skinned avatar (the same solver settings).
     #[arg(long)]
     capsules: bool,
     /// Run only the cases whose name contains this (repeatable); `--list` prints names.
