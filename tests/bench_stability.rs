@@ -14,37 +14,16 @@ fn assert_pass_but(plan: &StabilityPlan, known_failures: &[&str]) {
 }
 
 #[test]
-fn the_quick_stability_cases_that_pass_on_the_avatar_keep_passing() {
-    // 12 of 13 pass (session 11); crossed arms is the all-pass test below. It passed until
-    // session 9; with contact-weighted bending 13 of the 544 vertices (2.4%, 2% allowed)
-    // end off the body, with keep_contact_side 1.5-2% end inside it. The deep squat
-    // passes since keep_contact_side (session 11; over 9 garment sizes 5 times against 0
-    // before: the cloth under the armpit went over the top of the arm coming forward).
-    assert_pass_but(&StabilityPlan::quick(), &["crossed-arms-pinch"]);
-}
-
-#[test]
-fn the_full_stability_cases_that_pass_on_the_2k_shirt_keep_passing() {
-    // The default `tryon bench stability` (2K shirt, 1 s transitions): 12 of 13 pass
-    // (sessions 10 and 11); crossed arms leave 3.3-3.6% of the vertices inside. Until session 9 the
-    // deep squat and arms overhead failed too (jitter), and ±1% (the frame-end limit gave
-    // up on it every frame: 27% of the triangles outside).
-    assert_pass_but(&StabilityPlan::full(), &["crossed-arms-pinch"]);
-}
-
-#[test]
-#[ignore = "known failure: on the skinned avatar 12 of 13 quick cases pass (issue 8 closing \
-            note: crossed arms leave 1.5-2% of the vertices inside); run with --ignored"]
 fn every_quick_stability_case_passes_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
-    assert!(cases.len() >= 8);
     for c in cases {
         for f in [
             "max_vertex_speed_m_s",
             "baseline_ke_j",
             "peak_penetrating_fraction",
+            "unpinched_penetrating_fraction_last",
             "strain_ok_fraction_last",
             "stages",
         ] {
@@ -57,6 +36,46 @@ fn every_quick_stability_case_passes_the_issues_criteria() {
         .map(|c| format!("{}: {}", c["name"], c["failures"]))
         .collect();
     assert!(failed.is_empty(), "failed cases:\n{}", failed.join("\n"));
+}
+
+#[test]
+fn every_full_stability_case_passes_on_the_2k_shirt() {
+    // The default `tryon bench stability` (2K shirt, 1 s transitions). Crossed arms failed
+    // until session 13: the forearms swung through the belly into the shirt, and the
+    // cloth the body pinches counted as penetrating.
+    assert_pass_but(&StabilityPlan::full(), &[]);
+}
+
+#[test]
+fn crossed_arms_pinch_the_shirt_and_the_vertices_not_pinched_stay_outside() {
+    // The case keeps its point: the body does pinch cloth (the criterion sets those
+    // vertices apart), and of the rest under 1% end inside.
+    let plan = StabilityPlan {
+        only: vec!["crossed-arms".into()],
+        ..StabilityPlan::quick()
+    };
+    let r = stability::run(&plan).unwrap();
+    let c = &r["cases"][0];
+    assert_eq!(c["name"], "crossed-arms-pinch");
+    let pinched = c["pinched_vertices_last"].as_u64().unwrap();
+    let inside = c["penetrating_vertices_last"].as_u64().unwrap();
+    assert!(pinched > 0 && pinched <= inside, "{pinched} of {inside}");
+    let free = c["unpinched_penetrating_fraction_last"].as_f64().unwrap();
+    assert!(free < 0.01, "{free}");
+}
+
+#[test]
+fn the_capsule_stand_in_keeps_the_standing_shirt_on_the_body() {
+    // With the bare solver defaults the shirt slid off the standing capsule body.
+    let plan = StabilityPlan {
+        only: vec!["control".into()],
+        avatar: false,
+        ..StabilityPlan::quick()
+    };
+    let r = stability::run(&plan).unwrap();
+    let c = &r["cases"][0];
+    assert_eq!(c["off_body_vertices_last"], 0, "{}", c["failures"]);
+    assert_eq!(c["passed"], true, "{}", c["failures"]);
 }
 
 #[test]
