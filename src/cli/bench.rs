@@ -134,12 +134,12 @@ fn accuracy_table(r: &Value) -> String {
 
 fn stability_table(r: &Value) -> String {
     let mut s = String::from(
-        "| case | passed | worst speed / its bound m/s | KE back after frames | penetration <1% after frames | strain ok last frame | why not |\n|---|---|---|---|---|---|---|\n",
+        "| case | passed | worst speed / its bound m/s | KE back after frames | penetration <1% after frames | inside last frame (pinched) | strain ok last frame | why not |\n|---|---|---|---|---|---|---|---|\n",
     );
     let opt = |v: &Value| v.as_u64().map_or("never".to_string(), |n| n.to_string());
     for c in r["cases"].as_array().into_iter().flatten() {
         s.push_str(&format!(
-            "| {} | {} | {:.1} / {:.1} | {} | {} | {:.1}% | {} |\n",
+            "| {} | {} | {:.1} / {:.1} | {} | {} | {} ({}) | {:.1}% | {} |\n",
             match (c["name"].as_str(), c["picture"].as_str()) {
                 (Some(n), Some(f)) => format!("[{n}](stability-cases/{f})"),
                 (n, _) => n.unwrap_or("?").to_string(),
@@ -149,6 +149,8 @@ fn stability_table(r: &Value) -> String {
             c["speed_bound_m_s"].as_f64().unwrap_or(f64::NAN),
             opt(&c["ke_recovered_after_frames"]),
             opt(&c["penetration_below_1pct_after_frames"]),
+            c["penetrating_vertices_last"],
+            c["pinched_vertices_last"],
             100.0 * c["strain_ok_fraction_last"].as_f64().unwrap_or(f64::NAN),
             c["failures"]
                 .as_array()
