@@ -281,3 +281,53 @@ fn a_coarse_level_keeps_a_fine_hanging_sheet_within_its_limit_where_the_sweeps_a
     // What the coarse level is for: without it the frame-end limit gives up on this sheet.
     assert!(over_alone > 0.1, "{over_alone}");
 }
+
+/// A sheet draped on a sphere for `frames` frames; `extra` adds capsules to the body at
+/// each frame (a far limb). Returns the positions and the largest substep count.
+fn drape_with(frames: usize, extra: &dyn Fn(usize) -> Vec<Capsule>) -> (Vec<Vec3>, u32) {
+    let g = sheet(12, 0.8, Vec3::new(0.0, 0.35, 0.0));
+    // 4 substeps, up to 16 as the body asks.
+    let mut c = Cloth::new(&g, 0.2, SolverSettings::default());
+    let body_at = |f: usize| {
+        let mut b = sphere(Vec3::ZERO, 0.25);
+        b.capsules.extend(extra(f));
+        b
+    };
+    let mut prev = body_at(0);
+    let mut nsub = 0;
+    for f in 0..frames {
+        let cur = body_at(f);
+        nsub = nsub.max(c.step(&prev, &cur, false).substeps);
+        prev = cur;
+    }
+    (c.x.clone(), nsub)
+}
+
+#[test]
+fn a_fast_limb_that_never_comes_near_the_cloth_changes_nothing() {
+    // A leg swinging 2 m away at 6 m/s: it used to raise the substep count (its motion
+    // against its radius), which changed the drape though it touched nothing.
+    let (alone, n_alone) = drape_with(20, &|_| Vec::new());
+    let leg = |f: usize| {
+        let x = 2.0 + 0.2 * (f % 2) as f32;
+        vec![Capsule {
+            a: Vec3::new(x, 0.0, 0.0),
+            b: Vec3::new(x, -0.5, 0.0),
+            ra: 0.05,
+            rb: 0.04,
+        }]
+    };
+    let (with_leg, n_leg) = drape_with(20, &leg);
+    assert_eq!(n_leg, n_alone);
+    assert_eq!(with_leg, alone, "bit for bit");
+    // One that does come near is felt.
+    let near = |f: usize| {
+        vec![Capsule {
+            a: Vec3::new(0.3, 0.3 + 0.05 * (f % 2) as f32, 0.0),
+            b: Vec3::new(0.3, 0.0, 0.0),
+            ra: 0.05,
+            rb: 0.05,
+        }]
+    };
+    assert_ne!(drape_with(20, &near).0, alone);
+}

@@ -717,10 +717,26 @@ impl Cloth {
         let moved = self.follow_rigid_jump(prev, cur);
         let prev = moved.as_ref().unwrap_or(prev);
         let ncap = cur.capsules.len().min(32);
-        // Adaptive substeps: the body surface moves < half its thinnest radius per substep.
+        self.prepare_mesh(prev, cur);
+        self.mesh_only = cur.mesh.is_some();
+        // Capsules that can touch the cloth this frame (all of them with a mesh, which they
+        // stand in for in the substep count).
+        let reach = if self.mesh_only {
+            self.near.fill(0);
+            u32::MAX
+        } else {
+            self.broad_phase(prev, cur, ncap, s.dt);
+            self.near.iter().fold(0, |a, &b| a | b)
+        };
+        // Adaptive substeps: the body surface the cloth can touch moves < half its thinnest
+        // radius per substep (a swinging leg that never reaches a shirt sets nothing).
         let mut max_move = 0.0f32;
         let mut min_r = f32::MAX;
-        for (p, c) in prev.capsules.iter().zip(&cur.capsules).take(ncap) {
+        let pairs = prev.capsules.iter().zip(&cur.capsules).take(ncap);
+        for (k, (p, c)) in pairs.enumerate() {
+            if reach & (1 << k) == 0 {
+                continue;
+            }
             max_move = max_move.max(p.a.distance(c.a)).max(p.b.distance(c.b));
             min_r = min_r.min(c.ra.min(c.rb).max(0.01));
         }
@@ -731,14 +747,7 @@ impl Cloth {
         };
         let nsub = s.substeps.max(need).min(s.max_substeps.max(s.substeps));
         let h = s.dt / nsub as f32;
-        self.prepare_mesh(prev, cur);
-        self.mesh_only = cur.mesh.is_some();
         self.nsub = nsub;
-        if self.mesh_only {
-            self.near.fill(0);
-        } else {
-            self.broad_phase(prev, cur, ncap, h * nsub as f32);
-        }
         let mut rollbacks = 0;
         for k in 0..nsub {
             let s0 = k as f32 / nsub as f32;
