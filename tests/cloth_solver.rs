@@ -331,3 +331,26 @@ fn a_fast_limb_that_never_comes_near_the_cloth_changes_nothing() {
     };
     assert_ne!(drape_with(20, &near).0, alone);
 }
+
+#[test]
+fn self_collision_on_a_sheet_that_never_touches_itself_changes_nothing() {
+    // A sheet hanging from its top row has no fold to touch: with the stage on, it finds
+    // no contact and the sheet moves bit for bit as without it.
+    let run = |self_collision: bool| {
+        let s = SolverSettings {
+            self_collision,
+            ..Default::default()
+        };
+        let mut c = pinned_hanging_sheet(12, 0.5, s);
+        let mut contacts = 0;
+        for _ in 0..30 {
+            let r = c.step(&Colliders::default(), &Colliders::default(), false);
+            contacts += r.collisions.self_contacts;
+        }
+        (c.x.clone(), contacts)
+    };
+    let (off, _) = run(false);
+    let (on, contacts) = run(true);
+    assert_eq!(contacts, 0);
+    assert_eq!(on, off, "bit for bit");
+}
