@@ -69,22 +69,29 @@ impl TriMesh {
         n
     }
 
+    /// Adds `other`'s vertices and triangles to this mesh (one body of several parts).
+    pub fn append(&mut self, other: &TriMesh) {
+        let n = self.positions.len() as u32;
+        self.positions.extend(&other.positions);
+        self.triangles
+            .extend(other.triangles.iter().map(|t| t.map(|i| i + n)));
+    }
+
     /// The mesh with every boundary loop closed by a fan to the loop's centroid (one new
     /// vertex per loop), so that inside and outside are defined for a mesh cut open (a
     /// collision body of the upper parts only). Closed meshes come back unchanged.
     pub fn capped(&self) -> TriMesh {
-        use std::collections::HashMap;
+        use std::collections::{HashMap, HashSet};
         // A boundary edge is a directed edge whose reverse is not in the mesh.
-        let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
-        for t in &self.triangles {
-            for k in 0..3 {
-                *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
-            }
-        }
+        let directed: HashSet<(u32, u32)> = self
+            .triangles
+            .iter()
+            .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+            .collect();
         let mut next: HashMap<u32, u32> = directed
-            .keys()
-            .filter(|&&(a, b)| !directed.contains_key(&(b, a)))
-            .map(|&(a, b)| (a, b))
+            .iter()
+            .copied()
+            .filter(|&(a, b)| !directed.contains(&(b, a)))
             .collect();
         let mut out = self.clone();
         while let Some(&start) = next.keys().min() {
@@ -141,12 +148,8 @@ mod tests {
         assert!((a.winding_number(Vec3::new(0.02, 0.03, -0.01)) - 1.0).abs() < 1e-3);
         assert!(a.winding_number(Vec3::new(0.15, 0.0, 0.0)).abs() < 1e-3);
         // Two spheres in one mesh, 2 cm of overlap on the x axis.
-        let b = TriMesh::uv_sphere(Vec3::X * 0.18, 0.1, 12, 16);
         let mut both = a.clone();
-        let n = both.positions.len() as u32;
-        both.positions.extend(&b.positions);
-        both.triangles
-            .extend(b.triangles.iter().map(|t| t.map(|i| i + n)));
+        both.append(&TriMesh::uv_sphere(Vec3::X * 0.18, 0.1, 12, 16));
         assert!((both.winding_number(Vec3::X * 0.09) - 2.0).abs() < 1e-3);
         assert!((both.winding_number(Vec3::X * -0.05) - 1.0).abs() < 1e-3);
     }

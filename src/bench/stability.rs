@@ -83,7 +83,12 @@ impl PinchTest {
     ///
     /// Brute force over the triangles: a measure.
     pub fn pinched(&self, x: Vec3, th: f32) -> bool {
-        if self.closed.winding_number(x) >= 1.5 {
+        self.pinched_at(x, self.closed.winding_number(x), th)
+    }
+
+    /// [`PinchTest::pinched`] with the body's winding number `w` at `x` already known.
+    fn pinched_at(&self, x: Vec3, w: f32, th: f32) -> bool {
+        if w >= 1.5 {
             return true;
         }
         let p = &self.closed.positions;
@@ -113,19 +118,28 @@ impl PinchTest {
     /// How many of `x` are deeper than `tol` inside `body`, and how many of those are
     /// pinched (see [`PinchTest::pinched`]).
     pub fn count(body: &Colliders, x: &[Vec3], tol: f32, th: f32) -> (usize, usize) {
-        let mut inside: Vec<Vec3> = x
+        let candidates: Vec<Vec3> = x
             .iter()
             .copied()
             .filter(|&q| body.depth_inside(q) > tol)
             .collect();
-        let Some(t) = (!inside.is_empty()).then(|| PinchTest::new(body)).flatten() else {
-            return (inside.len(), 0);
+        let Some(t) = (!candidates.is_empty())
+            .then(|| PinchTest::new(body))
+            .flatten()
+        else {
+            return (candidates.len(), 0);
         };
         // The nearest-vertex plane can place a point in a concave fold (where a forearm
         // meets the chest) inside when it is not: keep only those inside the closed body.
-        inside.retain(|&q| t.closed.winding_number(q) >= 0.5);
-        let pinched = inside.iter().filter(|&&q| t.pinched(q, th)).count();
-        (inside.len(), pinched)
+        let (mut inside, mut pinched) = (0, 0);
+        for q in candidates {
+            let w = t.closed.winding_number(q);
+            if w >= 0.5 {
+                inside += 1;
+                pinched += t.pinched_at(q, w, th) as usize;
+            }
+        }
+        (inside, pinched)
     }
 }
 
@@ -1029,11 +1043,7 @@ mod tests {
     /// mesh, as the avatar's collision body gives it.
     fn two_spheres(dx: f32) -> Colliders {
         let mut m = TriMesh::uv_sphere(Vec3::ZERO, 0.1, 24, 32);
-        let b = TriMesh::uv_sphere(Vec3::X * dx, 0.1, 24, 32);
-        let n = m.positions.len() as u32;
-        m.positions.extend(&b.positions);
-        m.triangles
-            .extend(b.triangles.iter().map(|t| t.map(|i| i + n)));
+        m.append(&TriMesh::uv_sphere(Vec3::X * dx, 0.1, 24, 32));
         let normals = m.vertex_normals();
         Colliders {
             mesh: Some((m, normals)),
