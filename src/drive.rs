@@ -502,7 +502,7 @@ impl SceneSim {
             scene.garment()?
         };
         let fabric = scene.fabric()?;
-        let cloth = Cloth::new(&garment, fabric.density, scene.cloth_settings(&fabric));
+        let (garment, cloth) = scene.cloth(garment, &fabric)?;
         let mut s = SceneSim {
             driver,
             strain_limit: cloth.settings.strain_limit[1],

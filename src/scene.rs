@@ -307,6 +307,12 @@ pub struct GarmentSpec {
     pub file: Option<PathBuf>,
     /// "default" or a Berkeley `Materials/*.json` file.
     pub fabric: String,
+    /// Shown refined: every simulated triangle split into `refine`² (1: as simulated).
+    /// The solver runs on the garment at `vertices`; the refined mesh follows it exactly
+    /// and gets its own body contact and strain limit ([`crate::cloth::embedded`]), so
+    /// it ends each frame outside the body and within the limits at its own resolution.
+    /// Folds finer than the simulated mesh are left out.
+    pub refine: u32,
 }
 
 impl Default for GarmentSpec {
@@ -317,6 +323,7 @@ impl Default for GarmentSpec {
             vertices: 2000,
             file: None,
             fabric: "default".into(),
+            refine: 1,
         }
     }
 }
@@ -374,6 +381,7 @@ pub const BUILTIN: &[&str] = &[
     "tshirt-walk",
     "tshirt-walk-self",
     "tshirt-20k-walk",
+    "tshirt-20k-embedded",
     "tshirt-300-static",
     "long-sleeve-walk",
     "pants-walk",
@@ -412,6 +420,12 @@ impl Scene {
                 // frames) gave max stretch 2.09 on one frame against 0.67, 80 vertices
                 // inside the body at the end against 40.
                 s.solver.keep_contact_side = false;
+            }
+            "tshirt-20k-embedded" => {
+                // The 2K walk shown at 17.7K vertices (each triangle split in 9), with the
+                // fine mesh's own contact and strain limit (`cloth::embedded`).
+                s.frames = 60;
+                s.garment.refine = 3;
             }
             "tshirt-300-static" => {
                 s.garment.vertices = 300;
@@ -579,11 +593,30 @@ impl Scene {
         settings
     }
 
+    /// The garment shown and its simulation, for garment `g` (the scene's own, or one
+    /// fitted onto the avatar): `g` itself, or `g` refined ([`GarmentSpec::refine`]) and
+    /// shown on `g`'s simulation ([`Cloth::embedded`]).
+    pub fn cloth(&self, g: Garment, fabric: &Fabric) -> Result<(Garment, Cloth)> {
+        let settings = self.cloth_settings(fabric);
+        if self.garment.refine <= 1 {
+            let c = Cloth::new(&g, fabric.density, settings);
+            return Ok((g, c));
+        }
+        if !(2..=8).contains(&self.garment.refine) {
+            return Err(self.field(
+                "garment.refine",
+                format!("{} is outside 1..8", self.garment.refine),
+            ));
+        }
+        let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
+        let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
+        Ok((fine, c))
+    }
+
     /// Everything a run needs, built once.
     pub fn prepare(&self) -> Result<Prepared> {
         let g = self.garment()?;
         let fabric = self.fabric()?;
-        let settings = self.cloth_settings(&fabric);
         let motion: Box<dyn BodyMotion> = if let Some(f) = &self.body.file {
             let mesh = crate::garment::obj::read_body_mesh(f)?;
             let normals = mesh.vertex_normals();
@@ -597,7 +630,7 @@ impl Scene {
                         self.needs_legs(),
                     )
                     .map_err(|e| self.field("body.motion", e.to_string()))?;
-                    return self.prepared(g, fabric.density, settings, Box::new(m));
+                    return self.prepared(g, &fabric, Box::new(m));
                 }
                 "walk-capsules" => true,
                 "static" => false,
@@ -614,18 +647,16 @@ impl Scene {
                 walk,
             ))
         };
-        self.prepared(g, fabric.density, settings, motion)
+        self.prepared(g, &fabric, motion)
     }
 
     fn prepared(
         &self,
         g: Garment,
-        density: f32,
-        settings: SolverSettings,
+        fabric: &Fabric,
         motion: Box<dyn BodyMotion>,
     ) -> Result<Prepared> {
-        let fabric_density = density;
-        let cloth = Cloth::new(&g, fabric_density, settings);
+        let (g, cloth) = self.cloth(g, fabric)?;
         Ok(Prepared {
             garment: g,
             cloth,

@@ -111,3 +111,32 @@ fn procedural_shirts_have_no_sliver_triangles_at_any_resolution() {
         );
     }
 }
+
+#[test]
+fn a_refined_garment_keeps_its_material_area_and_seams_and_embeds_exactly_in_the_one_it_refines() {
+    use tryon::garment::resample::subdivide;
+    let m = Measurements::preset(Preset::Standard);
+    let g = build(GarmentKind::Tshirt, Grade::M, &m, 300).unwrap();
+    let (fine, emb) = subdivide(&g, 3);
+    fine.validate().unwrap();
+    assert_eq!(fine.triangles.len(), 9 * g.triangles.len());
+    // Welded: each edge's 2 new vertices are shared by the triangles beside it (seams
+    // too), so the count is vertices + 2 per edge + 1 per triangle.
+    let mut edges: Vec<(u32, u32)> = g
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let expect = g.vertex_count() + 2 * edges.len() + g.triangles.len();
+    assert_eq!(fine.vertex_count(), expect);
+    let (a, b) = (g.material_area(), fine.material_area());
+    assert!((a - b).abs() / a < 1e-5, "{a} against {b} m²");
+    assert!(
+        emb.max_error(&fine, &g) < 1e-5,
+        "{}",
+        emb.max_error(&fine, &g)
+    );
+    assert_eq!(subdivide(&g, 1).0.vertex_count(), g.vertex_count());
+}

@@ -354,3 +354,65 @@ fn self_collision_on_a_sheet_that_never_touches_itself_changes_nothing() {
     assert_eq!(contacts, 0);
     assert_eq!(on, off, "bit for bit");
 }
+
+#[test]
+fn a_refined_shirt_follows_its_simulation_within_the_strain_limit_and_all_but_a_few_vertices_outside_the_body(
+) {
+    use tryon::garment::resample::subdivide;
+    let m = Measurements::preset(Preset::Standard);
+    let g = build(GarmentKind::Tshirt, Grade::M, &m, 300).unwrap();
+    let (fine, emb) = subdivide(&g, 3);
+    // The built-in scenes' settings: the frame ends on the strain limit.
+    let s = SolverSettings::on_avatar();
+    let mut shown = Cloth::embedded(&fine, g.clone(), emb.clone(), 0.15, s);
+    let mut alone = Cloth::new(&g, 0.15, s);
+    assert_eq!(shown.driver().map(|d| d.vertices()), Some(g.vertex_count()));
+    let mut body = Colliders::default();
+    let mut walk = WalkingCapsules::new(m, false, true);
+    walk.colliders_at(0.0, &mut body);
+    shown.settle_on(&body, 5);
+    alone.settle_on(&body, 5);
+    let mut prev = body.clone();
+    for f in 1..=20 {
+        walk.colliders_at(f as f32 / 30.0, &mut body);
+        let r = shown.step(&prev, &body, true);
+        alone.step(&prev, &body, false);
+        assert!(!shown.has_nan(), "frame {f}");
+        assert!(
+            r.fit.max_stretch <= 0.1002,
+            "frame {f}: {}",
+            r.fit.max_stretch
+        );
+        assert!(
+            r.fit.max_compression >= -0.1002,
+            "frame {f}: {}",
+            r.fit.max_compression
+        );
+        prev.copy_from(&body);
+    }
+    // The simulated level is the garment simulated alone, bit for bit.
+    let d = shown.driver().unwrap();
+    assert_eq!(d.cloth.x, alone.x);
+    // Every shown vertex is near its point of the simulated mesh (contact and the strain
+    // limit move it a little), and the shown mesh ends outside the body but for a few
+    // vertices that the strain limit, which has the last word, pulled in (4 of 2,563).
+    let mut at = Vec::new();
+    emb.apply(&alone.x, &g.triangles, &mut at);
+    let far = at
+        .iter()
+        .zip(&shown.x)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f32::max);
+    assert!(far < 0.02, "{far} m");
+    let (inside, inside_alone) = (
+        shown.penetrating_vertices(&body, 0.001),
+        alone.penetrating_vertices(&body, 0.001),
+    );
+    assert_eq!(inside_alone, 0);
+    assert!(
+        inside * 200 <= shown.x.len(),
+        "{inside} of {} inside",
+        shown.x.len()
+    );
+    assert!(shown.stage_names().contains(&"fine_level"));
+}

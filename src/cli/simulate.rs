@@ -185,6 +185,8 @@ pub fn run_scene(
         "settle_frames": crate::drive::SETTLE_FRAMES,
         "vertices": p.cloth.vertex_count(),
         "triangles": p.cloth.tris.len(),
+        // Where the garment is shown refined on its simulation (`garment.refine`).
+        "simulated_vertices": p.cloth.driver().map_or(p.cloth.vertex_count(), |d| d.vertices()),
         "median_ms_per_frame": median(&mut sorted),
         "mean_ms_per_frame": frame_ms.iter().sum::<f64>() / frames.max(1) as f64,
         // `sorted` was sorted by `median`: the frames a real-time loop must also fit in.
@@ -293,6 +295,12 @@ pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
             (a.frames * 2 / 3).max(10),
             a.peer_20k && !a.no_peer,
         ),
+        (
+            "tshirt-20k-embedded",
+            "tshirt-20k-embedded",
+            (a.frames * 2 / 3).max(10),
+            false,
+        ),
     ] {
         let scene = Scene::builtin(scene_name)?;
         eprintln!("bench sim: {name} ({scene_name}), {frames} frames");
@@ -305,6 +313,7 @@ pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
             "scene": scene_name,
             "vertices": s["vertices"],
             "triangles": s["triangles"],
+            "simulated_vertices": s["simulated_vertices"],
             "self_collision": s["self_collision"],
             "frames": frames,
             "median_ms_per_frame": s["median_ms_per_frame"],

@@ -33,6 +33,7 @@
 pub mod coarse;
 pub mod collision;
 pub mod distance;
+pub mod embedded;
 pub mod limit;
 pub mod self_collision;
 pub mod strain;
@@ -289,7 +290,7 @@ pub const MIN_QUALITY: f32 = 1e-3;
 const DEEP_REACH: f32 = 0.1;
 
 /// The pipeline stages, in order; `stages_ran` reports which ones executed.
-pub const STAGES: [&str; 7] = [
+pub const STAGES: [&str; 8] = [
     "predict",
     "collide_body",
     "project_constraints",
@@ -297,13 +298,14 @@ pub const STAGES: [&str; 7] = [
     "update_velocities",
     "measure_strain",
     "coarse_level",
+    "fine_level",
 ];
 
 /// Accumulated time per stage (seconds) and call counts.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimers {
-    pub seconds: [f64; 7],
-    pub calls: [u64; 7],
+    pub seconds: [f64; 8],
+    pub calls: [u64; 8],
 }
 
 /// A bending constraint between the two vertices opposite an interior edge.
@@ -354,7 +356,7 @@ pub struct Cloth {
     pub eta: Vec<[f32; 2]>,
     pub settings: SolverSettings,
     pub timers: StageTimers,
-    pub stages_ran: [bool; 7],
+    pub stages_ran: [bool; 8],
     /// Total counts since the start.
     pub nan_rollbacks: u64,
     pub clamped_settings: Vec<&'static str>,
@@ -374,6 +376,8 @@ pub struct Cloth {
     self_col: Option<self_collision::SelfCollision>,
     /// The coarse level ([`SolverSettings::coarse_vertices`]).
     coarse: Option<coarse::CoarseLevel>,
+    /// The simulated level of an embedded garment ([`Cloth::embedded`]).
+    driver: Option<Box<embedded::Driver>>,
     caps0: Vec<CapsuleQ>,
     caps1: Vec<CapsuleQ>,
     /// Per vertex: bit k set when capsule k is near this frame (broad phase).
@@ -611,7 +615,7 @@ impl Cloth {
             eta: vec![[1.0, 1.0]; ntri],
             settings,
             timers: StageTimers::default(),
-            stages_ran: [false; 7],
+            stages_ran: [false; 8],
             nan_rollbacks: 0,
             clamped_settings: clamped,
             bad_collider_frames: 0,
@@ -624,6 +628,7 @@ impl Cloth {
             pre_final: vec![Vec3::ZERO; n],
             self_col,
             coarse,
+            driver: None,
             caps0: Vec::new(),
             caps1: Vec::new(),
             near: vec![0; n],
@@ -656,6 +661,23 @@ impl Cloth {
             next_active: Vec::with_capacity(ntri),
             last_substep: false,
         }
+    }
+
+    /// Garment `g` shown on the simulation of `coarse`, the same garment at fewer
+    /// vertices, through `emb` (each of `g`'s vertices on a triangle of `coarse`; see
+    /// [`embedded`]).
+    pub fn embedded(
+        g: &Garment,
+        coarse: Garment,
+        emb: crate::garment::resample::Embedding,
+        density: f32,
+        settings: SolverSettings,
+    ) -> Cloth {
+        let mut c = Cloth::new(g, density, settings);
+        c.driver = Some(Box::new(embedded::Driver::new(
+            coarse, emb, density, c.settings,
+        )));
+        c
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -691,13 +713,19 @@ impl Cloth {
     pub fn settle_on(&mut self, body: &Colliders, frames: usize) {
         for _ in 0..frames {
             self.step(body, body, false);
-            self.v.iter_mut().for_each(|v| *v = Vec3::ZERO);
+            self.v.fill(Vec3::ZERO);
+            if let Some(d) = self.driver.as_mut() {
+                d.cloth.v.fill(Vec3::ZERO);
+            }
         }
     }
 
     /// Advances one frame while the body moves from `prev` to `cur`.
     /// `measure` = run the strain stage (a headless benchmark may skip it).
     pub fn step(&mut self, prev: &Colliders, cur: &Colliders, measure: bool) -> FrameReport {
+        if self.driver.is_some() {
+            return self.step_embedded(prev, cur, measure);
+        }
         let s = self.settings;
         self.counts = CollisionCounts::default();
         let (prev, cur) =

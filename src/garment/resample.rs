@@ -33,6 +33,123 @@ pub fn recut(
     build(kind, grade, body, target_vertices)
 }
 
+/// `g` refined by splitting every triangle into `k`² (each edge into `k` equal parts; the
+/// new vertices on an edge are shared by the triangles beside it, seams included), with
+/// positions and material coordinates interpolated, and the [`Embedding`] of the refined
+/// garment in `g` (exact: every fine triangle lies inside one of `g`'s, so it has that
+/// triangle's deformation gradient wherever `g` is simulated).
+pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
+    let k = k.max(1);
+    let mut fine = Garment {
+        name: g.name.clone(),
+        positions: g.positions.clone(),
+        triangles: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
+        tri_uv: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
+        tri_panel: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
+        panels: g.panels.clone(),
+    };
+    let mut emb = Embedding::default();
+    // Coarse vertices first, each on the first triangle that has it.
+    let mut placed = vec![false; g.positions.len()];
+    emb.triangle = vec![0; g.positions.len()];
+    emb.bary = vec![[1.0, 0.0, 0.0]; g.positions.len()];
+    for (t, tri) in g.triangles.iter().enumerate() {
+        for (c, &v) in tri.iter().enumerate() {
+            if !placed[v as usize] {
+                placed[v as usize] = true;
+                emb.triangle[v as usize] = t as u32;
+                let mut w = [0.0; 3];
+                w[c] = 1.0;
+                emb.bary[v as usize] = w;
+            }
+        }
+    }
+    let mut edge_points: std::collections::HashMap<(u32, u32), Vec<u32>> = Default::default();
+    for (t, tri) in g.triangles.iter().enumerate() {
+        let [pa, pb, pc] = tri.map(|i| g.positions[i as usize]);
+        let [ua, ub, uc] = g.tri_uv[t];
+        // Lattice point (i, j): bary ((k-i-j)/k, i/k, j/k).
+        let mut index = vec![u32::MAX; ((k + 1) * (k + 2) / 2) as usize];
+        let slot = |i: u32, j: u32| (i * (2 * k + 3 - i) / 2 + j) as usize;
+        for i in 0..=k {
+            for j in 0..=k - i {
+                let w = [
+                    (k - i - j) as f32 / k as f32,
+                    i as f32 / k as f32,
+                    j as f32 / k as f32,
+                ];
+                let corner = [(i == 0 && j == 0), (i == k), (j == k)];
+                let id = if let Some(c) = corner.iter().position(|&b| b) {
+                    tri[c]
+                } else {
+                    // On an edge: shared with the triangle beside it, keyed by the edge's
+                    // ends and the position along it from the lower-numbered end.
+                    let on_edge = if j == 0 {
+                        Some((tri[0], tri[1], i))
+                    } else if i == 0 {
+                        Some((tri[0], tri[2], j))
+                    } else if i + j == k {
+                        Some((tri[1], tri[2], j))
+                    } else {
+                        None
+                    };
+                    let new_vertex = |fine: &mut Garment, emb: &mut Embedding| {
+                        fine.positions.push(pa * w[0] + pb * w[1] + pc * w[2]);
+                        emb.triangle.push(t as u32);
+                        emb.bary.push(w);
+                        fine.positions.len() as u32 - 1
+                    };
+                    match on_edge {
+                        Some((a, b, step)) => {
+                            let (lo, hi, step) = if a < b {
+                                (a, b, step)
+                            } else {
+                                (b, a, k - step)
+                            };
+                            let pts = edge_points
+                                .entry((lo, hi))
+                                .or_insert_with(|| vec![u32::MAX; k as usize + 1]);
+                            if pts[step as usize] == u32::MAX {
+                                pts[step as usize] = new_vertex(&mut fine, &mut emb);
+                            }
+                            pts[step as usize]
+                        }
+                        None => new_vertex(&mut fine, &mut emb),
+                    }
+                };
+                index[slot(i, j)] = id;
+            }
+        }
+        let uv = |i: u32, j: u32| {
+            let w = [
+                (k - i - j) as f32 / k as f32,
+                i as f32 / k as f32,
+                j as f32 / k as f32,
+            ];
+            ua * w[0] + ub * w[1] + uc * w[2]
+        };
+        let mut push = |a: (u32, u32), b: (u32, u32), c: (u32, u32)| {
+            fine.triangles.push([
+                index[slot(a.0, a.1)],
+                index[slot(b.0, b.1)],
+                index[slot(c.0, c.1)],
+            ]);
+            fine.tri_uv.push([uv(a.0, a.1), uv(b.0, b.1), uv(c.0, c.1)]);
+            fine.tri_panel.push(g.tri_panel[t]);
+        };
+        for i in 0..k {
+            for j in 0..k - i {
+                push((i, j), (i + 1, j), (i, j + 1));
+                if i + j + 1 < k {
+                    push((i + 1, j), (i + 1, j + 1), (i, j + 1));
+                }
+            }
+        }
+    }
+    emb.offset = vec![0.0; fine.positions.len()];
+    (fine, emb)
+}
+
 fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
     // Ericson, Real-Time Collision Detection 5.1.5.
     let ab = b - a;

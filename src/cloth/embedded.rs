@@ -1,0 +1,170 @@
+//! A fine garment on a coarser simulation ([`Cloth::embedded`], a scene's
+//! `garment.refine`): the solver simulates the garment as cut (say 2K vertices), the
+//! garment shown is that one refined (each triangle split in 9: 18.6K vertices), and every
+//! shown vertex follows the simulation at its barycentric point. A shown triangle lies
+//! inside one simulated triangle, so it has that triangle's deformation gradient and the
+//! simulation's strain limit carries over exactly; the shown mesh then gets its own body
+//! contact (a flat simulated triangle cuts into a curved body between its corners) and
+//! frame-end strain limit (for what the contact pushes did), so each frame ends outside
+//! the body and within the limits at the shown resolution.
+//!
+//! What it leaves out: folds finer than the simulated mesh; the shown garment is as
+//! smooth as the simulated one. (Phong tessellation on the simulated normals, tried,
+//! left 2,100 of the 37K shown triangles outside the ±10% limit after it, against none
+//! flat, and the frame-end limit then cost twice as much.)
+
+use super::{Cloth, FrameReport, LastWord, SolverSettings};
+use crate::cloth::collision::{CapsuleQ, Colliders};
+use crate::garment::{resample::Embedding, Garment};
+use glam::Vec3;
+
+/// The simulated level of an embedded garment.
+pub struct Driver {
+    /// The coarse garment's simulation.
+    pub cloth: Cloth,
+    emb: Embedding,
+    /// Coarse triangles as the embedding indexes them (the coarse garment's order).
+    tris: Vec<[u32; 3]>,
+}
+
+impl Driver {
+    /// `coarse` simulated with `settings`; `emb` puts the shown garment's vertices on
+    /// its triangles.
+    pub fn new(coarse: Garment, emb: Embedding, density: f32, settings: SolverSettings) -> Driver {
+        Driver {
+            cloth: Cloth::new(&coarse, density, settings),
+            emb,
+            tris: coarse.triangles,
+        }
+    }
+
+    /// Coarse vertices.
+    pub fn vertices(&self) -> usize {
+        self.cloth.x.len()
+    }
+
+    /// The shown positions on the simulated ones: each at its barycentric point of its
+    /// simulated triangle, moved by its offset along the triangle's normal (0 for a
+    /// refined garment).
+    fn show(&self, out: &mut [Vec3]) {
+        let x = &self.cloth.x;
+        let e = &self.emb;
+        for (((o, &t), w), &off) in out.iter_mut().zip(&e.triangle).zip(&e.bary).zip(&e.offset) {
+            let [a, b, c] = self.tris[t as usize].map(|i| x[i as usize]);
+            *o = a * w[0] + b * w[1] + c * w[2];
+            if off != 0.0 {
+                *o += (b - a).cross(c - a).normalize_or_zero() * off;
+            }
+        }
+    }
+}
+
+impl Cloth {
+    /// The simulated level of an embedded garment ([`Cloth::embedded`]).
+    pub fn driver(&self) -> Option<&Driver> {
+        self.driver.as_deref()
+    }
+
+    /// One frame of an embedded garment: the coarse level steps, the fine mesh follows
+    /// it, then fine contact and the fine frame-end strain limit (stage `fine_level`).
+    pub(super) fn step_embedded(
+        &mut self,
+        prev: &Colliders,
+        cur: &Colliders,
+        measure: bool,
+    ) -> FrameReport {
+        let Some(mut d) = self.driver.take() else {
+            return FrameReport::default();
+        };
+        let r = d.cloth.step(prev, cur, false);
+        // The coarse level's stage times are this garment's.
+        let t = std::mem::take(&mut d.cloth.timers);
+        for i in 0..t.seconds.len() {
+            self.timers.seconds[i] += t.seconds[i];
+            self.timers.calls[i] += t.calls[i];
+            self.stages_ran[i] |= d.cloth.stages_ran[i];
+        }
+        self.nan_rollbacks = d.cloth.nan_rollbacks;
+        self.bad_collider_frames = d.cloth.bad_collider_frames;
+        self.speed_clamps = d.cloth.speed_clamps;
+        self.rigid_jumps = d.cloth.rigid_jumps;
+        self.nsub = r.substeps;
+        self.counts = r.collisions;
+        let (prev, cur) = if cur.is_valid() {
+            (if prev.is_valid() { prev } else { cur }, cur)
+        } else {
+            (prev, prev)
+        };
+        self.time(7, |c| {
+            c.pre_final.copy_from_slice(&c.x);
+            d.show(&mut c.x);
+            // Strain has the last word where the scene says so (the avatar scenes): a few
+            // shown vertices then end inside (20K walk: 1-3 of 18.6K). A second contact
+            // pass and limit took that to 1 for 11 ms more; contact last left a shown
+            // triangle at 2.4 stretch.
+            c.fine_contact(prev, cur);
+            c.limit_left = c.limit_strain_final();
+            if c.settings.last_word == LastWord::Contact {
+                c.fine_contact(prev, cur);
+            }
+            let inv = 1.0 / c.settings.dt;
+            for ((v, x), x0) in c.v.iter_mut().zip(&c.x).zip(&c.pre_final) {
+                *v = (*x - *x0) * inv;
+            }
+        });
+        self.driver = Some(d);
+        let fit = if measure {
+            self.time(5, |c| c.measure_strain())
+        } else {
+            Default::default()
+        };
+        FrameReport { fit, ..r }
+    }
+
+    /// Every fine vertex pushed out to the cloth thickness from the body at the frame's
+    /// end, without friction (the coarse level had it): off the nearest body vertex's
+    /// plane on a mesh body, else off the capsules within reach.
+    fn fine_contact(&mut self, prev: &Colliders, cur: &Colliders) {
+        let th = self.settings.thickness;
+        let mut contacts = 0;
+        if cur.mesh.is_some() {
+            self.prepare_mesh(prev, cur);
+            self.mesh_only = true;
+            // A walk from last frame's nearest body vertex (the grid where there is none):
+            // the shown vertex moved with the simulation, a few cm at most. The same
+            // figures as a grid search per frame on the 20K walk, at about 1 ms less.
+            self.grid_search = false;
+            self.walk_margin.fill(0.0); // the body moved: no skipped walks
+
+            for i in 0..self.x.len() {
+                if self.w[i] == 0.0 {
+                    continue;
+                }
+                let x = self.x[i];
+                if let Some(j) = self.nearest_body_vertex(i, x) {
+                    let (p, n) = (self.mesh_p1[j as usize], self.mesh_n[j as usize]);
+                    let sd = (x - p).dot(n);
+                    if sd < th {
+                        self.x[i] = x + n * (th - sd);
+                        contacts += 1;
+                    }
+                }
+            }
+        } else {
+            self.mesh_only = false;
+            let ncap = cur.capsules.len().min(32);
+            self.broad_phase(cur, cur, ncap, self.settings.dt);
+            self.caps0.clear();
+            self.caps1.clear();
+            for c in cur.capsules.iter().take(ncap) {
+                self.caps1.push(CapsuleQ::new(c, th));
+            }
+            // No history across the frame: the fine mesh has none of its own.
+            self.caps0.clone_from(&self.caps1);
+            self.x0.clone_from(&self.x);
+            self.collide_body(1.0, false);
+            return;
+        }
+        self.counts.vertex_contacts += contacts;
+    }
+}
