@@ -105,3 +105,31 @@ fn the_report_has_a_run_per_config_with_the_issues_fields_and_a_pareto_front() {
         "no blue point drawn"
     );
 }
+
+#[test]
+fn a_run_shown_refined_has_about_the_error_of_the_run_it_shows() {
+    // The refined mesh follows its simulation exactly but for its own contact and strain
+    // limit, so against the reference it is about as far off as the simulation is.
+    let p = plan(
+        4,
+        vec![
+            RunConfig::ours("300", 300, 8, 2),
+            RunConfig::ours("300 shown x9", 300, 8, 2).refined(3),
+        ],
+    );
+    let r = accuracy::simulate(&p.reference, &p).unwrap();
+    let sims: Vec<_> = p
+        .runs
+        .iter()
+        .map(|c| accuracy::simulate(c, &p).unwrap())
+        .collect();
+    assert!(sims[1].garment.vertex_count() > 6 * sims[0].garment.vertex_count());
+    let (e0, e1) = (
+        accuracy::errors(&r, &sims[0]).0,
+        accuracy::errors(&r, &sims[1]).0,
+    );
+    assert!(
+        e0 > 0.0 && (e1 - e0).abs() < 0.2 * e0 + 1.0,
+        "{e0} mm against {e1} mm"
+    );
+}

@@ -42,6 +42,8 @@ pub struct RunConfig {
     pub self_collision: bool,
     pub legs: bool,
     pub membrane: crate::cloth::Membrane,
+    /// Shown refined ([`crate::scene::GarmentSpec::refine`]; 1: as simulated).
+    pub refine: u32,
 }
 
 impl RunConfig {
@@ -55,7 +57,13 @@ impl RunConfig {
             self_collision: false,
             legs: false,
             membrane: Default::default(),
+            refine: 1,
         }
+    }
+    /// The same run shown refined, each triangle split in `k`².
+    pub fn refined(mut self, k: u32) -> RunConfig {
+        self.refine = k;
+        self
     }
     pub fn with(mut self, self_collision: bool, legs: bool) -> RunConfig {
         self.self_collision = self_collision;
@@ -104,6 +112,7 @@ impl AccuracyPlan {
                 o("500 s4 i2 +legs", 500, 4, 2).with(false, true),
                 o("500 s4 i2 +legs +self", 500, 4, 2).with(true, true),
                 o("500 s4 i2 edges", 500, 4, 2).membrane(Membrane::Edges),
+                o("500 s4 i2 shown x4", 500, 4, 2).refined(2),
                 RunConfig::peer("peer 500 s4 i8", 500, 4, 8),
             ],
             leave_out: [
@@ -139,6 +148,7 @@ impl AccuracyPlan {
                 o("2k s4 i2 +legs +self", 2000, 4, 2).with(true, true),
                 o("2k s4 i2 edges", 2000, 4, 2).membrane(Membrane::Edges),
                 o("2k s8 i4 edges", 2000, 8, 4).membrane(Membrane::Edges),
+                o("2k s16 i2 shown x9", 2000, 16, 2).refined(3),
                 p("peer 500 s4 i8", 500, 4, 8),
                 p("peer 2k s4 i8", 2000, 4, 8),
                 p("peer 5k s4 i8", 5000, 4, 8),
@@ -188,6 +198,7 @@ fn scene_for(c: &RunConfig, frames: usize) -> anyhow::Result<Scene> {
     s.solver.self_collision = c.self_collision;
     s.features.self_collision = c.self_collision;
     s.body.legs = Some(c.legs);
+    s.garment.refine = c.refine;
     Ok(s)
 }
 
