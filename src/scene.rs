@@ -780,6 +780,27 @@ mod tests {
     }
 
     #[test]
+    fn a_refined_scene_shows_the_garment_refined_and_an_absurd_refinement_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.toml");
+        let text = "name = 'x'\n[body]\nmotion = 'static'\n[garment]\nvertices = 300\nrefine = ";
+        std::fs::write(&p, format!("{text}2\n")).unwrap();
+        let s = Scene::from_file(&p).unwrap();
+        let run = s.prepare().unwrap();
+        let simulated = run.cloth.driver().unwrap().vertices();
+        assert_eq!(run.garment.vertex_count(), run.cloth.vertex_count());
+        assert!(run.cloth.vertex_count() > 3 * simulated, "{simulated}");
+        std::fs::write(&p, format!("{text}50\n")).unwrap();
+        let e = Scene::from_file(&p)
+            .unwrap()
+            .prepare()
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("garment.refine") && e.contains("50"), "{e}");
+    }
+
+    #[test]
     fn a_tshirt_scene_has_no_leg_capsules_and_pants_have_them() {
         let t = Scene::builtin("tshirt-walk").unwrap();
         let p = Scene::builtin("pants-walk").unwrap();
