@@ -436,12 +436,13 @@ fn summary_md(s: &Value, acc: &str, st: &str) -> String {
     md.push_str("## Cloth solver (`bench sim`)\n\n");
     match s["sim"]["cases"].as_array() {
         Some(cases) => {
-            md.push_str("| case | vertices | ms/frame | max strain | peer ms/frame |\n|---|---|---|---|---|\n");
+            md.push_str("| case | vertices (simulated) | ms/frame | max strain | peer ms/frame |\n|---|---|---|---|---|\n");
             for c in cases {
                 md.push_str(&format!(
-                    "| {} | {} | {:.2} | {:.3} | {} |\n",
+                    "| {} | {} ({}) | {:.2} | {:.3} | {} |\n",
                     c["name"].as_str().unwrap_or("?"),
                     c["vertices"],
+                    c["simulated_vertices"],
                     c["median_ms_per_frame"].as_f64().unwrap_or(f64::NAN),
                     c["max_strain"].as_f64().unwrap_or(f64::NAN),
                     c["peer_median_ms_per_frame"]
