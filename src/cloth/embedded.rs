@@ -16,7 +16,6 @@
 use super::{Cloth, FrameReport, LastWord, SolverSettings};
 use crate::cloth::collision::{CapsuleQ, Colliders};
 use crate::garment::{resample::Embedding, Garment};
-use glam::Vec3;
 
 /// The simulated level of an embedded garment.
 pub struct Driver {
@@ -41,21 +40,6 @@ impl Driver {
     /// Coarse vertices.
     pub fn vertices(&self) -> usize {
         self.cloth.x.len()
-    }
-
-    /// The shown positions on the simulated ones: each at its barycentric point of its
-    /// simulated triangle, moved by its offset along the triangle's normal (0 for a
-    /// refined garment).
-    fn show(&self, out: &mut [Vec3]) {
-        let x = &self.cloth.x;
-        let e = &self.emb;
-        for (((o, &t), w), &off) in out.iter_mut().zip(&e.triangle).zip(&e.bary).zip(&e.offset) {
-            let [a, b, c] = self.tris[t as usize].map(|i| x[i as usize]);
-            *o = a * w[0] + b * w[1] + c * w[2];
-            if off != 0.0 {
-                *o += (b - a).cross(c - a).normalize_or_zero() * off;
-            }
-        }
     }
 }
 
@@ -97,7 +81,7 @@ impl Cloth {
         };
         self.time(7, |c| {
             c.pre_final.copy_from_slice(&c.x);
-            d.show(&mut c.x);
+            d.emb.apply(&d.cloth.x, &d.tris, &mut c.x);
             // Strain has the last word where the scene says so (the avatar scenes): a few
             // shown vertices then end inside (20K walk: 1-3 of 18.6K). A second contact
             // pass and limit took that to 1 for 11 ms more; contact last left a shown

@@ -18,6 +18,9 @@
 //! strain limits where it converges; see [`limit`]) and [`Cloth::measure_strain`] (η1, η2
 //! per triangle, fit statistics).
 //!
+//! A garment shown refined on its simulation ([`Cloth::embedded`]) runs the stages on the
+//! simulated garment and then one more, `fine_level`, on the shown one ([`embedded`]).
+//!
 //! Body collision uses the body mesh where the colliders have one (nearest body vertex
 //! on a grid once per frame, then a greedy walk per substep); the capsules then only set
 //! the adaptive substep count. Without a mesh the capsules are the body.
