@@ -116,3 +116,31 @@ fn a_user_of_other_measurements_starts_in_the_standard_garment_fitted_onto_their
     assert!(sim.positions().iter().all(|p| p.is_finite()));
     assert!(n > 1500);
 }
+
+#[test]
+fn the_sim_stages_of_a_refined_scene_send_the_refined_garment_fitted_onto_the_avatar() {
+    // A slim user: the sim fits the standard shirt onto the avatar, then refines it.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("refined.toml");
+    std::fs::write(
+        &p,
+        "name = 'refined'\n[garment]\nvertices = 300\nrefine = 2\n",
+    )
+    .unwrap();
+    let mut sim = build_scene_sim(p.to_str().unwrap(), Some("slim")).unwrap();
+    let simulated = sim.cloth.driver().expect("a simulated level").vertices();
+    let layout = sim.layout();
+    assert_eq!(layout.vertex_count, sim.cloth.vertex_count());
+    assert!(
+        layout.vertex_count > 3 * simulated,
+        "{} of {simulated}",
+        layout.vertex_count
+    );
+    for p in &poses(5) {
+        let out = sim.step(p, 1.0 / 30.0);
+        assert_eq!(out.positions.len(), layout.vertex_count);
+        assert_eq!(out.strain.len(), layout.triangles.len());
+        assert!(out.positions.iter().all(|v| v.is_finite()));
+    }
+    assert!(sim.cloth.stage_names().contains(&"fine_level"));
+}
