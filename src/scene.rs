@@ -422,7 +422,7 @@ impl Scene {
                 s.solver.keep_contact_side = false;
             }
             "tshirt-20k-embedded" => {
-                // The 2K walk shown at 17.7K vertices (each triangle split in 9), with the
+                // The 2K walk shown at 18.6K vertices (each triangle split in 9), with the
                 // fine mesh's own contact and strain limit (`cloth::embedded`).
                 s.frames = 60;
                 s.garment.refine = 3;
@@ -598,15 +598,15 @@ impl Scene {
     /// shown on `g`'s simulation ([`Cloth::embedded`]).
     pub fn cloth(&self, g: Garment, fabric: &Fabric) -> Result<(Garment, Cloth)> {
         let settings = self.cloth_settings(fabric);
-        if self.garment.refine <= 1 {
-            let c = Cloth::new(&g, fabric.density, settings);
-            return Ok((g, c));
-        }
-        if !(2..=8).contains(&self.garment.refine) {
+        if !(1..=8).contains(&self.garment.refine) {
             return Err(self.field(
                 "garment.refine",
                 format!("{} is outside 1..8", self.garment.refine),
             ));
+        }
+        if self.garment.refine == 1 {
+            let c = Cloth::new(&g, fabric.density, settings);
+            return Ok((g, c));
         }
         let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
         let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);

@@ -74,11 +74,8 @@ impl Cloth {
         self.rigid_jumps = d.cloth.rigid_jumps;
         self.nsub = r.substeps;
         self.counts = r.collisions;
-        let (prev, cur) = if cur.is_valid() {
-            (if prev.is_valid() { prev } else { cur }, cur)
-        } else {
-            (prev, prev)
-        };
+        // The body the simulated level moved between (it counted a bad frame).
+        let (prev, cur, _) = super::usable_colliders(prev, cur);
         self.time(7, |c| {
             c.pre_final.copy_from_slice(&c.x);
             d.emb.apply(&d.cloth.x, &d.tris, &mut c.x);

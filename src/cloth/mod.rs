@@ -731,18 +731,8 @@ impl Cloth {
         }
         let s = self.settings;
         self.counts = CollisionCounts::default();
-        let (prev, cur) =
-            if prev.is_valid() && cur.is_valid() && prev.capsules.len() == cur.capsules.len() {
-                (prev, cur)
-            } else if cur.is_valid() {
-                self.bad_collider_frames += 1;
-                (cur, cur)
-            } else {
-                // Hold the last body: nothing to collide against this frame is worse than a
-                // frame of stale body, so we skip collision and count it.
-                self.bad_collider_frames += 1;
-                (prev, prev)
-            };
+        let (prev, cur, bad) = usable_colliders(prev, cur);
+        self.bad_collider_frames += bad as u64;
         // Tracking lost and regained, or a body teleported: the garment follows the body's
         // rigid motion at once; the substeps then only see what is left of the motion.
         let moved = self.follow_rigid_jump(prev, cur);
@@ -1602,6 +1592,22 @@ impl Cloth {
 /// [`INTERLEAVE_WINDOW`] of the original order (which stays roughly as it was: top to
 /// bottom). Consecutive Gauss-Seidel projections on a shared vertex wait for each other
 /// (sqrt and divide latency); independent ones overlap.
+/// The body a frame moves between: `prev` → `cur` where both are valid and alike; else
+/// `cur` held still, or, when `cur` is bad too, the last body held (nothing to collide
+/// against is worse than a frame of stale body). `true`: a bad frame, to be counted.
+fn usable_colliders<'a>(
+    prev: &'a Colliders,
+    cur: &'a Colliders,
+) -> (&'a Colliders, &'a Colliders, bool) {
+    if prev.is_valid() && cur.is_valid() && prev.capsules.len() == cur.capsules.len() {
+        (prev, cur, false)
+    } else if cur.is_valid() {
+        (cur, cur, true)
+    } else {
+        (prev, prev, true)
+    }
+}
+
 fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> Vec<usize> {
     let mut out = Vec::with_capacity(order.len());
     let mut pending: std::collections::VecDeque<usize> = std::collections::VecDeque::new();

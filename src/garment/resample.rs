@@ -69,15 +69,15 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
         let [pa, pb, pc] = tri.map(|i| g.positions[i as usize]);
         let [ua, ub, uc] = g.tri_uv[t];
         // Lattice point (i, j): bary ((k-i-j)/k, i/k, j/k).
+        let bary = |i: u32, j: u32| {
+            let kf = k as f32;
+            [(k - i - j) as f32 / kf, i as f32 / kf, j as f32 / kf]
+        };
         let mut index = vec![u32::MAX; ((k + 1) * (k + 2) / 2) as usize];
         let slot = |i: u32, j: u32| (i * (2 * k + 3 - i) / 2 + j) as usize;
         for i in 0..=k {
             for j in 0..=k - i {
-                let w = [
-                    (k - i - j) as f32 / k as f32,
-                    i as f32 / k as f32,
-                    j as f32 / k as f32,
-                ];
+                let w = bary(i, j);
                 let corner = [(i == 0 && j == 0), (i == k), (j == k)];
                 let id = if let Some(c) = corner.iter().position(|&b| b) {
                     tri[c]
@@ -121,11 +121,7 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
             }
         }
         let uv = |i: u32, j: u32| {
-            let w = [
-                (k - i - j) as f32 / k as f32,
-                i as f32 / k as f32,
-                j as f32 / k as f32,
-            ];
+            let w = bary(i, j);
             ua * w[0] + ub * w[1] + uc * w[2]
         };
         let mut push = |a: (u32, u32), b: (u32, u32), c: (u32, u32)| {
