@@ -139,4 +139,18 @@ fn a_refined_garment_keeps_its_material_area_and_seams_and_embeds_exactly_in_the
         emb.max_error(&fine, &g)
     );
     assert_eq!(subdivide(&g, 1).0.vertex_count(), g.vertex_count());
+    // A garment moved off its built shape (fitted) refines that shape with it: the
+    // refined one's built shape is the refined made garment's positions.
+    assert!(fine.built.is_empty());
+    let moved = g.moved_to(g.positions.iter().map(|p| *p * 1.1).collect());
+    let (fine_moved, _) = subdivide(&moved, 3);
+    fine_moved.validate().unwrap();
+    let worst = fine_moved
+        .built
+        .iter()
+        .zip(&fine.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert_eq!(fine_moved.built.len(), fine.vertex_count());
+    assert!(worst < 1e-5, "{worst} m");
 }

@@ -48,7 +48,7 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 28.4 mm RMS here (600 vertices), 16.3 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
+#[ignore = "fails with the present cloth solver: measured 7.1 mm RMS here (600 vertices), 13.6 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),
@@ -127,4 +127,37 @@ fn fitting_a_fitted_shirt_again_onto_the_same_body_leaves_it_where_it_was() {
         "refit moved the shirt {:.2} mm RMS",
         with * 1e3
     );
+}
+
+#[test]
+fn a_fitted_shirt_keeps_the_shape_it_was_made_in_as_its_bending_rest_through_its_obj() {
+    let (r, t) = (body(Preset::Standard), body(Preset::Slim));
+    let g = tshirt(Grade::M, Preset::Standard);
+    let out = fit(&g, &r, &t, &quick()).unwrap();
+    // Moved onto the slim body, built as cut for the standard one.
+    assert_eq!(out.garment.built, g.positions);
+    assert_ne!(out.garment.positions, g.positions);
+    let dir = std::env::temp_dir().join(format!("tryon-built-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("fitted.obj");
+    tryon::fit::output::write_obj(&out.garment, &path).unwrap();
+    let back = tryon::garment::obj::load_tryon(&path).unwrap();
+    let far = |a: &[glam::Vec3], b: &[glam::Vec3]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0f32, f32::max)
+    };
+    assert_eq!(back.built.len(), g.positions.len());
+    assert!(far(&back.built, &g.positions) < 1e-5);
+    assert!(far(&back.positions, &out.garment.positions) < 1e-5);
+    // A second fit keeps it too: the folds of the first are not its rest.
+    let again = fit(&back, &t, &r, &quick()).unwrap();
+    assert!(far(&again.garment.built, &g.positions) < 1e-5);
+    // A built shape that does not match the vertices is refused, by name.
+    let mut bad = back.clone();
+    bad.built.pop();
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("built shape"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -458,9 +458,12 @@ impl Cloth {
             })
             .collect();
         let degenerate_triangles = g.triangles.len() - order.len();
+        // The built shape, not where the garment happens to be: a fitted garment's order
+        // and bending rest are those of the garment as made.
+        let built = g.built_shape();
         let height = |t: u32| {
             let tri = g.triangles[t as usize];
-            tri.iter().map(|&i| g.positions[i as usize].y).sum::<f32>()
+            tri.iter().map(|&i| built[i as usize].y).sum::<f32>()
         };
         order.sort_by(|&a, &b| height(b).total_cmp(&height(a)));
         let mut tris = Vec::with_capacity(order.len());
@@ -525,9 +528,9 @@ impl Cloth {
                     // round tubes); a flat pattern's built shape is flat. Unfolding built
                     // folds to the flat material distance would fight the strain limits,
                     // since a cross-edge distance can also be met by stretching.
-                    let built = g.positions[h.c as usize].distance(g.positions[h.d as usize]);
-                    if built > 1e-9 && built < h.rest {
-                        h.rest = built;
+                    let across = built[h.c as usize].distance(built[h.d as usize]);
+                    if across > 1e-9 && across < h.rest {
+                        h.rest = across;
                     }
                     hinges.push(h);
                 }
@@ -573,7 +576,7 @@ impl Cloth {
             }
         }
         let mut edge_order: Vec<usize> = (0..edge_list.len()).collect();
-        let ey = |e: &[u32; 2]| g.positions[e[0] as usize].y + g.positions[e[1] as usize].y;
+        let ey = |e: &[u32; 2]| built[e[0] as usize].y + built[e[1] as usize].y;
         edge_order.sort_by(|&a, &b| ey(&edge_list[b]).total_cmp(&ey(&edge_list[a])));
         let edge_order = interleave(&edge_order, |k| edge_list[k]);
         let hinge_order: Vec<usize> = (0..hinges.len()).collect();
@@ -1837,6 +1840,42 @@ mod tests {
         let c = Cloth::new(&g, 0.2, SolverSettings::default());
         assert_eq!(c.hinges.len(), 1);
         assert!((c.hinges[0].rest - 2f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_garment_moved_into_folds_keeps_the_bending_rest_and_order_of_its_built_shape() {
+        use crate::garment::procedural::{build, GarmentKind};
+        use crate::garment::Grade;
+        use crate::measurements::{Measurements, Preset};
+        let g = build(
+            GarmentKind::Tshirt,
+            Grade::M,
+            &Measurements::preset(Preset::Standard),
+            400,
+        )
+        .unwrap();
+        // Crumpled: every vertex pulled towards the centre line by its height.
+        let folded: Vec<Vec3> = g
+            .positions
+            .iter()
+            .map(|p| Vec3::new(p.x * (0.6 + 0.3 * p.y.sin()), p.y, p.z * 0.5))
+            .collect();
+        let s = SolverSettings::default();
+        let made = Cloth::new(&g, 0.15, s);
+        let moved = Cloth::new(&g.moved_to(folded.clone()), 0.15, s);
+        let rests = |c: &Cloth| {
+            c.hinges
+                .iter()
+                .map(|h| (h.c, h.d, h.rest))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(rests(&moved), rests(&made));
+        assert_eq!(moved.tri_source, made.tri_source);
+        assert_eq!(moved.x, folded);
+        // A garment re-made at the folded positions would take the folds as its rest.
+        let mut remade = g.clone();
+        remade.positions = folded;
+        assert_ne!(rests(&Cloth::new(&remade, 0.15, s)), rests(&made));
     }
 
     #[test]

@@ -100,7 +100,7 @@ pub struct FitOptions {
     /// Fabric density, kg/m².
     pub density: f32,
     /// Pose steps of the restore stage (None: from the largest joint rotation and scale
-    /// change, 3° or 1% per step, 15..120).
+    /// change, [`RESTORE_DEGREES_PER_STEP`] or 1% per step, 15..120).
     pub restore_steps: Option<usize>,
     /// Cloth frames simulated per restore step.
     pub frames_per_restore_step: usize,
@@ -487,8 +487,14 @@ fn slenderize(
     r
 }
 
-/// Restore steps from the largest change: 3° of joint rotation or 1% of bone length per
-/// step, 15..120.
+/// Joint rotation per restore step (degrees). Measured on the MakeHuman gym pose (arms
+/// from the T-pose to overhead) at 7 garment sizes, 1000..2000 vertices: at 3° three of
+/// the seven fits failed (a sleeve passed through its arm and the shirt came off, or
+/// 98.7% of the triangles within the limits), at 2° one (a vertex inside the body).
+pub const RESTORE_DEGREES_PER_STEP: f32 = 2.0;
+
+/// Restore steps from the largest change: [`RESTORE_DEGREES_PER_STEP`] of joint rotation
+/// or 1% of bone length per step, 15..120.
 fn auto_restore_steps(from: &Alignment, to: &KinectPose) -> usize {
     let ang = from
         .pose
@@ -503,7 +509,7 @@ fn auto_restore_steps(from: &Alignment, to: &KinectPose) -> usize {
         .map(|c| (c - 1.0).abs())
         .fold(0.0f32, f32::max);
     let root = from.pose.root.distance(to.root);
-    let n = (ang.to_degrees() / 3.0)
+    let n = (ang.to_degrees() / RESTORE_DEGREES_PER_STEP)
         .max(dl / 0.01)
         .max(root / 0.01)
         .ceil();
@@ -681,8 +687,7 @@ pub fn fit(
     let world = measure::world_area(&sim.cloth.x, &garment.triangles);
     report.world_area_m2 = world;
     report.world_area_change = (world / material_area - 1.0) as f32;
-    let mut out = garment.clone();
-    out.positions.clone_from(&sim.cloth.x);
+    let out = garment.moved_to(sim.cloth.x.clone());
     report.area_change = (out.material_area() as f64 / material_area - 1.0) as f32;
     let body = sim.driver.mesh();
     let pen = InsideProbe::new(&body).count(&sim.cloth.x, PENETRATION_TOLERANCE);

@@ -6,18 +6,26 @@ use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Writes `g` as OBJ: `v` world positions (metres, Y up), `vt` material coordinates of
-/// each triangle corner (metres), faces `v/vt`, one group per panel.
+/// Writes `g` as OBJ: `v` world positions (metres, Y up), `#b` its built shape where it
+/// has been moved from it, `vt` material coordinates of each triangle corner (metres),
+/// faces `v/vt`, one group per panel.
 pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
     let mut s = String::with_capacity(g.positions.len() * 40 + g.triangles.len() * 90);
     let _ = writeln!(
         s,
-        "{} `{}`: v = world (m, Y up), vt = material (pattern) coordinates (m)",
+        "{} `{}`: v = world (m, Y up), #b = built shape (m), vt = material (pattern) coordinates (m)",
         crate::garment::obj::TRYON_OBJ_HEADER,
         g.name
     );
     for p in &g.positions {
         let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    // The built shape (bending rest) of a garment that has been moved: a comment line
+    // per vertex that other readers skip and `load_tryon` reads back.
+    if !g.built.is_empty() {
+        for p in &g.built {
+            let _ = writeln!(s, "#b {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+        }
     }
     for uv in &g.tri_uv {
         for c in uv {

@@ -88,6 +88,13 @@ pub struct Garment {
     pub tri_panel: Vec<u16>,
     /// Panel names (front, back, sleeve-left, ...).
     pub panels: Vec<String>,
+    /// The garment's built (sewn) 3D shape, one point per vertex, where it differs from
+    /// `positions`: with the material coordinates, its rest state. Its dihedral angles
+    /// (seams, the shoulder line, round tubes) are what bending keeps. Empty: the
+    /// positions are the built shape (a garment as made). A fit moves `positions` and
+    /// keeps this, so folds a garment took on one body are not baked into its bending
+    /// rest on the next.
+    pub built: Vec<Vec3>,
 }
 
 impl Garment {
@@ -105,7 +112,26 @@ impl Garment {
             tri_uv,
             tri_panel: vec![0; n],
             panels: vec!["surface".into()],
+            built: Vec::new(),
         }
+    }
+
+    /// The built shape ([`Garment::built`]): `built` where set, else the positions.
+    pub fn built_shape(&self) -> &[Vec3] {
+        if self.built.len() == self.positions.len() {
+            &self.built
+        } else {
+            &self.positions
+        }
+    }
+
+    /// A copy at `positions` (same vertices) that keeps this garment's built shape: a
+    /// garment moved, draped or fitted, not re-made.
+    pub fn moved_to(&self, positions: Vec<Vec3>) -> Garment {
+        let mut g = self.clone();
+        g.built = self.built_shape().to_vec();
+        g.positions = positions;
+        g
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -162,6 +188,16 @@ impl Garment {
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
             return bad(format!("vertex {i} is not finite"));
+        }
+        if !self.built.is_empty() && self.built.len() != self.positions.len() {
+            return bad(format!(
+                "the built shape has {} points for {} vertices",
+                self.built.len(),
+                self.positions.len()
+            ));
+        }
+        if let Some(i) = self.built.iter().position(|p| !p.is_finite()) {
+            return bad(format!("built-shape point {i} is not finite"));
         }
         let n = self.positions.len() as u32;
         for (t, tri) in self.triangles.iter().enumerate() {

@@ -18,6 +18,9 @@ pub struct ObjData {
     pub faces: Vec<[(u32, u32); 3]>,
     pub face_group: Vec<u16>,
     pub groups: Vec<String>,
+    /// tryon's `#b x y z` lines: the garment's built shape ([`Garment::built`]), one per
+    /// vertex (a comment to other readers).
+    pub built: Vec<Vec3>,
 }
 
 /// Reads an OBJ (v, vt, f with v/vt/vn, negative indices, polygons fan-triangulated, g/o).
@@ -57,6 +60,13 @@ pub fn read_obj(path: &Path) -> Result<ObjData> {
                     return Err(err("a vertex needs 3 coordinates".into()));
                 }
                 d.positions.push(Vec3::new(v[0], v[1], v[2]));
+            }
+            "#b" => {
+                let v = nums(w, 3)?;
+                if v.len() < 3 {
+                    return Err(err("a built-shape point needs 3 coordinates".into()));
+                }
+                d.built.push(Vec3::new(v[0], v[1], v[2]));
             }
             "vt" => {
                 let v = nums(w, 2)?;
@@ -173,6 +183,7 @@ pub fn load_tryon(path: &Path) -> Result<Garment> {
             .map(|g| used.binary_search(g).unwrap_or(0) as u16)
             .collect(),
         panels: used.iter().map(|&g| d.groups[g as usize].clone()).collect(),
+        built: d.built.clone(),
     };
     g.validate()?;
     Ok(g)
@@ -189,6 +200,7 @@ pub fn load_berkeley_combined(path: &Path) -> Result<Garment> {
         tri_panel: vec![0; tri_uv.len()],
         tri_uv,
         panels: vec!["pattern".into()],
+        built: Vec::new(),
     };
     finish_berkeley(g)
 }

@@ -47,6 +47,7 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
         tri_uv: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
         tri_panel: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
         panels: g.panels.clone(),
+        built: Vec::new(),
     };
     let mut emb = Embedding::default();
     // Coarse vertices first, each on the first triangle that has it.
@@ -143,6 +144,17 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
         }
     }
     emb.offset = vec![0.0; fine.positions.len()];
+    if !g.built.is_empty() {
+        // A fitted garment refined: its built shape refined the same way.
+        let b = g.built_shape();
+        fine.built = (0..fine.positions.len())
+            .map(|v| {
+                let tri = g.triangles[emb.triangle[v] as usize];
+                let w = emb.bary[v];
+                (0..3).map(|c| b[tri[c] as usize] * w[c]).sum()
+            })
+            .collect();
+    }
     (fine, emb)
 }
 
