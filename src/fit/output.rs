@@ -20,12 +20,10 @@ pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
     for p in &g.positions {
         let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
     }
-    // The built shape (bending rest) of a garment that has been moved: a comment line
-    // per vertex that other readers skip and `load_tryon` reads back.
-    if !g.built.is_empty() {
-        for p in &g.built {
-            let _ = writeln!(s, "#b {:.6} {:.6} {:.6}", p.x, p.y, p.z);
-        }
+    // The built shape (bending rest) of a garment that has been moved, if any: a comment
+    // line per vertex that other readers skip and `load_tryon` reads back.
+    for p in &g.built {
+        let _ = writeln!(s, "#b {:.6} {:.6} {:.6}", p.x, p.y, p.z);
     }
     for uv in &g.tri_uv {
         for c in uv {

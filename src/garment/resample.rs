@@ -146,14 +146,7 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
     emb.offset = vec![0.0; fine.positions.len()];
     if !g.built.is_empty() {
         // A fitted garment refined: its built shape refined the same way.
-        let b = g.built_shape();
-        fine.built = (0..fine.positions.len())
-            .map(|v| {
-                let tri = g.triangles[emb.triangle[v] as usize];
-                let w = emb.bary[v];
-                (0..3).map(|c| b[tri[c] as usize] * w[c]).sum()
-            })
-            .collect();
+        emb.apply(&g.built, &g.triangles, &mut fine.built);
     }
     (fine, emb)
 }
