@@ -125,6 +125,35 @@ fn the_berkeley_tshirt_downsamples_from_3546_to_300_1000_and_2000_vertices() {
 }
 
 #[test]
+fn a_fitted_garment_downsamples_to_the_coarse_mesh_of_the_garment_as_made_and_keeps_its_built_shape(
+) {
+    let m = Measurements::preset(Preset::Standard);
+    let made = build(GarmentKind::Tshirt, Grade::M, &m, 2000).unwrap();
+    // Moved into "folds": a wave that would reorder the shortest edges.
+    let folded: Vec<_> = made
+        .positions
+        .iter()
+        .map(|p| *p + glam::Vec3::new(0.02 * (40.0 * p.y).sin(), 0.0, 0.015 * (30.0 * p.x).cos()))
+        .collect();
+    let fitted = made.moved_to(folded.clone());
+    let a = downsample(&made, 600).unwrap();
+    let b = downsample(&fitted, 600).unwrap();
+    assert_eq!(a.triangles, b.triangles, "another coarse mesh");
+    assert_eq!(a.tri_uv, b.tri_uv);
+    assert!(
+        a.built.is_empty(),
+        "a garment as made needs no separate built shape"
+    );
+    assert_eq!(b.built, a.positions, "the built shape of the kept vertices");
+    // The kept vertices sit where the fit left them.
+    for (p, q) in b.positions.iter().zip(&b.built) {
+        let i = made.positions.iter().position(|x| x == q).unwrap();
+        assert_eq!(*p, folded[i]);
+    }
+    b.validate().unwrap();
+}
+
+#[test]
 fn a_garment_with_fewer_vertices_than_the_target_comes_back_unchanged_and_an_absurd_target_is_refused(
 ) {
     let m = Measurements::preset(Preset::Standard);

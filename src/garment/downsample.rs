@@ -219,7 +219,8 @@ impl Mesh {
 }
 
 /// `g` with at most about `target` vertices (it stops early, with what it reached, when no
-/// allowed collapse is left); positions of kept vertices are unchanged.
+/// allowed collapse is left); positions (and the built shape) of kept vertices are
+/// unchanged.
 pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
     g.validate()?;
     if target < 50 {
@@ -238,8 +239,11 @@ pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
             vt[v as usize].push(t as u32);
         }
     }
+    // Collapses are chosen on the built shape: a fitted garment (moved into a body's
+    // folds) comes out as the same coarse mesh as the garment as made, its built shape
+    // carried along.
     let mut m = Mesh {
-        x: g.positions.clone(),
+        x: g.built_shape().to_vec(),
         tris: g.triangles.clone(),
         uv: g.tri_uv.clone(),
         panel: g.tri_panel.clone(),
@@ -305,7 +309,10 @@ pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
         let tri = m.tris[t].map(|v| {
             if index[v as usize] == u32::MAX {
                 index[v as usize] = out.positions.len() as u32;
-                out.positions.push(m.x[v as usize]);
+                out.positions.push(g.positions[v as usize]);
+                if !g.built.is_empty() {
+                    out.built.push(g.built[v as usize]);
+                }
             }
             index[v as usize]
         });

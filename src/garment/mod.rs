@@ -128,10 +128,15 @@ impl Garment {
     /// A copy at `positions` (same vertices) that keeps this garment's built shape: a
     /// garment moved, draped or fitted, not re-made.
     pub fn moved_to(&self, positions: Vec<Vec3>) -> Garment {
-        let mut g = self.clone();
-        g.built = self.built_shape().to_vec();
-        g.positions = positions;
-        g
+        Garment {
+            name: self.name.clone(),
+            positions,
+            triangles: self.triangles.clone(),
+            tri_uv: self.tri_uv.clone(),
+            tri_panel: self.tri_panel.clone(),
+            panels: self.panels.clone(),
+            built: self.built_shape().to_vec(),
+        }
     }
 
     pub fn vertex_count(&self) -> usize {
