@@ -188,6 +188,15 @@ impl<'a> InsideProbe<'a> {
     /// Closest point on the mesh to `q` and that triangle's unit outward normal: rings of
     /// cells around q's cell until no nearer triangle can exist (at most 32 rings).
     pub fn closest(&self, q: Vec3) -> Option<(Vec3, Vec3)> {
+        self.closest_where(q, |_, _| true)
+    }
+
+    /// [`Self::closest`] among the surface points that `accept` (point, outward normal).
+    fn closest_where(&self, q: Vec3, accept: impl Fn(Vec3, Vec3) -> bool) -> Option<(Vec3, Vec3)> {
+        let normal = |t: u32| {
+            let [a, b, c] = self.tri(t);
+            (b - a).cross(c - a).normalize_or_zero()
+        };
         let c = ((q.truncate() - self.lo) / self.cell).floor();
         let (cx, cy) = (c.x as i64, c.y as i64);
         let mut best: Option<(f32, Vec3, u32)> = None;
@@ -206,7 +215,7 @@ impl<'a> InsideProbe<'a> {
                         let [a, b, cc] = self.tri(t);
                         let p = closest_on_triangle(q, a, b, cc);
                         let d = p.distance_squared(q);
-                        if best.is_none_or(|bb| d < bb.0) {
+                        if best.is_none_or(|bb| d < bb.0) && accept(p, normal(t)) {
                             best = Some((d, p, t));
                         }
                     }
@@ -220,10 +229,7 @@ impl<'a> InsideProbe<'a> {
                 }
             }
         }
-        best.map(|(_, p, t)| {
-            let [a, b, c] = self.tri(t);
-            (p, (b - a).cross(c - a).normalize_or_zero())
-        })
+        best.map(|(_, p, t)| (p, normal(t)))
     }
 
     /// Untangling by orientation (paper §5): every point inside the mesh deeper than `tol`
@@ -238,6 +244,19 @@ impl<'a> InsideProbe<'a> {
             if let Some((c, n)) = self.closest(*p) {
                 if n == Vec3::ZERO {
                     continue;
+                }
+                let from = *p;
+                let (mut c, mut n) = (c, n);
+                // Where two parts of the posed body overlap (an arm raised into the
+                // shoulder), the nearest skin can be buried in the other part: then the
+                // nearest skin that has the outside in front of it.
+                if self.inside(c + n * offset, tol) == Some(true) {
+                    let outer = |s: Vec3, m: Vec3| {
+                        m != Vec3::ZERO && self.inside(s + m * offset, tol) == Some(false)
+                    };
+                    if let Some(o) = self.closest_where(from, outer) {
+                        (c, n) = o;
+                    }
                 }
                 *p = c + n * offset;
                 let vn = vel.dot(n);
@@ -408,6 +427,36 @@ mod tests {
         );
         assert_eq!(v[0], Vec3::new(0.0, 0.0, 0.5));
         assert_eq!(x[1], Vec3::new(0.3, 0.0, 0.0));
+    }
+
+    #[test]
+    fn a_point_behind_skin_buried_in_an_overlapping_part_is_pushed_out_of_both() {
+        // Two cubes overlapping as a raised arm does a shoulder: the point is inside the
+        // second only, nearest to the first's face, which lies inside the second.
+        let mut m = cube(0.1);
+        let b = cube(0.1);
+        let n = m.positions.len() as u32;
+        m.positions
+            .extend(b.positions.iter().map(|p| *p + Vec3::new(0.15, 0.0, 0.0)));
+        m.triangles
+            .extend(b.triangles.iter().map(|t| t.map(|i| i + n)));
+        let probe = InsideProbe::new(&m);
+        let mut x = vec![Vec3::new(0.105, 0.0, 0.01)];
+        let mut v = vec![Vec3::ZERO];
+        assert_eq!(probe.inside(x[0], 0.0), Some(true));
+        assert_eq!(probe.push_out(&mut x, &mut v, 0.0, 0.004), 1);
+        assert_eq!(
+            probe.inside(x[0], 0.0),
+            Some(false),
+            "still inside at {}",
+            x[0]
+        );
+        // Out through the second cube's nearest face (y or z = ±0.1), not its far end.
+        assert!(
+            x[0].distance(Vec3::new(0.105, 0.0, 0.01)) < 0.11,
+            "{}",
+            x[0]
+        );
     }
 
     #[test]
