@@ -141,6 +141,12 @@ pub struct SolverSettings {
     /// of the energy gained per substep was small). On in the built-in scenes but the 20K
     /// and long-sleeve ones; off in the fit, whose settings were measured without it.
     pub contact_weighted_bending: bool,
+    /// Inverse-mass factor of a vertex in body contact in the membrane sweeps (0..1; 1 =
+    /// the true masses). [`CONTACT_WEIGHT`] (10× heavier) in the scenes. The fit uses 1:
+    /// with the heavier contact, a frictionless shirt at rest on a body jitters (median
+    /// vertex speed 0.12-0.30 m/s, against 0.02-0.03 at 1), and the fit's loop case comes
+    /// back 8.4 mm off instead of 10.6 (median of 9 sizes; README, Fitting).
+    pub contact_weight: f32,
     /// Mesh body: a vertex whose nearest body vertex switches to one facing away from the
     /// one it had (normals more than 90° apart) while it is inside that new one's plane
     /// keeps the surface it had: it has gone into a limb, and the far side would push it
@@ -178,6 +184,7 @@ impl Default for SolverSettings {
             coarse_vertices: 0,
             batched_sweeps: false,
             contact_weighted_bending: false,
+            contact_weight: CONTACT_WEIGHT,
             keep_contact_side: false,
         }
     }
@@ -233,6 +240,7 @@ impl SolverSettings {
         fix!(thickness, |v: f32| v.is_finite() && (0.0..0.1).contains(&v));
         fix!(self_radius, |v: f32| v.is_finite() && v > 0.0 && v < 2.0);
         fix!(shock, |v: f32| (0.0..=1.0).contains(&v));
+        fix!(contact_weight, |v: f32| v > 0.0 && v <= 1.0);
         fix!(limit_rounds, |v: u32| v <= 1000);
         fix!(max_speed, |v: f32| v.is_finite() && v > 0.0);
         fix!(coarse_vertices, |v: u32| v == 0
@@ -278,8 +286,9 @@ const FINAL_GIVE_UP_SHARE: usize = 5;
 /// along rigidly: 0.25 m per 1/30 s frame is 7.5 m/s of the whole body.
 pub const RIGID_JUMP: f32 = 0.25;
 
-/// Inverse-mass factor of a vertex in body contact during the constraint sweeps.
-const CONTACT_WEIGHT: f32 = 0.1;
+/// Inverse-mass factor of a vertex in body contact during the constraint sweeps (the
+/// default of [`SolverSettings::contact_weight`]).
+pub const CONTACT_WEIGHT: f32 = 0.1;
 /// The coarse level's stretch cap as a share of the upper strain limit. Walking 20K
 /// shirt, 24 frames: at 1 (+10%) a third of the area ended over the limit, at 0.5 up to
 /// 10% on some frames; at 0.25 and 0.1 most frames ended within it, a few at 0.1-0.6%.
@@ -1043,7 +1052,7 @@ impl Cloth {
             }
             self.x[i] = x;
             if touched {
-                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                self.w_solve[i] = self.w[i] * self.settings.contact_weight;
             }
         }
         // The nearest body vertex is searched once per substep (the first call, with
@@ -1084,7 +1093,7 @@ impl Cloth {
                             }
                         }
                         self.x[i] = nx;
-                        self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                        self.w_solve[i] = self.w[i] * self.settings.contact_weight;
                         contacts += 1;
                     }
                 }
@@ -1175,7 +1184,7 @@ impl Cloth {
             let touched = depth > 0.0;
             contacts += touched as u64;
             if touched {
-                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                self.w_solve[i] = self.w[i] * self.settings.contact_weight;
                 if record {
                     // A plane was set from this nearest vertex in the substep's first pass.
                     let j = self.mesh_near[i] as usize;
@@ -2003,7 +2012,7 @@ mod tests {
             if sd < th {
                 let depth = th - sd;
                 plain.x[i] += n * depth;
-                plain.w_solve[i] = plain.w[i] * CONTACT_WEIGHT;
+                plain.w_solve[i] = plain.w[i] * plain.settings.contact_weight;
                 let j = j as usize;
                 let disp = (plain.mesh_p1[j] - plain.mesh_p0[j]) / plain.nsub as f32;
                 plain.contact[i] = (depth, n, disp);

@@ -146,6 +146,11 @@ impl Default for FitOptions {
                 // vertices along the skin unopposed): fitting a fitted shirt again onto
                 // the same body moved it 12 mm RMS, with it 2.9 mm.
                 substep_friction: true,
+                // The true masses in the sweeps, not 10x heavier contact: the loop case
+                // came back 8.4 and 9.0 mm off (medians over two sets of 9 shirt and
+                // body sizes) against 10.6 and 11.0, the child's hem stays on the body,
+                // and every other case still fits.
+                contact_weight: 1.0,
                 ..SolverSettings::default()
             },
             density: 0.15,
