@@ -48,7 +48,7 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 8.0 mm RMS here (600 vertices), 11.0 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
+#[ignore = "fails with the present cloth solver: measured 8.0 mm RMS here (600 vertices), 10.3 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),

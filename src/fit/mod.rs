@@ -657,12 +657,22 @@ pub fn fit(
         // deep) goes out through the nearest skin, the paper's orientation untangling.
         let mesh = sim.driver.mesh();
         let th = sim.cloth.settings.thickness;
-        report.finish_pushed_vertices = InsideProbe::new(&mesh).push_out(
-            &mut sim.cloth.x,
-            &mut sim.cloth.v,
-            PENETRATION_TOLERANCE * 0.5,
-            th,
-        );
+        let push = |sim: &mut Simulation| {
+            InsideProbe::new(&mesh).push_out(
+                &mut sim.cloth.x,
+                &mut sim.cloth.v,
+                PENETRATION_TOLERANCE * 0.5,
+                th,
+            )
+        };
+        report.finish_pushed_vertices = push(&mut sim);
+        // A pushed vertex moved alone, its triangles stretched (gym pose: max stretch 0.38
+        // out of a raised arm buried in the shoulder); one frame lets its neighbours follow,
+        // then what that frame left inside goes out again.
+        if report.finish_pushed_vertices > 0 {
+            sim.step_static();
+            report.finish_pushed_vertices += push(&mut sim);
+        }
     }
     times.drape = t0.elapsed().as_secs_f64();
     say(opts, || {
