@@ -191,12 +191,14 @@ impl<'a> InsideProbe<'a> {
         self.closest_where(q, |_, _| true)
     }
 
-    /// [`Self::closest`] among the surface points that `accept` (point, outward normal).
-    fn closest_where(&self, q: Vec3, accept: impl Fn(Vec3, Vec3) -> bool) -> Option<(Vec3, Vec3)> {
-        let normal = |t: u32| {
-            let [a, b, c] = self.tri(t);
-            (b - a).cross(c - a).normalize_or_zero()
-        };
+    /// Unit outward normal of triangle `t`.
+    fn normal(&self, t: u32) -> Vec3 {
+        let [a, b, c] = self.tri(t);
+        (b - a).cross(c - a).normalize_or_zero()
+    }
+
+    /// [`Self::closest`] among the surface points that `accept` (point, its triangle).
+    fn closest_where(&self, q: Vec3, accept: impl Fn(Vec3, u32) -> bool) -> Option<(Vec3, Vec3)> {
         let c = ((q.truncate() - self.lo) / self.cell).floor();
         let (cx, cy) = (c.x as i64, c.y as i64);
         let mut best: Option<(f32, Vec3, u32)> = None;
@@ -215,7 +217,7 @@ impl<'a> InsideProbe<'a> {
                         let [a, b, cc] = self.tri(t);
                         let p = closest_on_triangle(q, a, b, cc);
                         let d = p.distance_squared(q);
-                        if best.is_none_or(|bb| d < bb.0) && accept(p, normal(t)) {
+                        if best.is_none_or(|bb| d < bb.0) && accept(p, t) {
                             best = Some((d, p, t));
                         }
                     }
@@ -229,7 +231,7 @@ impl<'a> InsideProbe<'a> {
                 }
             }
         }
-        best.map(|(_, p, t)| (p, normal(t)))
+        best.map(|(_, p, t)| (p, self.normal(t)))
     }
 
     /// Untangling by orientation (paper §5): every point inside the mesh deeper than `tol`
@@ -241,20 +243,19 @@ impl<'a> InsideProbe<'a> {
             if self.inside(*p, tol) != Some(true) {
                 continue;
             }
-            if let Some((c, n)) = self.closest(*p) {
+            if let Some((mut c, mut n)) = self.closest(*p) {
                 if n == Vec3::ZERO {
                     continue;
                 }
-                let from = *p;
-                let (mut c, mut n) = (c, n);
                 // Where two parts of the posed body overlap (an arm raised into the
                 // shoulder), the nearest skin can be buried in the other part: then the
                 // nearest skin that has the outside in front of it.
                 if self.inside(c + n * offset, tol) == Some(true) {
-                    let outer = |s: Vec3, m: Vec3| {
+                    let outer = |s: Vec3, t: u32| {
+                        let m = self.normal(t);
                         m != Vec3::ZERO && self.inside(s + m * offset, tol) == Some(false)
                     };
-                    if let Some(o) = self.closest_where(from, outer) {
+                    if let Some(o) = self.closest_where(*p, outer) {
                         (c, n) = o;
                     }
                 }

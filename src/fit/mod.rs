@@ -657,8 +657,9 @@ pub fn fit(
         // deep) goes out through the nearest skin, the paper's orientation untangling.
         let mesh = sim.driver.mesh();
         let th = sim.cloth.settings.thickness;
+        let probe = InsideProbe::new(&mesh);
         let push = |sim: &mut Simulation| {
-            InsideProbe::new(&mesh).push_out(
+            probe.push_out(
                 &mut sim.cloth.x,
                 &mut sim.cloth.v,
                 PENETRATION_TOLERANCE * 0.5,
