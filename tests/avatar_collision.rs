@@ -121,3 +121,44 @@ fn updating_from_the_pose_alone_gives_the_same_collision_mesh_as_full_skinning()
     }
     assert_eq!(full.capsules, lean.capsules);
 }
+
+/// Largest angle (degrees) between a face's normal and its vertices' normals.
+fn worst_fold(c: &CollisionBody) -> f32 {
+    let m = &c.mesh;
+    let mut worst = 0.0f32;
+    for t in &m.triangles {
+        let [a, b, d] = t.map(|i| m.positions[i as usize]);
+        let n = (b - a).cross(d - a).normalize_or_zero();
+        for &i in t {
+            let cos = c.normals[i as usize].dot(n).clamp(-1.0, 1.0);
+            worst = worst.max(cos.acos().to_degrees());
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_collision_body_asked_for_the_bodys_own_vertex_count_is_the_bodys_own_mesh_without_folds() {
+    let m = Measurements::preset(Preset::Standard);
+    let a = build_parametric(&m, RestPose::A, 4000).unwrap();
+    let parts = [
+        BodyPart::Torso,
+        BodyPart::Head,
+        BodyPart::LeftArm,
+        BodyPart::RightArm,
+        BodyPart::LeftLeg,
+        BodyPart::RightLeg,
+    ];
+    let full = CollisionBody::build(&a, &parts, usize::MAX).unwrap();
+    assert_eq!(full.mesh.positions, a.mesh.positions);
+    assert_eq!(full.mesh.triangles, a.mesh.triangles);
+    let clustered = CollisionBody::build(&a, &parts, 3000).unwrap();
+    assert!(clustered.mesh.positions.len() < a.mesh.positions.len());
+    eprintln!(
+        "worst face against its vertex normals: {:.0}° on the body's mesh, {:.0}° clustered to {} vertices",
+        worst_fold(&full),
+        worst_fold(&clustered),
+        clustered.mesh.positions.len()
+    );
+    assert!(worst_fold(&full) < 90.0);
+}

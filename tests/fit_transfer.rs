@@ -48,7 +48,7 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 8.0 mm RMS here (600 vertices), 10.3 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
+#[ignore = "fails with the present cloth solver: measured 5.5 mm RMS here (600 vertices), 10.2 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),
@@ -114,7 +114,8 @@ fn refit_rms(substep_friction: bool) -> f32 {
 #[test]
 fn fitting_a_fitted_shirt_again_onto_the_same_body_leaves_it_where_it_was() {
     // Without the substep-end friction the sweeps slide contact vertices along the skin
-    // unopposed and the shirt creeps: the figure printed is the reason for the setting.
+    // unopposed; with the body's own collision mesh and the fit's damping the shirt no
+    // longer creeps either way (the figures printed), and it must stay within 1 mm.
     let with = refit_rms(true);
     let without = refit_rms(false);
     eprintln!(
@@ -123,7 +124,7 @@ fn fitting_a_fitted_shirt_again_onto_the_same_body_leaves_it_where_it_was() {
         without * 1e3
     );
     assert!(
-        with <= 0.005,
+        with <= 0.001,
         "refit moved the shirt {:.2} mm RMS",
         with * 1e3
     );

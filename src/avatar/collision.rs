@@ -33,6 +33,9 @@ pub struct CollisionBody {
 
 impl CollisionBody {
     /// Builds the collision body of `parts` with about `target_vertices` mesh vertices.
+    /// At or above the parts' own vertex count the mesh is the body's own (no clustering):
+    /// clustering folds triangles over (at 3000 of a 4000-vertex body, faces 150-173°
+    /// from their vertices' normals at the hips), and cloth resting there creeps.
     pub fn build(
         avatar: &Avatar,
         parts: &[BodyPart],
@@ -119,11 +122,17 @@ impl CollisionBody {
             })
             .sum();
         let cell = (area / target_vertices.max(16) as f32).sqrt().max(1e-3);
+        let full = target_vertices >= n_keep;
         let mut cluster_of: HashMap<(i32, i32, i32), u32> = HashMap::new();
         let mut members: Vec<Vec<u32>> = Vec::new();
         let mut vc = vec![u32::MAX; pos.len()];
         for (v, p) in pos.iter().enumerate() {
             if !keep[v] {
+                continue;
+            }
+            if full {
+                members.push(vec![v as u32]);
+                vc[v] = (members.len() - 1) as u32;
                 continue;
             }
             let key = (

@@ -111,7 +111,8 @@ pub struct FitOptions {
     pub settle_speed: f32,
     /// Try thinning the tr-body when it needs it.
     pub slenderize: bool,
-    /// Vertices of the collision mesh (the body is decimated to about this).
+    /// Vertices of the collision mesh: the body is decimated to about this; at or above
+    /// the body's own count (the default) the solver collides with the body's own mesh.
     pub collision_vertices: usize,
     /// Before each cloth step, move garment vertices inside the full skinned body out
     /// through the nearest skin (the paper's orientation-based untangling, done on the
@@ -142,15 +143,25 @@ impl Default for FitOptions {
                 // 98.8% of the triangles within the limits, 99.7% so); what is left
                 // inside the skin goes out after the drape.
                 last_word: crate::cloth::LastWord::Strain,
-                // Without it the shirt creeps on a static body (the sweeps move contact
+                // Without it the shirt crept on a static body (the sweeps move contact
                 // vertices along the skin unopposed): fitting a fitted shirt again onto
-                // the same body moved it 12 mm RMS, with it 2.9 mm.
+                // the same body moved it 12 mm RMS, with it 2.9 mm (clustered collision
+                // mesh, damping 0.8/s). With the body's own mesh and the damping below
+                // both are about 0.02 mm, but without it the loop case came back 7.4 mm
+                // off (median of 9 sizes) against 5.9.
                 substep_friction: true,
                 // The true masses in the sweeps, not 10x heavier contact: the loop case
                 // came back 8.4 and 9.0 mm off (medians over two sets of 9 shirt and
                 // body sizes) against 10.6 and 11.0, the child's hem stays on the body,
                 // and every other case still fits.
                 contact_weight: 1.0,
+                // A fit is quasi-static: velocity halves every frame (the scenes' 0.8/s
+                // take 26 frames). The drape then depends less on where the garment
+                // started: the garment as made, moved 3 mm along x, y or z before the fit,
+                // ended 4.8, 4.0, 6.5 mm RMS from the unmoved fit (8.8, 9.2, 8.3 at 0.8/s),
+                // and the loop case comes back 5.9 and 5.7 mm off (medians over two sets
+                // of 9 shirt and body sizes, with the body's own mesh) against 8.4 and 9.0.
+                damping: 20.0,
                 ..SolverSettings::default()
             },
             density: 0.15,
@@ -165,7 +176,11 @@ impl Default for FitOptions {
             drape_frames: (10, 30),
             settle_speed: 0.02,
             slenderize: true,
-            collision_vertices: 3000,
+            // The body's own mesh, not 3000 clustered vertices: clustering folds faces
+            // over (150-173° at the hips of the standard body), and the shirt resting
+            // there crept 1.9 mm per refit onto the same body (0.06 mm on the body's own
+            // mesh, with the damping above).
+            collision_vertices: usize::MAX,
             // Measured harmful with the present solver (a vertex moved to the skin gets
             // pulled back by the strain limit and drags its neighbours): off.
             untangle_by_orientation: false,
