@@ -5,7 +5,8 @@
 //! - per-bone tapered [`Capsule`]s fitted to the rest mesh (radius = mean distance of the
 //!   bone's vertices to its axis near each end), moved by the bone transforms;
 //! - a decimated [`TriMesh`] (vertex clustering on a grid; each cluster is represented by one
-//!   body vertex, so updating is a gather of skinned positions) with per-vertex normals.
+//!   body vertex, so updating is a gather of skinned positions) with per-vertex normals,
+//!   or the body's own mesh when asked for at least its vertex count (the fit).
 
 use super::lbs::{recompute_normals, Skinner};
 use super::{Avatar, AvatarError, Result};

@@ -116,7 +116,7 @@ pub struct FitOptions {
     pub collision_vertices: usize,
     /// Before each cloth step, move garment vertices inside the full skinned body out
     /// through the nearest skin (the paper's orientation-based untangling, done on the
-    /// full mesh; the solver's own collision sees a decimated one).
+    /// full mesh; the solver's own collision may see a decimated one).
     pub untangle_by_orientation: bool,
     /// Print stage progress to stderr.
     pub progress: bool,
@@ -334,7 +334,7 @@ impl BodyDriver {
         self.collision.update(&self.skinner);
     }
 
-    /// The solver's colliders: the decimated body mesh only. The avatar's capsules (one
+    /// The solver's colliders: the collision mesh only. The avatar's capsules (one
     /// mean radius per bone) stand off a flat torso, and with them the shirt was
     /// measured to slide off the body; the fit moves slowly, so the mesh suffices.
     fn colliders(&self, out: &mut Colliders) {
@@ -667,7 +667,8 @@ pub fn fit(
     if !stuck {
         let (frames, _) = sim.settle(opts.drape_frames, opts.settle_speed, true);
         report.frames_drape = frames;
-        // The solver collides with a decimated body; what is left inside the full skin
+        // The solver's contact is a plane at the nearest body vertex and frames end on
+        // the strain limit; what is left inside the full skin
         // (a few vertices at small features such as a hand against the hem, a few mm
         // deep) goes out through the nearest skin, the paper's orientation untangling.
         let mesh = sim.driver.mesh();
