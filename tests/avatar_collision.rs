@@ -141,14 +141,7 @@ fn worst_fold(c: &CollisionBody) -> f32 {
 fn a_collision_body_asked_for_the_bodys_own_vertex_count_is_the_bodys_own_mesh_without_folds() {
     let m = Measurements::preset(Preset::Standard);
     let a = build_parametric(&m, RestPose::A, 4000).unwrap();
-    let parts = [
-        BodyPart::Torso,
-        BodyPart::Head,
-        BodyPart::LeftArm,
-        BodyPart::RightArm,
-        BodyPart::LeftLeg,
-        BodyPart::RightLeg,
-    ];
+    let parts = BodyPart::ALL;
     let full = CollisionBody::build(&a, &parts, usize::MAX).unwrap();
     assert_eq!(full.mesh.positions, a.mesh.positions);
     assert_eq!(full.mesh.triangles, a.mesh.triangles);

@@ -295,15 +295,7 @@ struct BodyDriver {
 impl BodyDriver {
     fn new(body: &Body, collision_vertices: usize) -> Result<BodyDriver> {
         let skinner = Skinner::new(&body.avatar)?;
-        let parts = [
-            BodyPart::Torso,
-            BodyPart::Head,
-            BodyPart::LeftArm,
-            BodyPart::RightArm,
-            BodyPart::LeftLeg,
-            BodyPart::RightLeg,
-        ];
-        let collision = CollisionBody::build(&body.avatar, &parts, collision_vertices)?;
+        let collision = CollisionBody::build(&body.avatar, &BodyPart::ALL, collision_vertices)?;
         let bones = Joint::ALL.map(|j| skinner.bone_of(j));
         Ok(BodyDriver {
             skinner,

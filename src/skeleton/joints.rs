@@ -52,6 +52,18 @@ pub enum BodyPart {
     RightLeg,
 }
 
+impl BodyPart {
+    /// Every part: the whole body.
+    pub const ALL: [BodyPart; 6] = [
+        BodyPart::Torso,
+        BodyPart::Head,
+        BodyPart::LeftArm,
+        BodyPart::RightArm,
+        BodyPart::LeftLeg,
+        BodyPart::RightLeg,
+    ];
+}
+
 impl Joint {
     /// All joints in index order.
     pub const ALL: [Joint; JOINT_COUNT] = [
