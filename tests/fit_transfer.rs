@@ -48,7 +48,6 @@ fn a_fit_between_two_parametric_bodies_ends_with_no_penetrating_vertex_and_the_a
 }
 
 #[test]
-#[ignore = "fails with the present cloth solver: measured 5.5 mm RMS here (600 vertices), 10.2 mm in `--case loop` (friction and folds make the drape path-dependent: README, Fitting, known limits); run with --ignored"]
 fn the_loop_transfer_returns_within_5_mm() {
     let (a, b, c) = (
         body(Preset::Standard),
@@ -61,6 +60,10 @@ fn the_loop_transfer_returns_within_5_mm() {
     let on_c = fit(&on_b.garment, &b, &c, &o).unwrap();
     let back = fit(&on_c.garment, &c, &a, &o).unwrap();
     let rms = rms_distance(&first.garment.positions, &back.garment.positions);
+    println!(
+        "loop standard → slim → strong → standard: {:.2} mm RMS",
+        rms * 1e3
+    );
     assert!(rms <= 0.005, "loop RMS {:.2} mm", rms * 1e3);
 }
 
@@ -161,4 +164,34 @@ fn a_fitted_shirt_keeps_the_shape_it_was_made_in_as_its_bending_rest_through_its
     let e = bad.validate().unwrap_err().to_string();
     assert!(e.contains("built shape"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+fn mean_x(p: &[glam::Vec3]) -> f32 {
+    p.iter().map(|q| q.x).sum::<f32>() / p.len() as f32
+}
+
+#[test]
+fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_its_shirt() {
+    // The hold takes out the garment's sideways motion over the skin, not over the world:
+    // a target standing 8 cm to the side is reached in the restore (the root moves), and
+    // the shirt must arrive on it as centred as it was on the reference.
+    let a = body(Preset::Standard);
+    let mut pose = a.pose;
+    pose.root.x += 0.08;
+    let moved = a.clone().posed(pose);
+    let g = tshirt(Grade::M, Preset::Standard);
+    let o = quick();
+    assert!(o.hold_lateral_slip);
+    let on_a = fit(&g, &a, &a, &o).unwrap();
+    let on_moved = fit(&on_a.garment, &a, &moved, &o).unwrap();
+    assert!(on_moved.report.fitted, "{:?}", on_moved.report.failure);
+    let offset =
+        |out: &tryon::fit::FitOutcome, root_x: f32| mean_x(&out.garment.positions) - root_x;
+    let (before, after) = (offset(&on_a, a.pose.root.x), offset(&on_moved, pose.root.x));
+    println!(
+        "shirt centre off the root: {:.2} mm on the reference, {:.2} mm on the moved body",
+        before * 1e3,
+        after * 1e3
+    );
+    assert!((after - before).abs() < 0.002, "{before} → {after}");
 }

@@ -30,7 +30,7 @@ pub mod sources;
 use crate::avatar::collision::CollisionBody;
 use crate::avatar::lbs::{JointPose, Skinner, MIN_THICKNESS};
 use crate::avatar::Avatar;
-use crate::cloth::collision::Colliders;
+use crate::cloth::collision::{Colliders, MeshGrid};
 use crate::cloth::{Cloth, SolverSettings};
 use crate::garment::Garment;
 use crate::geometry::TriMesh;
@@ -118,6 +118,13 @@ pub struct FitOptions {
     /// through the nearest skin (the paper's orientation-based untangling, done on the
     /// full mesh; the solver's own collision may see a decimated one).
     pub untangle_by_orientation: bool,
+    /// Coulomb friction against the body while it is restored (the drape and the
+    /// untangle use `settings.friction`). See the default for why 0.
+    pub restore_friction: f32,
+    /// After every frame, take out the garment's mean sideways slip over the body (its
+    /// mean displacement along the body's left-right axis, less the skin's under it):
+    /// see [`Simulation::hold_lateral_slip`].
+    pub hold_lateral_slip: bool,
     /// Print stage progress to stderr.
     pub progress: bool,
 }
@@ -148,7 +155,7 @@ impl Default for FitOptions {
                 // the same body moved it 12 mm RMS, with it 2.9 mm (clustered collision
                 // mesh, damping 0.8/s). With the body's own mesh and the damping below
                 // both are about 0.02 mm, but without it the loop case came back 7.4 mm
-                // off (median of 9 sizes) against 5.9.
+                // off (median of 9 sizes) against 5.9 (session 17, friction in the restore).
                 substep_friction: true,
                 // The true masses in the sweeps, not 10x heavier contact: the loop case
                 // came back 8.4 and 9.0 mm off (medians over two sets of 9 shirt and
@@ -159,8 +166,9 @@ impl Default for FitOptions {
                 // take 26 frames). The drape then depends less on where the garment
                 // started: the garment as made, moved 3 mm along x, y or z before the fit,
                 // ended 4.8, 4.0, 6.5 mm RMS from the unmoved fit (8.8, 9.2, 8.3 at 0.8/s),
-                // and the loop case comes back 5.9 and 5.7 mm off (medians over two sets
-                // of 9 shirt and body sizes, with the body's own mesh) against 8.4 and 9.0.
+                // and the loop case came back 5.9 and 5.7 mm off (medians over two sets
+                // of 9 shirt and body sizes, with the body's own mesh) against 8.4 and 9.0
+                // (session 17, before the frictionless restore below).
                 damping: 20.0,
                 ..SolverSettings::default()
             },
@@ -184,6 +192,18 @@ impl Default for FitOptions {
             // Measured harmful with the present solver (a vertex moved to the skin gets
             // pulled back by the strain limit and drags its neighbours): off.
             untangle_by_orientation: false,
+            // The restore is the pipeline's device for getting back to T without
+            // tangling, not a motion the garment lived through: with friction the skin
+            // dragged the garment along as it stretched (the strong body grows 5% taller
+            // in its restore), and back on a smaller body nothing dragged it home. Together
+            // with the hold below, the loop case came back 3.4 and 1.8 mm off (medians
+            // over two sets of 9 sizes) against 5.9 and 5.7; the strong body's shirt is
+            // stretched +0.83% instead of +1.46%; every other case still fits.
+            restore_friction: 0.0,
+            // Without it the frictionless restore let the shirt wander 1-2.5 cm sideways
+            // (left or right by size: numerical asymmetry along a mode nothing opposes),
+            // and the loop came back 5.4 and 6.7 mm off.
+            hold_lateral_slip: true,
             progress: false,
         }
     }
@@ -362,7 +382,19 @@ struct Simulation {
     pushed: u64,
     /// Gravity in the world (the settings'); the cloth's follows the body's root.
     gravity: Vec3,
+    /// Hold the garment's mean sideways slip ([`Simulation::hold_lateral_slip`]).
+    hold_lateral: bool,
+    /// The body's left-right axis (its root's x) in the last state.
+    lateral: Vec3,
+    /// Nearest collision vertices of the garment at a frame's start (restore frames).
+    grid: MeshGrid,
+    body_before: Vec<Vec3>,
+    x_before: Vec<Vec3>,
 }
+
+/// Search radius (m) for the skin under a garment vertex when the slip is held: a loose
+/// hem hangs a few cm off; farther vertices count with the mean skin motion.
+const SLIP_REACH: f32 = 0.1;
 
 /// Gravity for a fit in `pose`: along the body's own down axis (the world's turned by the
 /// root rotation). A fit is about shape, not placement: a pose whose root is turned over
@@ -375,18 +407,86 @@ pub fn body_gravity(pose: &KinectPose, world: Vec3) -> Vec3 {
 impl Simulation {
     /// Moves the body to `st` over one frame and steps the cloth.
     fn step_to(&mut self, st: &BodyState) {
+        self.begin_frame(true);
         self.driver.apply(st);
         self.cloth.settings.gravity = body_gravity(&st.pose, self.gravity).into();
+        self.lateral = st.pose.local[Joint::SpineBase.index()] * Vec3::X;
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
         self.untangle();
         self.cloth.step(&self.prev, &self.cur, false);
+        self.hold_lateral_slip(true);
     }
 
     /// One frame on the body standing still.
     fn step_static(&mut self) {
+        self.begin_frame(false);
         self.untangle();
         self.cloth.step(&self.cur, &self.cur, false);
+        self.hold_lateral_slip(false);
+    }
+
+    /// Remembers where the garment (and, when the body moves this frame, the body) starts.
+    fn begin_frame(&mut self, body_moves: bool) {
+        if !self.hold_lateral {
+            return;
+        }
+        self.x_before.clone_from(&self.cloth.x);
+        if body_moves {
+            self.body_before
+                .clone_from(&self.driver.collision.mesh.positions);
+        }
+    }
+
+    /// Takes the garment's mean sideways slip over the frame out of its positions and
+    /// velocities: one degree of freedom, along the body's left-right axis. On a body
+    /// standing still nothing pushes a garment sideways on average but numerical
+    /// asymmetry (its mesh, the sweeps' order); a shirt hangs from the shoulders along a
+    /// mode that nothing opposes, and without friction it drifted 1-2.5 cm to one side or
+    /// the other. The slip is the garment's mean motion less the skin's under it (each
+    /// garment vertex's nearest collision vertex at the frame's start), so a restored arm
+    /// still carries its sleeve sideways; every other motion is the solver's.
+    fn hold_lateral_slip(&mut self, body_moved: bool) {
+        if !self.hold_lateral || self.cloth.x.is_empty() {
+            return;
+        }
+        let lat = self.lateral.normalize_or_zero();
+        let n = self.cloth.x.len() as f32;
+        let garment = self
+            .cloth
+            .x
+            .iter()
+            .zip(&self.x_before)
+            .map(|(a, b)| (*a - *b).dot(lat))
+            .sum::<f32>()
+            / n;
+        let mut skin = 0.0;
+        if body_moved {
+            let after = &self.driver.collision.mesh.positions;
+            self.grid.rebuild(&self.body_before, SLIP_REACH);
+            let (mut sum, mut found) = (0.0f32, 0usize);
+            for q in &self.x_before {
+                if let Some(j) = self.grid.nearest(&self.body_before, *q) {
+                    sum += (after[j as usize] - self.body_before[j as usize]).dot(lat);
+                    found += 1;
+                }
+            }
+            skin = if found > 0 { sum / found as f32 } else { 0.0 };
+        }
+        let slip = garment - skin;
+        if !slip.is_finite() {
+            return;
+        }
+        let dt = self.cloth.settings.dt.max(1e-6);
+        let v_slip = self.cloth.v.iter().map(|v| v.dot(lat)).sum::<f32>() / n - skin / dt;
+        for p in &mut self.cloth.x {
+            *p -= lat * slip;
+        }
+        if v_slip.is_finite() {
+            for v in &mut self.cloth.v {
+                *v -= lat * v_slip;
+            }
+        }
     }
 
     /// Before a step: garment vertices inside the (full, skinned) body go out through
@@ -553,6 +653,15 @@ pub fn fit(
             what: "a body pose is not finite".into(),
         });
     }
+    if !(opts.restore_friction.is_finite() && opts.restore_friction >= 0.0) {
+        return Err(FitError::Input {
+            field: "restore_friction",
+            what: format!(
+                "{} is not a friction coefficient (≥ 0)",
+                opts.restore_friction
+            ),
+        });
+    }
     let material_area: f64 = garment.material_area() as f64;
     report.material_area_m2 = material_area;
     report.initial_area_change =
@@ -610,6 +719,11 @@ pub fn fit(
         push_out: opts.untangle_by_orientation,
         pushed: 0,
         gravity: Vec3::from(opts.settings.gravity),
+        hold_lateral: opts.hold_lateral_slip,
+        lateral: alignment.pose.local[Joint::SpineBase.index()] * Vec3::X,
+        grid: MeshGrid::default(),
+        body_before: Vec::new(),
+        x_before: Vec::new(),
     };
     sim.cloth.settings.gravity = body_gravity(&alignment.pose, sim.gravity).into();
     sim.driver.colliders(&mut sim.cur);
@@ -637,6 +751,7 @@ pub fn fit(
             RestoreSchedule::new(alignment, report.slenderize.thickness, target.pose, steps);
         report.restore_steps = schedule.len();
         let per = opts.frames_per_restore_step.max(1);
+        sim.cloth.settings.friction = opts.restore_friction;
         for k in 1..=schedule.len() {
             let st = schedule.state(k);
             sim.step_to(&st);
@@ -656,6 +771,7 @@ pub fn fit(
 
     // 5. drape on T
     let t0 = Instant::now();
+    sim.cloth.settings.friction = opts.settings.friction;
     if !stuck {
         let (frames, _) = sim.settle(opts.drape_frames, opts.settle_speed, true);
         report.frames_drape = frames;
