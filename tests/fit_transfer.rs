@@ -195,3 +195,17 @@ fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_i
     );
     assert!((after - before).abs() < 0.002, "{before} → {after}");
 }
+
+#[test]
+fn a_restore_friction_that_is_not_a_friction_coefficient_is_refused_by_name() {
+    let a = body(Preset::Standard);
+    let g = tshirt(Grade::M, Preset::Standard);
+    for bad in [f32::NAN, -0.5] {
+        let o = FitOptions {
+            restore_friction: bad,
+            ..quick()
+        };
+        let e = fit(&g, &a, &a, &o).err().expect("refused");
+        assert!(e.to_string().contains("restore_friction"), "{e}");
+    }
+}

@@ -196,7 +196,7 @@ impl Default for FitOptions {
             // tangling, not a motion the garment lived through: with friction the skin
             // dragged the garment along as it stretched (the strong body grows 5% taller
             // in its restore), and back on a smaller body nothing dragged it home. Together
-            // with the hold below, the loop case came back 3.4 and 1.8 mm off (medians
+            // with the hold below, the loop case came back 3.5 and 2.8 mm off (medians
             // over two sets of 9 sizes) against 5.9 and 5.7; the strong body's shirt is
             // stretched +0.83% instead of +1.46%; every other case still fits.
             restore_friction: 0.0,
