@@ -112,55 +112,18 @@ impl CollisionBody {
                 why: format!("no vertex of the body belongs to {parts:?}"),
             });
         }
-        let area: f32 = avatar
-            .mesh
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&v| keep[v as usize]))
-            .map(|t| {
-                let [a, b, c] = t.map(|v| pos[v as usize]);
-                0.5 * (b - a).cross(c - a).length()
-            })
-            .sum();
-        let cell = (area / target_vertices.max(16) as f32).sqrt().max(1e-3);
-        let full = target_vertices >= n_keep;
-        let mut cluster_of: HashMap<(i32, i32, i32), u32> = HashMap::new();
-        let mut members: Vec<Vec<u32>> = Vec::new();
-        let mut vc = vec![u32::MAX; pos.len()];
-        for (v, p) in pos.iter().enumerate() {
-            if !keep[v] {
-                continue;
+        let (vc, source) = if target_vertices >= n_keep {
+            // The body's own mesh: every kept vertex is its own cluster.
+            let mut vc = vec![u32::MAX; pos.len()];
+            let mut source = Vec::with_capacity(n_keep);
+            for v in (0..pos.len()).filter(|&v| keep[v]) {
+                vc[v] = source.len() as u32;
+                source.push(v as u32);
             }
-            if full {
-                members.push(vec![v as u32]);
-                vc[v] = (members.len() - 1) as u32;
-                continue;
-            }
-            let key = (
-                (p.x / cell).floor() as i32,
-                (p.y / cell).floor() as i32,
-                (p.z / cell).floor() as i32,
-            );
-            let c = *cluster_of.entry(key).or_insert_with(|| {
-                members.push(Vec::new());
-                (members.len() - 1) as u32
-            });
-            members[c as usize].push(v as u32);
-            vc[v] = c;
-        }
-        let source: Vec<u32> = members
-            .iter()
-            .map(|m| {
-                let mean = m.iter().map(|&v| pos[v as usize]).sum::<Vec3>() / m.len() as f32;
-                *m.iter()
-                    .min_by(|&&a, &&b| {
-                        pos[a as usize]
-                            .distance(mean)
-                            .total_cmp(&pos[b as usize].distance(mean))
-                    })
-                    .expect("clusters are not empty")
-            })
-            .collect();
+            (vc, source)
+        } else {
+            cluster(&avatar.mesh, &keep, target_vertices)
+        };
         let mut seen = std::collections::HashSet::new();
         let mut triangles = Vec::new();
         for t in &avatar.mesh.triangles {
@@ -247,4 +210,54 @@ impl CollisionBody {
 /// The parts a garment kind touches (T-shirt: torso and arms; trousers: torso and legs).
 pub fn parts_for_upper_body() -> Vec<BodyPart> {
     vec![BodyPart::Torso, BodyPart::LeftArm, BodyPart::RightArm]
+}
+
+/// Vertex clustering of the kept vertices on a grid whose cells hold about one of
+/// `target_vertices` each: per body vertex its cluster (MAX: not kept), and per cluster
+/// the member nearest the cluster's mean.
+fn cluster(mesh: &TriMesh, keep: &[bool], target_vertices: usize) -> (Vec<u32>, Vec<u32>) {
+    let pos = &mesh.positions;
+    let area: f32 = mesh
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&v| keep[v as usize]))
+        .map(|t| {
+            let [a, b, c] = t.map(|v| pos[v as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    let cell = (area / target_vertices.max(16) as f32).sqrt().max(1e-3);
+    let mut cluster_of: HashMap<(i32, i32, i32), u32> = HashMap::new();
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    let mut vc = vec![u32::MAX; pos.len()];
+    for (v, p) in pos.iter().enumerate() {
+        if !keep[v] {
+            continue;
+        }
+        let key = (
+            (p.x / cell).floor() as i32,
+            (p.y / cell).floor() as i32,
+            (p.z / cell).floor() as i32,
+        );
+        let c = *cluster_of.entry(key).or_insert_with(|| {
+            members.push(Vec::new());
+            (members.len() - 1) as u32
+        });
+        members[c as usize].push(v as u32);
+        vc[v] = c;
+    }
+    let source: Vec<u32> = members
+        .iter()
+        .map(|m| {
+            let mean = m.iter().map(|&v| pos[v as usize]).sum::<Vec3>() / m.len() as f32;
+            *m.iter()
+                .min_by(|&&a, &&b| {
+                    pos[a as usize]
+                        .distance(mean)
+                        .total_cmp(&pos[b as usize].distance(mean))
+                })
+                .expect("clusters are not empty")
+        })
+        .collect();
+    (vc, source)
 }

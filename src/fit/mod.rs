@@ -401,7 +401,13 @@ const SLIP_REACH: f32 = 0.1;
 /// (MakeHuman's gym pose is a dive, root −160° about X) would otherwise pour the garment
 /// off over the head. For upright poses this is the world's gravity.
 pub fn body_gravity(pose: &KinectPose, world: Vec3) -> Vec3 {
-    pose.local[crate::skeleton::Joint::SpineBase.index()] * world
+    pose.local[Joint::SpineBase.index()] * world
+}
+
+/// The body's left-right axis in `pose` (its root's x), along which the sideways slip is
+/// held ([`Simulation::hold_lateral_slip`]).
+fn body_lateral(pose: &KinectPose) -> Vec3 {
+    body_gravity(pose, Vec3::X)
 }
 
 impl Simulation {
@@ -410,7 +416,7 @@ impl Simulation {
         self.begin_frame(true);
         self.driver.apply(st);
         self.cloth.settings.gravity = body_gravity(&st.pose, self.gravity).into();
-        self.lateral = st.pose.local[Joint::SpineBase.index()] * Vec3::X;
+        self.lateral = body_lateral(&st.pose);
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
         self.untangle();
@@ -720,7 +726,7 @@ pub fn fit(
         pushed: 0,
         gravity: Vec3::from(opts.settings.gravity),
         hold_lateral: opts.hold_lateral_slip,
-        lateral: alignment.pose.local[Joint::SpineBase.index()] * Vec3::X,
+        lateral: body_lateral(&alignment.pose),
         grid: MeshGrid::default(),
         body_before: Vec::new(),
         x_before: Vec::new(),
