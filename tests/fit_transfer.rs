@@ -5,6 +5,7 @@ use tryon::fit::{fit, Body, FitOptions};
 use tryon::garment::procedural::{build, GarmentKind};
 use tryon::garment::{Garment, Grade};
 use tryon::measurements::{Measurements, Preset, RestPose};
+use tryon::skeleton::Joint;
 
 fn body(p: Preset) -> Body {
     let m = Measurements::preset(p);
@@ -181,7 +182,7 @@ fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_i
     let moved = a.clone().posed(pose);
     let g = tshirt(Grade::M, Preset::Standard);
     let o = quick();
-    assert!(o.hold_lateral_slip);
+    assert!(o.hold_mirror_slip);
     let on_a = fit(&g, &a, &a, &o).unwrap();
     let on_moved = fit(&on_a.garment, &a, &moved, &o).unwrap();
     assert!(on_moved.report.fitted, "{:?}", on_moved.report.failure);
@@ -194,6 +195,50 @@ fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_i
         after * 1e3
     );
     assert!((after - before).abs() < 0.002, "{before} → {after}");
+}
+
+/// The least-squares turn about the vertical axis (radians) that takes `a` to `b`, both
+/// about their own centres.
+fn turn_about_vertical(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
+    let centre = |p: &[glam::Vec3]| p.iter().copied().sum::<glam::Vec3>() / p.len() as f32;
+    let (ca, cb) = (centre(a), centre(b));
+    let (mut sin, mut cos) = (0.0f32, 0.0f32);
+    for (p, q) in a.iter().zip(b) {
+        let (u, v) = (*p - ca, *q - cb);
+        // A turn by θ about +y takes (x, z) to (x cos θ + z sin θ, −x sin θ + z cos θ).
+        sin += u.z * v.x - u.x * v.z;
+        cos += u.x * v.x + u.z * v.z;
+    }
+    sin.atan2(cos)
+}
+
+#[test]
+fn the_slip_hold_lets_a_body_that_turns_in_its_restore_turn_its_shirt_with_it() {
+    // The turn about the body's vertical axis is held over the skin as well: a target
+    // turned 20° is reached in the restore (the root turns), and the shirt must turn
+    // with it, not stay facing where the reference faced.
+    let a = body(Preset::Standard);
+    let mut pose = a.pose;
+    let root = Joint::SpineBase.index();
+    let turn = 20f32.to_radians();
+    pose.local[root] = glam::Quat::from_rotation_y(turn) * pose.local[root];
+    let turned = a.clone().posed(pose);
+    let g = tshirt(Grade::M, Preset::Standard);
+    let o = quick();
+    assert!(o.hold_mirror_slip);
+    let on_a = fit(&g, &a, &a, &o).unwrap();
+    let on_turned = fit(&on_a.garment, &a, &turned, &o).unwrap();
+    assert!(on_turned.report.fitted, "{:?}", on_turned.report.failure);
+    let got = turn_about_vertical(&on_a.garment.positions, &on_turned.garment.positions);
+    println!(
+        "shirt turned {:.2}° with a body turned {:.0}°",
+        got.to_degrees(),
+        turn.to_degrees()
+    );
+    assert!(
+        (got - turn).abs() < 0.5f32.to_radians(),
+        "{got} against {turn}"
+    );
 }
 
 #[test]

@@ -36,7 +36,7 @@ use crate::garment::Garment;
 use crate::geometry::TriMesh;
 use crate::skeleton::{BodyPart, Joint, JOINT_COUNT};
 use align::{Alignment, KinectPose};
-use glam::Vec3;
+use glam::{Mat3, Vec3};
 use measure::{InsideProbe, PENETRATION_TOLERANCE};
 use restore::{BodyState, RestoreSchedule};
 use std::time::Instant;
@@ -121,10 +121,10 @@ pub struct FitOptions {
     /// Coulomb friction against the body while it is restored (the drape and the
     /// untangle use `settings.friction`). See the default for why 0.
     pub restore_friction: f32,
-    /// After every frame, take out the garment's mean sideways slip over the body (its
-    /// mean displacement along the body's left-right axis, less the skin's under it):
-    /// see [`Simulation::hold_lateral_slip`].
-    pub hold_lateral_slip: bool,
+    /// After every frame, take out the garment's rigid slip over the skin that a
+    /// left-right mirror would flip (sideways shift, turn about the body's vertical axis,
+    /// roll about its forward axis): see [`Simulation::hold_mirror_slip`].
+    pub hold_mirror_slip: bool,
     /// Print stage progress to stderr.
     pub progress: bool,
 }
@@ -202,8 +202,12 @@ impl Default for FitOptions {
             restore_friction: 0.0,
             // Without it the frictionless restore let the shirt wander 1-2.5 cm sideways
             // (left or right by size: numerical asymmetry along a mode nothing opposes),
-            // and the loop came back 5.4 and 6.7 mm off.
-            hold_lateral_slip: true,
+            // and the loop came back 5.4 and 6.7 mm off; holding the sideways shift alone
+            // (session 18) 3.5 and 2.8, the shirt still turned or rolled by up to 1.4°;
+            // holding turn and roll too, 2.4 and 1.4 (session 19). Holding the forward
+            // tilt as well took the loop's rigid misses out but the gym pose's and the
+            // child's shirts came off: it is mirror-even, and bodies push it.
+            hold_mirror_slip: true,
             progress: false,
         }
     }
@@ -382,14 +386,75 @@ struct Simulation {
     pushed: u64,
     /// Gravity in the world (the settings'); the cloth's follows the body's root.
     gravity: Vec3,
-    /// Hold the garment's mean sideways slip ([`Simulation::hold_lateral_slip`]).
-    hold_lateral: bool,
-    /// The body's left-right axis (its root's x) in the last state.
+    /// Hold the garment's mirror-odd rigid slip ([`Simulation::hold_mirror_slip`]).
+    hold_mirror: bool,
+    /// The body's left-right, up and forward axes (its root's x, y, z) in the last state.
     lateral: Vec3,
+    up: Vec3,
+    forward: Vec3,
+    /// The skin under the garment at a frame's start and its displacement over the frame,
+    /// and the garment's displacement (buffers).
+    skin_at: Vec<Vec3>,
+    skin_d: Vec<Vec3>,
+    disp: Vec<Vec3>,
     /// Nearest collision vertices of the garment at a frame's start (restore frames).
     grid: MeshGrid,
     body_before: Vec<Vec3>,
     x_before: Vec<Vec3>,
+}
+
+/// A rigid motion of the garment per unit amplitude, at offset `r` from its centre.
+#[derive(Clone, Copy)]
+enum RigidMode {
+    Shift(Vec3),
+    Turn(Vec3),
+}
+
+impl RigidMode {
+    fn at(self, r: Vec3) -> Vec3 {
+        match self {
+            RigidMode::Shift(a) => a,
+            RigidMode::Turn(a) => a.cross(r),
+        }
+    }
+}
+
+/// Rigid modes of the garment held over the skin ([`Simulation::hold_mirror_slip`]).
+const MODES: usize = 3;
+
+fn centre(p: &[Vec3]) -> Vec3 {
+    p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32
+}
+
+/// Least-squares amplitudes of `modes` (about the centre of `at`) in the motion `d` of the
+/// points `at`; None when there are too few points to tell the modes apart.
+fn rigid_amplitudes(modes: &[RigidMode; MODES], at: &[Vec3], d: &[Vec3]) -> Option<[f32; MODES]> {
+    let c = centre(at);
+    let mut g = [[0.0f32; MODES]; MODES];
+    let mut b = [0.0f32; MODES];
+    for (p, dp) in at.iter().zip(d) {
+        let u = modes.map(|m| m.at(*p - c));
+        for k in 0..MODES {
+            b[k] += u[k].dot(*dp);
+            for l in 0..MODES {
+                g[k][l] += u[k].dot(u[l]);
+            }
+        }
+    }
+    solve(g, b)
+}
+
+/// Solves the symmetric 3x3 system `g x = b`; None when `g` is (near) singular, i.e.
+/// the points cannot tell the modes apart.
+fn solve(g: [[f32; MODES]; MODES], b: [f32; MODES]) -> Option<[f32; MODES]> {
+    let m = Mat3::from_cols_array_2d(&g);
+    let scale = g[0][0] * g[1][1] * g[2][2];
+    let det = m.determinant();
+    let separable = scale.is_finite() && scale > 0.0 && det > 1e-6 * scale;
+    if !separable {
+        return None;
+    }
+    Some((m.inverse() * Vec3::from(b)).to_array())
 }
 
 /// Search radius (m) for the skin under a garment vertex when the slip is held: a loose
@@ -405,7 +470,7 @@ pub fn body_gravity(pose: &KinectPose, world: Vec3) -> Vec3 {
 }
 
 /// The body's left-right axis in `pose` (its root's x), along which the sideways slip is
-/// held ([`Simulation::hold_lateral_slip`]).
+/// held ([`Simulation::hold_mirror_slip`]).
 fn body_lateral(pose: &KinectPose) -> Vec3 {
     body_gravity(pose, Vec3::X)
 }
@@ -416,12 +481,19 @@ impl Simulation {
         self.begin_frame(true);
         self.driver.apply(st);
         self.cloth.settings.gravity = body_gravity(&st.pose, self.gravity).into();
-        self.lateral = body_lateral(&st.pose);
+        self.set_axes(&st.pose);
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
         self.untangle();
         self.cloth.step(&self.prev, &self.cur, false);
-        self.hold_lateral_slip(true);
+        self.hold_mirror_slip(true);
+    }
+
+    /// The body's axes in `pose`, along and about which the slip is held.
+    fn set_axes(&mut self, pose: &KinectPose) {
+        self.lateral = body_lateral(pose);
+        self.up = body_gravity(pose, Vec3::Y);
+        self.forward = body_gravity(pose, Vec3::Z);
     }
 
     /// One frame on the body standing still.
@@ -429,12 +501,12 @@ impl Simulation {
         self.begin_frame(false);
         self.untangle();
         self.cloth.step(&self.cur, &self.cur, false);
-        self.hold_lateral_slip(false);
+        self.hold_mirror_slip(false);
     }
 
     /// Remembers where the garment (and, when the body moves this frame, the body) starts.
     fn begin_frame(&mut self, body_moves: bool) {
-        if !self.hold_lateral {
+        if !self.hold_mirror {
             return;
         }
         self.x_before.clone_from(&self.cloth.x);
@@ -444,54 +516,78 @@ impl Simulation {
         }
     }
 
-    /// Takes the garment's mean sideways slip over the frame out of its positions and
-    /// velocities: one degree of freedom, along the body's left-right axis. On a body
-    /// standing still nothing pushes a garment sideways on average but numerical
-    /// asymmetry (its mesh, the sweeps' order); a shirt hangs from the shoulders along a
-    /// mode that nothing opposes, and without friction it drifted 1-2.5 cm to one side or
-    /// the other. The slip is the garment's mean motion less the skin's under it (each
-    /// garment vertex's nearest collision vertex at the frame's start), so a restored arm
-    /// still carries its sleeve sideways; every other motion is the solver's.
-    fn hold_lateral_slip(&mut self, body_moved: bool) {
-        if !self.hold_lateral || self.cloth.x.is_empty() {
+    /// Takes the garment's mirror-odd rigid slip over the frame out of its positions and
+    /// velocities: three degrees of freedom, the rigid motions that a left-right mirror
+    /// flips (sideways shift, turn about the body's vertical axis, roll about its forward
+    /// axis, about the garment's centre). On a left-right symmetric body nothing
+    /// pushes a garment along them but numerical asymmetry (its mesh, the sweeps' order);
+    /// a shirt hangs from the shoulders along modes that nothing opposes, and without
+    /// friction it drifted 1-2.5 cm to one side or the other, or turned or rolled by a
+    /// degree. The slip is the garment's motion in those modes (least squares) less the
+    /// skin's under it (each garment vertex's nearest collision vertex at the frame's
+    /// start, fitted on the skin's own points), so a body that steps aside or turns in
+    /// its restore still carries its shirt; every other motion is the solver's.
+    fn hold_mirror_slip(&mut self, body_moved: bool) {
+        if !self.hold_mirror || self.cloth.x.is_empty() {
             return;
         }
-        let lat = self.lateral.normalize_or_zero();
-        let n = self.cloth.x.len() as f32;
-        let garment = self
-            .cloth
-            .x
-            .iter()
-            .zip(&self.x_before)
-            .map(|(a, b)| (*a - *b).dot(lat))
-            .sum::<f32>()
-            / n;
-        let mut skin = 0.0;
+        let modes = [
+            RigidMode::Shift(self.lateral),
+            RigidMode::Turn(self.up),
+            RigidMode::Turn(self.forward),
+        ];
+        // The skin's own rigid motion under the garment, fitted on the skin's points (a
+        // turning body turns the skin under a shirt by its angle, though the shirt lies
+        // farther out).
+        let mut skin = [0.0f32; MODES];
         if body_moved {
             let after = &self.driver.collision.mesh.positions;
             self.grid.rebuild(&self.body_before, SLIP_REACH);
-            let (mut sum, mut found) = (0.0f32, 0usize);
+            self.skin_at.clear();
+            self.skin_d.clear();
             for q in &self.x_before {
                 if let Some(j) = self.grid.nearest(&self.body_before, *q) {
-                    sum += (after[j as usize] - self.body_before[j as usize]).dot(lat);
-                    found += 1;
+                    let j = j as usize;
+                    self.skin_at.push(self.body_before[j]);
+                    self.skin_d.push(after[j] - self.body_before[j]);
                 }
             }
-            skin = if found > 0 { sum / found as f32 } else { 0.0 };
-        }
-        let slip = garment - skin;
-        if !slip.is_finite() {
-            return;
+            match rigid_amplitudes(&modes, &self.skin_at, &self.skin_d) {
+                Some(a) => skin = a,
+                None if self.skin_at.is_empty() => {}
+                None => return,
+            }
         }
         let dt = self.cloth.settings.dt.max(1e-6);
-        let v_slip = self.cloth.v.iter().map(|v| v.dot(lat)).sum::<f32>() / n - skin / dt;
-        for p in &mut self.cloth.x {
-            *p -= lat * slip;
+        self.disp.clear();
+        self.disp.extend(
+            self.cloth
+                .x
+                .iter()
+                .zip(&self.x_before)
+                .map(|(a, b)| *a - *b),
+        );
+        let Some(moved) = rigid_amplitudes(&modes, &self.x_before, &self.disp) else {
+            return;
+        };
+        let Some(speed) = rigid_amplitudes(&modes, &self.x_before, &self.cloth.v) else {
+            return;
+        };
+        let slip: [f32; MODES] = std::array::from_fn(|k| moved[k] - skin[k]);
+        let v_slip: [f32; MODES] = std::array::from_fn(|k| speed[k] - skin[k] / dt);
+        if !(slip.iter().chain(&v_slip).all(|s| s.is_finite())) {
+            return;
         }
-        if v_slip.is_finite() {
-            for v in &mut self.cloth.v {
-                *v -= lat * v_slip;
+        let c = centre(&self.x_before);
+        for (i, r) in self.x_before.iter().enumerate() {
+            let (mut dx, mut dv) = (Vec3::ZERO, Vec3::ZERO);
+            for (k, m) in modes.iter().enumerate() {
+                let u = m.at(*r - c);
+                dx += u * slip[k];
+                dv += u * v_slip[k];
             }
+            self.cloth.x[i] -= dx;
+            self.cloth.v[i] -= dv;
         }
     }
 
@@ -725,13 +821,19 @@ pub fn fit(
         push_out: opts.untangle_by_orientation,
         pushed: 0,
         gravity: Vec3::from(opts.settings.gravity),
-        hold_lateral: opts.hold_lateral_slip,
-        lateral: body_lateral(&alignment.pose),
+        hold_mirror: opts.hold_mirror_slip,
+        lateral: Vec3::X,
+        up: Vec3::Y,
+        forward: Vec3::Z,
+        skin_at: Vec::new(),
+        skin_d: Vec::new(),
+        disp: Vec::new(),
         grid: MeshGrid::default(),
         body_before: Vec::new(),
         x_before: Vec::new(),
     };
     sim.cloth.settings.gravity = body_gravity(&alignment.pose, sim.gravity).into();
+    sim.set_axes(&alignment.pose);
     sim.driver.colliders(&mut sim.cur);
     sim.prev.copy_from(&sim.cur);
     report.penetrating_before_untangle = sim.penetrating();
