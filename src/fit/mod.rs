@@ -204,7 +204,7 @@ impl Default for FitOptions {
             // (left or right by size: numerical asymmetry along a mode nothing opposes),
             // and the loop came back 5.4 and 6.7 mm off; holding the sideways shift alone
             // (session 18) 3.5 and 2.8, the shirt still turned or rolled by up to 1.4°;
-            // holding turn and roll too, 2.4 and 1.4 (session 19). Holding the forward
+            // holding turn and roll too, 2.3 and 1.3 (session 19). Holding the forward
             // tilt as well took the loop's rigid misses out but the gym pose's and the
             // child's shirts came off: it is mirror-even, and bodies push it.
             hold_mirror_slip: true,
