@@ -1,7 +1,8 @@
 //! The fitting pipeline end to end on small meshes (a few hundred garment vertices).
 
+use tryon::fit::align::KinectPose;
 use tryon::fit::measure::rms_distance;
-use tryon::fit::{fit, Body, FitOptions};
+use tryon::fit::{fit, Body, FitOptions, FitOutcome};
 use tryon::garment::procedural::{build, GarmentKind};
 use tryon::garment::{Garment, Grade};
 use tryon::measurements::{Measurements, Preset, RestPose};
@@ -171,24 +172,31 @@ fn mean_x(p: &[glam::Vec3]) -> f32 {
     p.iter().map(|q| q.x).sum::<f32>() / p.len() as f32
 }
 
+/// The standard body's shirt fitted onto it, then onto the same body moved by `change`
+/// (reached in the restore): the two poses and the two fits, the second fitted.
+fn fit_then_move(
+    change: impl FnOnce(&mut KinectPose),
+) -> (KinectPose, FitOutcome, KinectPose, FitOutcome) {
+    let a = body(Preset::Standard);
+    let mut pose = a.pose;
+    change(&mut pose);
+    let moved = a.clone().posed(pose);
+    let o = quick();
+    assert!(o.hold_mirror_slip);
+    let on_a = fit(&tshirt(Grade::M, Preset::Standard), &a, &a, &o).unwrap();
+    let on_moved = fit(&on_a.garment, &a, &moved, &o).unwrap();
+    assert!(on_moved.report.fitted, "{:?}", on_moved.report.failure);
+    (a.pose, on_a, pose, on_moved)
+}
+
 #[test]
 fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_its_shirt() {
     // The hold takes out the garment's sideways motion over the skin, not over the world:
     // a target standing 8 cm to the side is reached in the restore (the root moves), and
     // the shirt must arrive on it as centred as it was on the reference.
-    let a = body(Preset::Standard);
-    let mut pose = a.pose;
-    pose.root.x += 0.08;
-    let moved = a.clone().posed(pose);
-    let g = tshirt(Grade::M, Preset::Standard);
-    let o = quick();
-    assert!(o.hold_mirror_slip);
-    let on_a = fit(&g, &a, &a, &o).unwrap();
-    let on_moved = fit(&on_a.garment, &a, &moved, &o).unwrap();
-    assert!(on_moved.report.fitted, "{:?}", on_moved.report.failure);
-    let offset =
-        |out: &tryon::fit::FitOutcome, root_x: f32| mean_x(&out.garment.positions) - root_x;
-    let (before, after) = (offset(&on_a, a.pose.root.x), offset(&on_moved, pose.root.x));
+    let (a, on_a, pose, on_moved) = fit_then_move(|p| p.root.x += 0.08);
+    let offset = |out: &FitOutcome, root_x: f32| mean_x(&out.garment.positions) - root_x;
+    let (before, after) = (offset(&on_a, a.root.x), offset(&on_moved, pose.root.x));
     println!(
         "shirt centre off the root: {:.2} mm on the reference, {:.2} mm on the moved body",
         before * 1e3,
@@ -217,18 +225,11 @@ fn the_slip_hold_lets_a_body_that_turns_in_its_restore_turn_its_shirt_with_it() 
     // The turn about the body's vertical axis is held over the skin as well: a target
     // turned 20° is reached in the restore (the root turns), and the shirt must turn
     // with it, not stay facing where the reference faced.
-    let a = body(Preset::Standard);
-    let mut pose = a.pose;
-    let root = Joint::SpineBase.index();
     let turn = 20f32.to_radians();
-    pose.local[root] = glam::Quat::from_rotation_y(turn) * pose.local[root];
-    let turned = a.clone().posed(pose);
-    let g = tshirt(Grade::M, Preset::Standard);
-    let o = quick();
-    assert!(o.hold_mirror_slip);
-    let on_a = fit(&g, &a, &a, &o).unwrap();
-    let on_turned = fit(&on_a.garment, &a, &turned, &o).unwrap();
-    assert!(on_turned.report.fitted, "{:?}", on_turned.report.failure);
+    let (_, on_a, _, on_turned) = fit_then_move(|p| {
+        let root = Joint::SpineBase.index();
+        p.local[root] = glam::Quat::from_rotation_y(turn) * p.local[root];
+    });
     let got = turn_about_vertical(&on_a.garment.positions, &on_turned.garment.positions);
     println!(
         "shirt turned {:.2}° with a body turned {:.0}°",

@@ -458,7 +458,7 @@ fn solve(g: [[f32; MODES]; MODES], b: [f32; MODES]) -> Option<[f32; MODES]> {
 }
 
 /// Search radius (m) for the skin under a garment vertex when the slip is held: a loose
-/// hem hangs a few cm off; farther vertices count with the mean skin motion.
+/// hem hangs a few cm off; the skin's motion is fitted on the skin found within it.
 const SLIP_REACH: f32 = 0.1;
 
 /// Gravity for a fit in `pose`: along the body's own down axis (the world's turned by the
@@ -467,12 +467,6 @@ const SLIP_REACH: f32 = 0.1;
 /// off over the head. For upright poses this is the world's gravity.
 pub fn body_gravity(pose: &KinectPose, world: Vec3) -> Vec3 {
     pose.local[Joint::SpineBase.index()] * world
-}
-
-/// The body's left-right axis in `pose` (its root's x), along which the sideways slip is
-/// held ([`Simulation::hold_mirror_slip`]).
-fn body_lateral(pose: &KinectPose) -> Vec3 {
-    body_gravity(pose, Vec3::X)
 }
 
 impl Simulation {
@@ -489,9 +483,10 @@ impl Simulation {
         self.hold_mirror_slip(true);
     }
 
-    /// The body's axes in `pose`, along and about which the slip is held.
+    /// The body's axes in `pose` (its root's, as gravity), along and about which the
+    /// slip is held.
     fn set_axes(&mut self, pose: &KinectPose) {
-        self.lateral = body_lateral(pose);
+        self.lateral = body_gravity(pose, Vec3::X);
         self.up = body_gravity(pose, Vec3::Y);
         self.forward = body_gravity(pose, Vec3::Z);
     }
