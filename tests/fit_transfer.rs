@@ -168,8 +168,8 @@ fn a_fitted_shirt_keeps_the_shape_it_was_made_in_as_its_bending_rest_through_its
     std::fs::remove_dir_all(&dir).ok();
 }
 
-fn mean_x(p: &[glam::Vec3]) -> f32 {
-    p.iter().map(|q| q.x).sum::<f32>() / p.len() as f32
+fn centre(p: &[glam::Vec3]) -> glam::Vec3 {
+    p.iter().copied().sum::<glam::Vec3>() / p.len() as f32
 }
 
 /// The standard body's shirt fitted onto it, then onto the same body moved by `change`
@@ -195,7 +195,7 @@ fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_i
     // a target standing 8 cm to the side is reached in the restore (the root moves), and
     // the shirt must arrive on it as centred as it was on the reference.
     let (a, on_a, pose, on_moved) = fit_then_move(|p| p.root.x += 0.08);
-    let offset = |out: &FitOutcome, root_x: f32| mean_x(&out.garment.positions) - root_x;
+    let offset = |out: &FitOutcome, root_x: f32| centre(&out.garment.positions).x - root_x;
     let (before, after) = (offset(&on_a, a.root.x), offset(&on_moved, pose.root.x));
     println!(
         "shirt centre off the root: {:.2} mm on the reference, {:.2} mm on the moved body",
@@ -208,7 +208,6 @@ fn the_sideways_slip_hold_lets_a_body_that_steps_sideways_in_its_restore_carry_i
 /// The least-squares turn about the vertical axis (radians) that takes `a` to `b`, both
 /// about their own centres.
 fn turn_about_vertical(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
-    let centre = |p: &[glam::Vec3]| p.iter().copied().sum::<glam::Vec3>() / p.len() as f32;
     let (ca, cb) = (centre(a), centre(b));
     let (mut sin, mut cos) = (0.0f32, 0.0f32);
     for (p, q) in a.iter().zip(b) {

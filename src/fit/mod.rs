@@ -36,7 +36,7 @@ use crate::garment::Garment;
 use crate::geometry::TriMesh;
 use crate::skeleton::{BodyPart, Joint, JOINT_COUNT};
 use align::{Alignment, KinectPose};
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Quat, Vec3};
 use measure::{InsideProbe, PENETRATION_TOLERANCE};
 use restore::{BodyState, RestoreSchedule};
 use std::time::Instant;
@@ -388,15 +388,12 @@ struct Simulation {
     gravity: Vec3,
     /// Hold the garment's mirror-odd rigid slip ([`Simulation::hold_mirror_slip`]).
     hold_mirror: bool,
-    /// The body's left-right, up and forward axes (its root's x, y, z) in the last state.
-    lateral: Vec3,
-    up: Vec3,
-    forward: Vec3,
-    /// The skin under the garment at a frame's start and its displacement over the frame,
-    /// and the garment's displacement (buffers).
+    /// The body's root rotation in the last state: its axes are the slip's.
+    frame: Quat,
+    /// The skin under the garment at a frame's start and its displacement over the frame
+    /// (buffers).
     skin_at: Vec<Vec3>,
     skin_d: Vec<Vec3>,
-    disp: Vec<Vec3>,
     /// Nearest collision vertices of the garment at a frame's start (restore frames).
     grid: MeshGrid,
     body_before: Vec<Vec3>,
@@ -422,39 +419,56 @@ impl RigidMode {
 /// Rigid modes of the garment held over the skin ([`Simulation::hold_mirror_slip`]).
 const MODES: usize = 3;
 
-fn centre(p: &[Vec3]) -> Vec3 {
-    p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32
+/// Rigid modes about the centre of a set of points, with their Gram matrix inverted once:
+/// the least-squares amplitudes of any motion of those points.
+struct ModeBasis {
+    modes: [RigidMode; MODES],
+    centre: Vec3,
+    inverse: Mat3,
 }
 
-/// Least-squares amplitudes of `modes` (about the centre of `at`) in the motion `d` of the
-/// points `at`; None when there are too few points to tell the modes apart.
-fn rigid_amplitudes(modes: &[RigidMode; MODES], at: &[Vec3], d: &[Vec3]) -> Option<[f32; MODES]> {
-    let c = centre(at);
-    let mut g = [[0.0f32; MODES]; MODES];
-    let mut b = [0.0f32; MODES];
-    for (p, dp) in at.iter().zip(d) {
-        let u = modes.map(|m| m.at(*p - c));
-        for k in 0..MODES {
-            b[k] += u[k].dot(*dp);
-            for l in 0..MODES {
-                g[k][l] += u[k].dot(u[l]);
+impl ModeBasis {
+    /// None when the points cannot tell the modes apart (too few, or in a line).
+    fn new(modes: [RigidMode; MODES], at: &[Vec3]) -> Option<ModeBasis> {
+        let centre = at.iter().copied().sum::<Vec3>() / at.len().max(1) as f32;
+        let mut g = [[0.0f32; MODES]; MODES];
+        for p in at {
+            let u = modes.map(|m| m.at(*p - centre));
+            for k in 0..MODES {
+                for l in 0..MODES {
+                    g[k][l] += u[k].dot(u[l]);
+                }
             }
         }
+        let m = Mat3::from_cols_array_2d(&g);
+        let scale = g[0][0] * g[1][1] * g[2][2];
+        let separable = scale.is_finite() && scale > 0.0 && m.determinant() > 1e-6 * scale;
+        separable.then(|| ModeBasis {
+            modes,
+            centre,
+            inverse: m.inverse(),
+        })
     }
-    solve(g, b)
-}
 
-/// Solves the symmetric 3x3 system `g x = b`; None when `g` is (near) singular, i.e.
-/// the points cannot tell the modes apart.
-fn solve(g: [[f32; MODES]; MODES], b: [f32; MODES]) -> Option<[f32; MODES]> {
-    let m = Mat3::from_cols_array_2d(&g);
-    let scale = g[0][0] * g[1][1] * g[2][2];
-    let det = m.determinant();
-    let separable = scale.is_finite() && scale > 0.0 && det > 1e-6 * scale;
-    if !separable {
-        return None;
+    /// Amplitudes of the motion `d` (one vector per point, in the points' order).
+    fn amplitudes(&self, at: &[Vec3], d: impl Iterator<Item = Vec3>) -> [f32; MODES] {
+        let mut b = [0.0f32; MODES];
+        for (p, dp) in at.iter().zip(d) {
+            for (k, m) in self.modes.iter().enumerate() {
+                b[k] += m.at(*p - self.centre).dot(dp);
+            }
+        }
+        (self.inverse * Vec3::from(b)).to_array()
     }
-    Some((m.inverse() * Vec3::from(b)).to_array())
+
+    /// The motion of amplitudes `a` at `p`.
+    fn motion(&self, p: Vec3, a: [f32; MODES]) -> Vec3 {
+        self.modes
+            .iter()
+            .zip(a)
+            .map(|(m, ak)| m.at(p - self.centre) * ak)
+            .sum()
+    }
 }
 
 /// Search radius (m) for the skin under a garment vertex when the slip is held: a loose
@@ -474,8 +488,7 @@ impl Simulation {
     fn step_to(&mut self, st: &BodyState) {
         self.begin_frame(true);
         self.driver.apply(st);
-        self.cloth.settings.gravity = body_gravity(&st.pose, self.gravity).into();
-        self.set_axes(&st.pose);
+        self.face(&st.pose);
         std::mem::swap(&mut self.prev, &mut self.cur);
         self.driver.colliders(&mut self.cur);
         self.untangle();
@@ -483,12 +496,10 @@ impl Simulation {
         self.hold_mirror_slip(true);
     }
 
-    /// The body's axes in `pose` (its root's, as gravity), along and about which the
-    /// slip is held.
-    fn set_axes(&mut self, pose: &KinectPose) {
-        self.lateral = body_gravity(pose, Vec3::X);
-        self.up = body_gravity(pose, Vec3::Y);
-        self.forward = body_gravity(pose, Vec3::Z);
+    /// Turns the cloth's gravity and the slip's axes to the body's root in `pose`.
+    fn face(&mut self, pose: &KinectPose) {
+        self.frame = pose.local[Joint::SpineBase.index()];
+        self.cloth.settings.gravity = body_gravity(pose, self.gravity).into();
     }
 
     /// One frame on the body standing still.
@@ -527,9 +538,9 @@ impl Simulation {
             return;
         }
         let modes = [
-            RigidMode::Shift(self.lateral),
-            RigidMode::Turn(self.up),
-            RigidMode::Turn(self.forward),
+            RigidMode::Shift(self.frame * Vec3::X),
+            RigidMode::Turn(self.frame * Vec3::Y),
+            RigidMode::Turn(self.frame * Vec3::Z),
         ];
         // The skin's own rigid motion under the garment, fitted on the skin's points (a
         // turning body turns the skin under a shirt by its angle, though the shirt lies
@@ -547,42 +558,27 @@ impl Simulation {
                     self.skin_d.push(after[j] - self.body_before[j]);
                 }
             }
-            match rigid_amplitudes(&modes, &self.skin_at, &self.skin_d) {
-                Some(a) => skin = a,
+            match ModeBasis::new(modes, &self.skin_at) {
+                Some(b) => skin = b.amplitudes(&self.skin_at, self.skin_d.iter().copied()),
                 None if self.skin_at.is_empty() => {}
                 None => return,
             }
         }
+        let Some(basis) = ModeBasis::new(modes, &self.x_before) else {
+            return;
+        };
+        let at = &self.x_before;
+        let moved = basis.amplitudes(at, self.cloth.x.iter().zip(at).map(|(a, b)| *a - *b));
+        let speed = basis.amplitudes(at, self.cloth.v.iter().copied());
         let dt = self.cloth.settings.dt.max(1e-6);
-        self.disp.clear();
-        self.disp.extend(
-            self.cloth
-                .x
-                .iter()
-                .zip(&self.x_before)
-                .map(|(a, b)| *a - *b),
-        );
-        let Some(moved) = rigid_amplitudes(&modes, &self.x_before, &self.disp) else {
-            return;
-        };
-        let Some(speed) = rigid_amplitudes(&modes, &self.x_before, &self.cloth.v) else {
-            return;
-        };
         let slip: [f32; MODES] = std::array::from_fn(|k| moved[k] - skin[k]);
         let v_slip: [f32; MODES] = std::array::from_fn(|k| speed[k] - skin[k] / dt);
         if !(slip.iter().chain(&v_slip).all(|s| s.is_finite())) {
             return;
         }
-        let c = centre(&self.x_before);
-        for (i, r) in self.x_before.iter().enumerate() {
-            let (mut dx, mut dv) = (Vec3::ZERO, Vec3::ZERO);
-            for (k, m) in modes.iter().enumerate() {
-                let u = m.at(*r - c);
-                dx += u * slip[k];
-                dv += u * v_slip[k];
-            }
-            self.cloth.x[i] -= dx;
-            self.cloth.v[i] -= dv;
+        for (i, r) in at.iter().enumerate() {
+            self.cloth.x[i] -= basis.motion(*r, slip);
+            self.cloth.v[i] -= basis.motion(*r, v_slip);
         }
     }
 
@@ -817,18 +813,14 @@ pub fn fit(
         pushed: 0,
         gravity: Vec3::from(opts.settings.gravity),
         hold_mirror: opts.hold_mirror_slip,
-        lateral: Vec3::X,
-        up: Vec3::Y,
-        forward: Vec3::Z,
+        frame: Quat::IDENTITY,
         skin_at: Vec::new(),
         skin_d: Vec::new(),
-        disp: Vec::new(),
         grid: MeshGrid::default(),
         body_before: Vec::new(),
         x_before: Vec::new(),
     };
-    sim.cloth.settings.gravity = body_gravity(&alignment.pose, sim.gravity).into();
-    sim.set_axes(&alignment.pose);
+    sim.face(&alignment.pose);
     sim.driver.colliders(&mut sim.cur);
     sim.prev.copy_from(&sim.cur);
     report.penetrating_before_untangle = sim.penetrating();
