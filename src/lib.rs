@@ -8,6 +8,7 @@
 //!
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
+pub mod assets;
 pub mod avatar;
 pub mod bench;
 pub mod capture;

@@ -110,15 +110,51 @@ const COMMANDS: &[(&str, &str, Run)] = &[
 ];
 
 fn usage() -> String {
-    let mut s = String::from("tryon: real-time motion-driven virtual try-on\n\nUsage: tryon <COMMAND> [OPTIONS]   (tryon <COMMAND> --help for its options)\n\nCommands:\n");
+    let mut s = String::from("tryon: real-time motion-driven virtual try-on\n\nUsage: tryon [--assets DIR] <COMMAND> [OPTIONS]   (tryon <COMMAND> --help for its options)\n\n--assets DIR (or TRYON_ASSETS=DIR): the folder of optional assets (MakeHuman body and\nclothes, Berkeley Garment Library, captures); built-in defaults need none.\n\nCommands:\n");
     for (name, what, _) in COMMANDS {
         s.push_str(&format!("  {name:<16} {what}\n"));
     }
     s
 }
 
+/// Takes `--assets DIR` (or `--assets=DIR`) out of `args`, wherever it stands.
+fn take_assets(args: &mut Vec<String>) -> Result<Option<String>, String> {
+    let mut dir = None;
+    let mut i = 0;
+    while i < args.len() {
+        if let Some(d) = args[i].strip_prefix("--assets=") {
+            dir = Some(d.to_string());
+            args.remove(i);
+        } else if args[i] == "--assets" {
+            if i + 1 >= args.len() {
+                return Err("--assets needs a folder".into());
+            }
+            dir = Some(args.remove(i + 1));
+            args.remove(i);
+        } else {
+            i += 1;
+        }
+    }
+    Ok(dir)
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    match take_assets(&mut args) {
+        Ok(Some(dir)) => {
+            let d = std::path::Path::new(&dir);
+            if !d.is_dir() {
+                eprintln!("error: --assets {dir}: not a folder");
+                return ExitCode::from(2);
+            }
+            tryon::assets::set_root(d);
+        }
+        Ok(None) => {}
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
     if args.is_empty() || matches!(args[0].as_str(), "-h" | "--help" | "help") {
         print!("{}", usage());
         return if args.is_empty() {

@@ -465,18 +465,20 @@ impl Scene {
             }
         }
         let mut s: Scene = table.try_into().map_err(toml_err)?;
-        // Relative garment/body/fabric paths are relative to the scene file.
+        // Relative garment/body/fabric paths: next to the scene file, then under the
+        // assets folder (`--assets`, `TRYON_ASSETS`).
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [&mut s.garment.file, &mut s.body.file]
             .into_iter()
             .flatten()
         {
             if p.is_relative() && !p.exists() {
-                *p = base.join(&*p);
+                let found = crate::assets::resolve_relative(p, Some(base));
+                *p = if found.exists() { found } else { base.join(&*p) };
             }
         }
         if s.garment.fabric != "default" && Path::new(&s.garment.fabric).is_relative() {
-            let cand = base.join(&s.garment.fabric);
+            let cand = crate::assets::resolve_relative(Path::new(&s.garment.fabric), Some(base));
             if cand.exists() {
                 s.garment.fabric = cand.to_string_lossy().into();
             }

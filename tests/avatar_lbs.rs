@@ -182,12 +182,11 @@ fn swing_from_positions(rest: &[Vec3; JOINT_COUNT], p: &[Vec3; JOINT_COUNT]) -> 
 
 #[test]
 fn a_real_kinect_frame_poses_the_avatar_without_nan_and_points_the_arm_where_the_sensor_saw_it() {
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/mocap/kinect_v2/labanotation/Ges01_wavehand.csv");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!("skipped: {} is absent", path.display());
-        return;
+    let path = match tryon::assets::require("mocap/kinect_v2/labanotation/Ges01_wavehand.csv") {
+        Ok(p) => p,
+        Err(e) => return eprintln!("skipped: {e}"),
     };
+    let text = std::fs::read_to_string(&path).unwrap();
     let (a, rest) = body();
     let mut s = Skinner::new(&a).unwrap();
     for line in text.lines().step_by(40).take(5) {

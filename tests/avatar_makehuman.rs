@@ -1,4 +1,4 @@
-//! The MakeHuman body with its MPFB2 rigs (skips when ../shared/data is absent).
+//! The MakeHuman body with its MPFB2 rigs (skips, saying why, without the assets folder: `TRYON_ASSETS`).
 
 use std::path::PathBuf;
 use tryon::avatar::lbs::{JointPose, Skinner};
@@ -6,12 +6,12 @@ use tryon::avatar::makehuman::{load, MakeHumanRig};
 use tryon::skeleton::Joint;
 
 fn dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bodies/makehuman");
-    if d.join("base.obj").exists() {
-        Some(d)
-    } else {
-        eprintln!("skipped: {} is absent", d.display());
-        None
+    match tryon::assets::require("bodies/makehuman/base.obj") {
+        Ok(p) => p.parent().map(PathBuf::from),
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            None
+        }
     }
 }
 

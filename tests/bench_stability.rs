@@ -41,7 +41,7 @@ fn every_quick_stability_case_passes_the_issues_criteria() {
 #[test]
 fn every_full_stability_case_passes_on_the_2k_shirt() {
     // The default `tryon bench stability` (2K shirt, 1 s transitions). Crossed arms failed
-    // until session 13: the forearms swung through the belly into the shirt, and the
+    // once: the forearms swung through the belly into the shirt, and the
     // cloth the body pinches counted as penetrating.
     assert_pass_but(&StabilityPlan::full(), &[]);
 }

@@ -7,12 +7,12 @@ use tryon::garment::{fabric::Fabric, obj, Grade};
 use tryon::measurements::{Measurements, Preset};
 
 fn data() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        eprintln!("skip: {} is absent", d.display());
-        None
+    match tryon::assets::root().filter(|d| d.is_dir()) {
+        Some(d) => Some(d),
+        None => {
+            eprintln!("skip: no assets folder (set TRYON_ASSETS)");
+            None
+        }
     }
 }
 

@@ -55,25 +55,18 @@ fn an_unknown_case_and_a_bad_body_are_refused_by_name() {
 
 #[test]
 fn a_pose_case_is_skipped_with_a_message_when_the_data_is_absent() {
-    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/mocap/bvh/makehuman_poses/fight01.bvh");
-    if data.is_file() {
-        eprintln!(
-            "skip: {} is present (the case runs instead)",
-            data.display()
-        );
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
-    let o = tryon(&[
-        "fit",
-        "--case",
-        "pose-fight",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
+    // No assets folder, whatever this machine has.
+    let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["fit", "--case", "pose-fight", "--out"])
+        .arg(dir.path())
+        .env_remove("TRYON_ASSETS")
+        .output()
+        .unwrap();
     assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("skipped"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("skipped"), "{err}");
+    assert!(err.contains("TRYON_ASSETS"), "{err}");
 }
 
 #[test]

@@ -52,13 +52,12 @@ fn seam_vertices(g: &Garment) -> usize {
 
 /// The Berkeley isotropic T-shirt (3,546 vertices), or None with the skip reason printed.
 fn berkeley_tshirt() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skip: {} is absent", p.display());
-        None
+    match tryon::assets::require("garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj") {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("skip: {e}");
+            None
+        }
     }
 }
 

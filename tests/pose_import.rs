@@ -1,4 +1,4 @@
-//! Importers on the real captures in ../shared/data/mocap (skipped when absent).
+//! Importers on the real captures in the assets folder's `mocap/` (skipped, saying why, without it).
 
 use std::path::PathBuf;
 use tryon::import;
@@ -6,14 +6,12 @@ use tryon::pose::TrackingState;
 use tryon::skeleton::Joint;
 
 fn mocap(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/mocap")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} is absent", p.display());
-        None
+    match tryon::assets::require(PathBuf::from("mocap").join(rel)) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            eprintln!("skipping: {e}");
+            None
+        }
     }
 }
 

@@ -138,12 +138,10 @@ fn a_stream_without_orientations_runs_without_twist_and_a_nan_joint_does_not_spr
 
 #[test]
 fn real_kinect_streams_retarget_to_finite_poses() {
-    let base =
-        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mocap/kinect_v2");
-    if !base.exists() {
-        eprintln!("skipping: {} is absent", base.display());
-        return;
-    }
+    let base = match tryon::assets::require("mocap/kinect_v2") {
+        Ok(p) => p,
+        Err(e) => return eprintln!("skipping: {e}"),
+    };
     let k = tryon::import::keraal::import(
         &base.join("keraal/G3-Kinect-ELK-P1T1-Unknown-C-0.txt"),
         30.0,

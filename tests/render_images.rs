@@ -186,7 +186,7 @@ fn the_acknowledgment_line_is_stamped_at_the_bottom_only() {
     );
     assert_eq!(
         render::acknowledgment_for(std::path::Path::new(
-            "../shared/data/garments/berkeley/Garments/tshirt/isotropic/tshirt.obj"
+            "assets/garments/berkeley/Garments/tshirt/isotropic/tshirt.obj"
         ))
         .as_deref(),
         Some(render::BERKELEY_ACKNOWLEDGMENT)

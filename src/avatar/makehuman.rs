@@ -1,6 +1,6 @@
 //! The MakeHuman base mesh ("hm08", CC0) with an MPFB2 rig and its skin weights.
 //!
-//! Files (in `../shared/data/bodies/makehuman/`): `base.obj` (decimetres, Y up, facing +Z,
+//! Files (in `bodies/makehuman/` of the assets folder, [`crate::assets`]): `base.obj` (decimetres, Y up, facing +Z,
 //! left at +X, A-pose; group `body` = the skin, 13,380 vertices, quads), `rig.<name>.json`
 //! (bone → parent, head/tail given by joint cubes of base.obj: position = mean of that
 //! group's vertices) and `weights.<name>.json` (`{"weights": {bone: [[vertex, weight]...]}}`,
@@ -36,9 +36,13 @@ impl MakeHumanRig {
     }
 }
 
-/// `../shared/data/bodies/makehuman` relative to the crate root.
-pub fn default_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bodies/makehuman")
+/// `bodies/makehuman` of the assets folder ([`crate::assets`]), or an error that says how
+/// to point `tryon` at it.
+pub fn default_dir() -> Result<PathBuf> {
+    crate::assets::makehuman_body_dir().map_err(|e| AvatarError::Io {
+        path: e.what.clone(),
+        why: e.to_string(),
+    })
 }
 
 struct Obj {

@@ -53,13 +53,17 @@ struct AvatarArgs {
     /// Instead of the parametric body, convert the MakeHuman body with this MPFB2 rig.
     #[arg(long, value_enum)]
     makehuman: Option<MakeHumanRig>,
-    /// Folder of the MakeHuman data.
-    #[arg(long, default_value = "../shared/data/bodies/makehuman")]
-    makehuman_dir: PathBuf,
+    /// Folder of the MakeHuman data (default: `bodies/makehuman` of the assets folder).
+    #[arg(long)]
+    makehuman_dir: Option<PathBuf>,
 }
 
 fn makehuman(a: &AvatarArgs, rig: MakeHumanRig) -> anyhow::Result<()> {
-    let av = crate::avatar::makehuman::load(&a.makehuman_dir, rig)?;
+    let dir = match &a.makehuman_dir {
+        Some(d) => d.clone(),
+        None => crate::avatar::makehuman::default_dir()?,
+    };
+    let av = crate::avatar::makehuman::load(&dir, rig)?;
     crate::avatar::io::save(&av, &a.out)?;
     let c = closedness(&av.mesh);
     let (lo, hi) = crate::avatar::measure::bounds(&av.mesh.positions);

@@ -10,7 +10,6 @@ use super::{fit, Body, FitError, FitOptions, FitOutcome, FitReport, Result};
 use crate::garment::procedural::{build, GarmentKind};
 use crate::garment::{Garment, Grade};
 use crate::measurements::{Measurements, Preset};
-use std::path::PathBuf;
 
 /// (name, what it shows). The first is the quick one.
 pub const CASES: &[(&str, &str)] = &[
@@ -73,7 +72,7 @@ impl Default for CaseSize {
 pub struct CaseReport {
     pub case: String,
     pub description: String,
-    /// Set when the case could not run here (e.g. `../shared/data` absent).
+    /// Set when the case could not run here (e.g. no assets folder).
     pub skipped: Option<String>,
     #[serde(flatten)]
     pub main: FitReport,
@@ -87,10 +86,6 @@ pub struct CaseReport {
     pub outcomes: Vec<(String, FitOutcome)>,
 }
 
-/// `../shared/data` relative to the crate root.
-pub fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
-}
 
 fn body(p: Preset, size: CaseSize) -> Result<Body> {
     let spec = BodySpec::Parametric(Measurements::preset(p));
@@ -150,10 +145,12 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
         }
         "pose-standing" | "pose-fight" | "pose-gym" => {
             let file = format!("{}01.bvh", name.trim_start_matches("pose-"));
-            let path = data_dir().join("mocap/bvh/makehuman_poses").join(&file);
-            if !path.is_file() {
-                let why = format!("{} is absent", path.display());
-                return Ok(CaseReport {
+            let rel = format!("mocap/bvh/makehuman_poses/{file}");
+            let path = match crate::assets::require(&rel) {
+                Ok(p) => p,
+                Err(e) => {
+                    let why = e.to_string();
+                    return Ok(CaseReport {
                     case: name.into(),
                     description: desc.into(),
                     skipped: Some(why),
@@ -161,10 +158,11 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
                     fits: vec![],
                     best_grade: None,
                     loop_rms_m: None,
-                    loop_within_5mm: None,
-                    outcomes: vec![],
-                });
-            }
+                        loop_within_5mm: None,
+                        outcomes: vec![],
+                    });
+                }
+            };
             let r = body(Preset::Standard, size)?;
             let g = tshirt(Grade::M, size)?;
             // First onto the T-pose (the paper's source pose), then onto the BVH pose.

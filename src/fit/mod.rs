@@ -155,7 +155,7 @@ impl Default for FitOptions {
                 // the same body moved it 12 mm RMS, with it 2.9 mm (clustered collision
                 // mesh, damping 0.8/s). With the body's own mesh and the damping below
                 // both are about 0.02 mm, but without it the loop case came back 7.4 mm
-                // off (median of 9 sizes) against 5.9 (session 17, friction in the restore).
+                // off (median of 9 sizes) against 5.9 (with friction in the restore).
                 substep_friction: true,
                 // The true masses in the sweeps, not 10x heavier contact: the loop case
                 // came back 8.4 and 9.0 mm off (medians over two sets of 9 shirt and
@@ -168,7 +168,7 @@ impl Default for FitOptions {
                 // ended 4.8, 4.0, 6.5 mm RMS from the unmoved fit (8.8, 9.2, 8.3 at 0.8/s),
                 // and the loop case came back 5.9 and 5.7 mm off (medians over two sets
                 // of 9 shirt and body sizes, with the body's own mesh) against 8.4 and 9.0
-                // (session 17, before the frictionless restore below).
+                // (before the frictionless restore below).
                 damping: 20.0,
                 ..SolverSettings::default()
             },
@@ -203,8 +203,8 @@ impl Default for FitOptions {
             // Without it the frictionless restore let the shirt wander 1-2.5 cm sideways
             // (left or right by size: numerical asymmetry along a mode nothing opposes),
             // and the loop came back 5.4 and 6.7 mm off; holding the sideways shift alone
-            // (session 18) 3.5 and 2.8, the shirt still turned or rolled by up to 1.4°;
-            // holding turn and roll too, 2.3 and 1.3 (session 19). Holding the forward
+            // 3.5 and 2.8, the shirt still turned or rolled by up to 1.4°; holding turn
+            // and roll too, 2.3 and 1.3. Holding the forward
             // tilt as well took the loop's rigid misses out but the gym pose's and the
             // child's shirts came off: it is mirror-even, and bodies push it.
             hold_mirror_slip: true,

@@ -60,7 +60,9 @@ impl BodySpec {
             return Ok(BodySpec::Parametric(m));
         }
         if s == "makehuman" {
-            return Ok(BodySpec::MakeHuman(avatar::makehuman::default_dir()));
+            return Ok(BodySpec::MakeHuman(
+                avatar::makehuman::default_dir().map_err(|e| bad(e.to_string()))?,
+            ));
         }
         if let Some(dir) = s.strip_prefix("makehuman:") {
             return Ok(BodySpec::MakeHuman(dir.into()));
@@ -117,7 +119,7 @@ pub enum PoseSpec {
     Rest,
     /// Arms straight out sideways.
     TPose,
-    /// One frame of a BVH file (e.g. `../shared/data/mocap/bvh/makehuman_poses/*.bvh`).
+    /// One frame of a BVH file (e.g. MakeHuman's `mocap/bvh/makehuman_poses/*.bvh` in the assets folder).
     Bvh { path: PathBuf, frame: usize },
     /// One frame of an MCAP pose recording.
     Recording { path: PathBuf, frame: usize },

@@ -56,7 +56,7 @@ pub fn run_render<T: Transport>(
     let mut stepping: Option<(u64, Instant)> = None;
     // Only where this loop has two cores or more (this thread's affinity, after `pin`):
     // on one it would take the core from the sim's step, and pinned beside capture and
-    // the rasteriser on a 2-core machine it made the sim→render p99 worse (session 6,
+    // the rasteriser on a 2-core machine it made the sim→render p99 worse (measured,
     // 4 runs: 114-4374 µs spinning, 45-205 µs in 8 runs without).
     let spin_on_steps = std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2;
     let mut report = RenderReport::default();
