@@ -14,12 +14,42 @@ use crate::pose::PoseFrame;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-/// How a replay is paced.
+/// How fast a replay goes: the one pace of every replay (this iterator, the capture
+/// process loop, `tryon capture --pace`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Pace {
-    /// Recorded timestamps divided by this factor (1 = recorded pace).
-    Speed(f64),
+    /// At the recording's own timestamps, `speed` times faster (1 = recorded pace).
+    Recorded { speed: f64 },
+    /// As fast as the source yields frames (latency benchmarks, tests).
     AsFastAsPossible,
+}
+
+impl Pace {
+    /// The names `--pace` takes.
+    pub const NAMES: [&'static str; 2] = ["recorded", "fast"];
+
+    /// `--pace NAME` with `--speed S` (for `recorded`).
+    pub fn from_name(name: &str, speed: f64) -> Result<Pace, String> {
+        match name {
+            "recorded" => {
+                if speed.is_finite() && speed > 0.0 && speed <= 1000.0 {
+                    Ok(Pace::Recorded { speed })
+                } else {
+                    Err(format!("speed {speed} is not in (0, 1000]"))
+                }
+            }
+            "fast" => Ok(Pace::AsFastAsPossible),
+            other => Err(format!("pace `{other}` is not recorded or fast")),
+        }
+    }
+
+    /// The `--pace` name and `--speed` of this pace.
+    pub fn name_and_speed(self) -> (&'static str, f64) {
+        match self {
+            Pace::Recorded { speed } => ("recorded", speed),
+            Pace::AsFastAsPossible => ("fast", 1.0),
+        }
+    }
 }
 
 /// Paced iterator over recorded frames.
@@ -37,7 +67,7 @@ pub struct Replay {
 impl Replay {
     /// `frames` in recorded order. A speed that is not finite and positive is refused.
     pub fn new(frames: Vec<PoseFrame>, pace: Pace, looping: bool) -> Result<Replay, String> {
-        if let Pace::Speed(s) = pace {
+        if let Pace::Recorded { speed: s } = pace {
             if !(s.is_finite() && s > 0.0 && s <= 1000.0) {
                 return Err(format!("speed {s} is not in (0, 1000]"));
             }
@@ -89,7 +119,7 @@ impl Iterator for Replay {
         f.timestamp_ns = f.timestamp_ns - t0.min(f.timestamp_ns) + self.pass * self.period_ns + t0;
         f.seq = self.pass * n + self.i as u64;
         self.i += 1;
-        if let Pace::Speed(s) = self.pace {
+        if let Pace::Recorded { speed: s } = self.pace {
             let (wall0, st0) = *self.start.get_or_insert((Instant::now(), f.timestamp_ns));
             let due = Duration::from_nanos((f.timestamp_ns.saturating_sub(st0) as f64 / s) as u64);
             let now = wall0.elapsed();
@@ -229,7 +259,7 @@ mod tests {
 
     #[test]
     fn an_absurd_speed_is_refused() {
-        assert!(Replay::new(vec![], Pace::Speed(0.0), false).is_err());
-        assert!(Replay::new(vec![], Pace::Speed(f64::NAN), false).is_err());
+        assert!(Replay::new(vec![], Pace::Recorded { speed: 0.0 }, false).is_err());
+        assert!(Replay::new(vec![], Pace::Recorded { speed: f64::NAN }, false).is_err());
     }
 }

@@ -27,10 +27,11 @@ use crate::clean::{CleanConfig, Cleaner};
 use crate::cloth::collision::Colliders;
 use crate::cloth::Cloth;
 use crate::measurements::{Measurements, RestPose};
+use crate::motion::BodyMotion;
 use crate::payload::{BodyPayload, PosePayload};
 use crate::pose::{JointSample, PoseFrame, TrackingState};
 use crate::process::{GarmentLayout, SimStages, StepOutput};
-use crate::scene::{BodyMotion, Scene};
+use crate::scene::Scene;
 use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
 use crate::skeleton::{BodyPart, JOINT_COUNT};
 
@@ -469,6 +470,31 @@ impl BodyMotion for AvatarMotion {
 /// garment is cut slightly outside the rest body; this lets it settle onto it.
 pub const SETTLE_FRAMES: usize = 10;
 
+/// The one settle loop of every run (live [`SceneSim`], offline
+/// [`crate::simulate::Prepared`]): `frames` quasi-static frames of `cloth` on the body
+/// `cur`, which is also the frame's start body `prev` from then on.
+pub fn settle_on_body(cloth: &mut Cloth, prev: &mut Colliders, cur: &Colliders, frames: usize) {
+    prev.copy_from(cur);
+    cloth.settle_on(cur, frames);
+}
+
+/// The one step loop of every run: the body moves from `cur` (now the frame's start,
+/// `prev`) to what `body` fills in, and the cloth follows over `dt` (clamped by
+/// [`crate::process::sim::clamp_dt`]).
+pub fn step_on_body(
+    cloth: &mut Cloth,
+    prev: &mut Colliders,
+    cur: &mut Colliders,
+    dt: f32,
+    measure: bool,
+    body: impl FnOnce(&mut Colliders),
+) -> crate::cloth::FrameReport {
+    std::mem::swap(prev, cur);
+    body(cur);
+    cloth.settings.dt = crate::process::sim::clamp_dt(dt);
+    cloth.step(prev, cur, measure)
+}
+
 /// The sim process's stages for a scene: the avatar driven by the received poses and the
 /// scene's garment simulated on it.
 pub struct SceneSim {
@@ -548,8 +574,7 @@ impl SceneSim {
     /// ([`Cloth::settle_on`]), then one measured frame for the first strain map.
     pub fn settle(&mut self, frames: usize) {
         self.driver.colliders_into(&mut self.cur);
-        self.prev.copy_from(&self.cur);
-        self.cloth.settle_on(&self.cur, frames);
+        settle_on_body(&mut self.cloth, &mut self.prev, &self.cur, frames);
         self.cloth.step(&self.prev, &self.cur, true);
         self.copy_strain();
     }
@@ -573,11 +598,16 @@ impl SceneSim {
 
     /// Stages `cloth_step` and `strain` with the body at the driver's current pose.
     pub fn step_cloth(&mut self, dt: f32) {
-        std::mem::swap(&mut self.prev, &mut self.cur);
-        self.driver.colliders_into(&mut self.cur);
-        self.cloth.settings.dt = dt.clamp(1.0 / 240.0, 0.1);
         let t = Instant::now();
-        self.cloth.step(&self.prev, &self.cur, self.measure);
+        let driver = &self.driver;
+        step_on_body(
+            &mut self.cloth,
+            &mut self.prev,
+            &mut self.cur,
+            dt,
+            self.measure,
+            |c| driver.colliders_into(c),
+        );
         self.driver.timers.cloth_step.add(t);
         let t = Instant::now();
         if self.measure {

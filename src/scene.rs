@@ -3,19 +3,15 @@
 //! T-shirt, no spatial hash without self-collision, no strain stage when `strain_map`
 //! is off; the run reports which stages ran.
 //!
-//! The moving body comes through [`BodyMotion`]: per frame time it fills the
-//! [`Colliders`] of that instant. [`WalkingCapsules`] is the built-in one (a capsule body
-//! from [`Measurements`] whose joints follow an analytic 1 Hz walk from the A rest
-//! pose); the avatar + retargeting pipeline plugs in through the same trait.
+//! A scene is what to run; the moving body is [`crate::motion`], the live sim's stages
+//! [`crate::drive`], and the offline run frame by frame [`crate::simulate`].
 
-use crate::cloth::collision::Colliders;
 use crate::cloth::{Cloth, SolverSettings};
 use crate::garment::procedural::GarmentKind;
 use crate::garment::{fabric::Fabric, Garment, Grade};
-use crate::geometry::{Capsule, TriMesh};
 use crate::measurements::{Measurements, Preset, RestPose};
-use crate::skeleton::{Joint, JOINT_COUNT};
-use glam::{Quat, Vec3};
+use crate::skeleton::Joint;
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -45,223 +41,6 @@ pub enum SceneError {
 }
 
 pub type Result<T> = std::result::Result<T, SceneError>;
-
-/// A per-frame source of the collision body.
-pub trait BodyMotion {
-    /// Fills `out` with the collision body at time `t` (seconds).
-    fn colliders_at(&mut self, t: f32, out: &mut Colliders);
-}
-
-/// A capsule body from measurements following an analytic walk (or standing still).
-pub struct WalkingCapsules {
-    pub m: Measurements,
-    rest: [Vec3; JOINT_COUNT],
-    pub legs: bool,
-    pub walk: bool,
-    /// Steps per second (one leg cycle per second by default).
-    pub frequency: f32,
-}
-
-impl WalkingCapsules {
-    pub fn new(m: Measurements, legs: bool, walk: bool) -> WalkingCapsules {
-        WalkingCapsules {
-            m,
-            rest: m.rest_joints(RestPose::A),
-            legs,
-            walk,
-            frequency: 1.0,
-        }
-    }
-
-    /// The joints at time t: arms and legs swing about the X axis (sagittal plane).
-    pub fn joints_at(&self, t: f32) -> [Vec3; JOINT_COUNT] {
-        let mut j = self.rest;
-        if !self.walk {
-            return j;
-        }
-        let ph = 2.0 * std::f32::consts::PI * self.frequency * t;
-        let ramp = (t / 0.5).clamp(0.0, 1.0); // start from the rest pose
-        let sw = ramp * ph.sin();
-        let rot = |q: Quat, root: Vec3, p: Vec3| root + q * (p - root);
-        for (side, sh, el, wr, hip, kn, an) in [
-            (
-                1.0f32,
-                Joint::ShoulderLeft,
-                Joint::ElbowLeft,
-                Joint::WristLeft,
-                Joint::HipLeft,
-                Joint::KneeLeft,
-                Joint::AnkleLeft,
-            ),
-            (
-                -1.0,
-                Joint::ShoulderRight,
-                Joint::ElbowRight,
-                Joint::WristRight,
-                Joint::HipRight,
-                Joint::KneeRight,
-                Joint::AnkleRight,
-            ),
-        ] {
-            let arm = Quat::from_rotation_x(0.45 * side * sw);
-            let s = j[sh.index()];
-            let e = rot(arm, s, j[el.index()]);
-            let w = rot(arm, s, j[wr.index()]);
-            let fore = Quat::from_rotation_x(-ramp * (0.25 + 0.2 * (side * sw).max(0.0)));
-            let w = rot(fore, e, w);
-            j[el.index()] = e;
-            j[wr.index()] = w;
-            let leg = Quat::from_rotation_x(-0.4 * side * sw);
-            let hp = j[hip.index()];
-            let k = rot(leg, hp, j[kn.index()]);
-            let a = rot(leg, hp, j[an.index()]);
-            let flex = ramp * 0.5 * (ph + side * 1.2).sin().max(0.0);
-            let a = rot(Quat::from_rotation_x(flex), k, a);
-            j[kn.index()] = k;
-            j[an.index()] = a;
-        }
-        let bob = ramp * 0.01 * (2.0 * ph).cos();
-        for p in &mut j {
-            p.y += bob;
-        }
-        j
-    }
-}
-
-/// The capsules of a body from its joints (indices are stable for a given `legs`).
-pub fn capsules_from_joints(
-    m: &Measurements,
-    j: &[Vec3; JOINT_COUNT],
-    legs: bool,
-    out: &mut Vec<Capsule>,
-) {
-    out.clear();
-    let l = m.landmarks();
-    let lift =
-        j[Joint::SpineBase.index()].y - m.rest_joints(RestPose::A)[Joint::SpineBase.index()].y;
-    let z = -0.015;
-    let torso = |y: f32, girth: f32| {
-        let r = girth * 0.13;
-        let half = ((girth - 2.0 * std::f32::consts::PI * r) * 0.25).max(0.0);
-        Capsule {
-            a: Vec3::new(-half, y + lift, z),
-            b: Vec3::new(half, y + lift, z),
-            ra: r,
-            rb: r,
-        }
-    };
-    out.push(torso(l.hip_y, m.hip));
-    out.push(torso(0.5 * (l.hip_y + l.waist_y), 0.5 * (m.hip + m.waist)));
-    out.push(torso(l.waist_y, m.waist));
-    out.push(torso(
-        0.5 * (l.waist_y + l.chest_y),
-        0.5 * (m.waist + m.chest),
-    ));
-    out.push(torso(l.chest_y, m.chest));
-    let sl = j[Joint::ShoulderLeft.index()];
-    let sr = j[Joint::ShoulderRight.index()];
-    let k = m.chest / 0.92;
-    let r_sh = 0.055 * k;
-    out.push(Capsule {
-        a: Vec3::new(sr.x + 0.03, sr.y - 0.02, sr.z),
-        b: Vec3::new(sl.x - 0.03, sl.y - 0.02, sl.z),
-        ra: r_sh,
-        rb: r_sh,
-    });
-    let r_neck = m.neck / (2.0 * std::f32::consts::PI);
-    out.push(Capsule {
-        a: j[Joint::SpineShoulder.index()],
-        b: j[Joint::Neck.index()] + Vec3::Y * 0.03,
-        ra: r_neck,
-        rb: r_neck,
-    });
-    let hd = j[Joint::Head.index()];
-    out.push(Capsule {
-        a: hd,
-        b: hd + Vec3::Y * 0.03,
-        ra: 0.1 * m.height / 1.7,
-        rb: 0.09 * m.height / 1.7,
-    });
-    for (s, e, w) in [
-        (Joint::ShoulderLeft, Joint::ElbowLeft, Joint::WristLeft),
-        (Joint::ShoulderRight, Joint::ElbowRight, Joint::WristRight),
-    ] {
-        out.push(Capsule {
-            a: j[s.index()],
-            b: j[e.index()],
-            ra: 0.048 * k,
-            rb: 0.040 * k,
-        });
-        out.push(Capsule {
-            a: j[e.index()],
-            b: j[w.index()],
-            ra: 0.038 * k,
-            rb: 0.028 * k,
-        });
-    }
-    if legs {
-        let rt = m.hip / (2.0 * std::f32::consts::PI) * 0.55;
-        for (h, kn, a) in [
-            (Joint::HipLeft, Joint::KneeLeft, Joint::AnkleLeft),
-            (Joint::HipRight, Joint::KneeRight, Joint::AnkleRight),
-        ] {
-            out.push(Capsule {
-                a: j[h.index()],
-                b: j[kn.index()],
-                ra: rt,
-                rb: rt * 0.65,
-            });
-            out.push(Capsule {
-                a: j[kn.index()],
-                b: j[a.index()],
-                ra: rt * 0.6,
-                rb: rt * 0.45,
-            });
-        }
-    }
-}
-
-impl BodyMotion for WalkingCapsules {
-    fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
-        let j = self.joints_at(t);
-        capsules_from_joints(&self.m, &j, self.legs, &mut out.capsules);
-        out.mesh = None;
-    }
-}
-
-/// A static body mesh (e.g. the MakeHuman body) plus optional capsules.
-pub struct StaticMesh {
-    pub mesh: TriMesh,
-    pub normals: Vec<Vec3>,
-}
-
-impl BodyMotion for StaticMesh {
-    fn colliders_at(&mut self, _t: f32, out: &mut Colliders) {
-        out.capsules.clear();
-        if out.mesh.is_none() {
-            out.mesh = Some((self.mesh.clone(), self.normals.clone()));
-        }
-    }
-}
-
-/// A single capsule (a sphere when a = b) moving linearly from `from` to `to` over
-/// `duration` seconds: for drape and tunnelling tests.
-pub struct MovingCapsule {
-    pub capsule: Capsule,
-    pub velocity: Vec3,
-}
-
-impl BodyMotion for MovingCapsule {
-    fn colliders_at(&mut self, t: f32, out: &mut Colliders) {
-        out.capsules.clear();
-        out.capsules.push(Capsule {
-            a: self.capsule.a + self.velocity * t,
-            b: self.capsule.b + self.velocity * t,
-            ..self.capsule
-        });
-        out.mesh = None;
-    }
-}
 
 /// `[body]` of a scene.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -474,7 +253,11 @@ impl Scene {
         {
             if p.is_relative() && !p.exists() {
                 let found = crate::assets::resolve_relative(p, Some(base));
-                *p = if found.exists() { found } else { base.join(&*p) };
+                *p = if found.exists() {
+                    found
+                } else {
+                    base.join(&*p)
+                };
             }
         }
         if s.garment.fabric != "default" && Path::new(&s.garment.fabric).is_relative() {
@@ -497,7 +280,8 @@ impl Scene {
         }
     }
 
-    fn field(&self, field: &'static str, what: String) -> SceneError {
+    /// The error for a bad value of `field` (`garment.kind`, `body.motion`, ...).
+    pub fn field_error(&self, field: &'static str, what: String) -> SceneError {
         SceneError::Field {
             scene: self.name.clone(),
             field,
@@ -511,7 +295,7 @@ impl Scene {
             .measurements
             .unwrap_or_else(|| Measurements::preset(self.body.preset));
         m.validate()
-            .map_err(|e| self.field("body.measurements", e.to_string()))?;
+            .map_err(|e| self.field_error("body.measurements", e.to_string()))?;
         Ok(m)
     }
 
@@ -529,7 +313,7 @@ impl Scene {
             return Ok(g);
         }
         let kind = GarmentKind::parse(&self.garment.kind).ok_or_else(|| {
-            self.field(
+            self.field_error(
                 "garment.kind",
                 format!(
                     "`{}` is not one of tshirt, long-sleeve, pants, skirt",
@@ -538,7 +322,7 @@ impl Scene {
             )
         })?;
         let grade = Grade::parse(&self.garment.grade).ok_or_else(|| {
-            self.field(
+            self.field_error(
                 "garment.grade",
                 format!("`{}` is not one of S, M, L, XL", self.garment.grade),
             )
@@ -601,7 +385,7 @@ impl Scene {
     pub fn cloth(&self, g: Garment, fabric: &Fabric) -> Result<(Garment, Cloth)> {
         let settings = self.cloth_settings(fabric);
         if !(1..=8).contains(&self.garment.refine) {
-            return Err(self.field(
+            return Err(self.field_error(
                 "garment.refine",
                 format!("{} is outside 1..8", self.garment.refine),
             ));
@@ -613,61 +397,6 @@ impl Scene {
         let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
         let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
         Ok((fine, c))
-    }
-
-    /// Everything a run needs, built once.
-    pub fn prepare(&self) -> Result<Prepared> {
-        let g = self.garment()?;
-        let fabric = self.fabric()?;
-        let motion: Box<dyn BodyMotion> = if let Some(f) = &self.body.file {
-            let mesh = crate::garment::obj::read_body_mesh(f)?;
-            let normals = mesh.vertex_normals();
-            Box::new(StaticMesh { mesh, normals })
-        } else {
-            let walk = match self.body.motion.as_str() {
-                // The parametric avatar retargeted from the checked-in walk recording.
-                "walk" => {
-                    let m = crate::drive::AvatarMotion::walking(
-                        &self.measurements()?,
-                        self.needs_legs(),
-                    )
-                    .map_err(|e| self.field("body.motion", e.to_string()))?;
-                    return self.prepared(g, &fabric, Box::new(m));
-                }
-                "walk-capsules" => true,
-                "static" => false,
-                other => {
-                    return Err(self.field(
-                        "body.motion",
-                        format!("`{other}` is not one of walk, walk-capsules, static"),
-                    ))
-                }
-            };
-            Box::new(WalkingCapsules::new(
-                self.measurements()?,
-                self.needs_legs(),
-                walk,
-            ))
-        };
-        self.prepared(g, &fabric, motion)
-    }
-
-    fn prepared(
-        &self,
-        g: Garment,
-        fabric: &Fabric,
-        motion: Box<dyn BodyMotion>,
-    ) -> Result<Prepared> {
-        let (g, cloth) = self.cloth(g, fabric)?;
-        Ok(Prepared {
-            garment: g,
-            cloth,
-            motion,
-            prev: Colliders::default(),
-            cur: Colliders::default(),
-            frame: 0,
-            strain_map: self.features.strain_map,
-        })
     }
 }
 
@@ -697,44 +426,6 @@ pub fn place_on_body(g: &mut Garment, m: &Measurements) {
     );
     for p in &mut g.positions {
         *p += shift;
-    }
-}
-
-/// A scene ready to run frame by frame.
-pub struct Prepared {
-    pub garment: Garment,
-    pub cloth: Cloth,
-    pub motion: Box<dyn BodyMotion>,
-    pub prev: Colliders,
-    pub cur: Colliders,
-    pub frame: usize,
-    pub strain_map: bool,
-}
-
-impl Prepared {
-    /// `frames` quasi-static frames on the body at time 0, velocities zeroed after each:
-    /// the garment settles onto the rest body as the real-time session's does before its
-    /// first pose ([`crate::drive::SETTLE_FRAMES`]). Benchmarks start here: the cut
-    /// garment, never settled, made the 2K shirt's walk look twice as cheap (5.1 against
-    /// 10.4 ms/frame median with one settled frame, iterations 1).
-    pub fn settle(&mut self, frames: usize) {
-        self.motion.colliders_at(0.0, &mut self.cur);
-        self.prev.copy_from(&self.cur);
-        self.cloth.settle_on(&self.cur, frames);
-        self.cloth.timers = Default::default();
-    }
-
-    /// Steps one frame (the body moves to time (frame + 1)·dt).
-    pub fn step(&mut self) -> crate::cloth::FrameReport {
-        let dt = self.cloth.settings.dt;
-        if self.frame == 0 {
-            self.motion.colliders_at(0.0, &mut self.cur);
-        }
-        std::mem::swap(&mut self.prev, &mut self.cur);
-        self.motion
-            .colliders_at((self.frame + 1) as f32 * dt, &mut self.cur);
-        self.frame += 1;
-        self.cloth.step(&self.prev, &self.cur, self.strain_map)
     }
 }
 
@@ -779,40 +470,5 @@ mod tests {
             Scene::from_file(&p).unwrap().solver,
             SolverSettings::on_avatar()
         );
-    }
-
-    #[test]
-    fn a_refined_scene_shows_the_garment_refined_and_an_absurd_refinement_is_named() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("s.toml");
-        let text = "name = 'x'\n[body]\nmotion = 'static'\n[garment]\nvertices = 300\nrefine = ";
-        std::fs::write(&p, format!("{text}2\n")).unwrap();
-        let s = Scene::from_file(&p).unwrap();
-        let run = s.prepare().unwrap();
-        let simulated = run.cloth.driver().unwrap().vertices();
-        assert_eq!(run.garment.vertex_count(), run.cloth.vertex_count());
-        assert!(run.cloth.vertex_count() > 3 * simulated, "{simulated}");
-        std::fs::write(&p, format!("{text}50\n")).unwrap();
-        let e = Scene::from_file(&p)
-            .unwrap()
-            .prepare()
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(e.contains("garment.refine") && e.contains("50"), "{e}");
-    }
-
-    #[test]
-    fn a_tshirt_scene_has_no_leg_capsules_and_pants_have_them() {
-        let t = Scene::builtin("tshirt-walk").unwrap();
-        let p = Scene::builtin("pants-walk").unwrap();
-        assert!(!t.needs_legs() && p.needs_legs());
-        let mut w = WalkingCapsules::new(t.measurements().unwrap(), false, true);
-        let mut c = Colliders::default();
-        w.colliders_at(0.3, &mut c);
-        let n_t = c.capsules.len();
-        let mut w = WalkingCapsules::new(t.measurements().unwrap(), true, true);
-        w.colliders_at(0.3, &mut c);
-        assert_eq!(c.capsules.len(), n_t + 4);
     }
 }

@@ -7,7 +7,7 @@ use tryon::garment::procedural::{build, sheet, GarmentKind};
 use tryon::garment::Grade;
 use tryon::geometry::Capsule;
 use tryon::measurements::{Measurements, Preset};
-use tryon::scene::{BodyMotion, WalkingCapsules};
+use tryon::motion::{BodyMotion, WalkingCapsules};
 
 fn sphere(c: Vec3, r: f32) -> Colliders {
     Colliders {

@@ -10,7 +10,7 @@ use tryon::synth::{synthesize, Motion, SynthOptions};
 fn replay_keeps_the_recorded_pace_scaled_by_speed() {
     let frames = synthesize(Motion::Walk, 0.5, 30.0, &SynthOptions::default()); // 15 frames, 0.467 s
     let t = Instant::now();
-    let n = Replay::new(frames.clone(), Pace::Speed(4.0), false)
+    let n = Replay::new(frames.clone(), Pace::Recorded { speed: 4.0 }, false)
         .unwrap()
         .count();
     let s = t.elapsed().as_secs_f64();

@@ -17,7 +17,9 @@ use crate::cloth::collision::Colliders;
 use crate::cloth::{Cloth, Membrane};
 use crate::garment::resample::Embedding;
 use crate::garment::Garment;
-use crate::scene::{Scene, WalkingCapsules};
+use crate::motion::WalkingCapsules;
+use crate::scene::Scene;
+use crate::simulate::Prepared;
 use glam::Vec3;
 use serde_json::{json, Value};
 use std::time::Instant;
@@ -224,7 +226,7 @@ fn violation_fraction(meter: &mut Cloth, x: &[Vec3]) -> f32 {
 pub fn simulate(c: &RunConfig, plan: &AccuracyPlan) -> anyhow::Result<Sim> {
     let scene = scene_for(c, plan.frames)?;
     let samples_at = plan.sample_frames();
-    let mut p = scene.prepare()?;
+    let mut p = Prepared::new(&scene)?;
     let g = p.garment.clone();
     let mut meter = Cloth::new(&g, scene.fabric()?.density, p.cloth.settings);
     let mut viol = 0.0;

@@ -8,9 +8,53 @@ pub mod accuracy;
 pub mod body;
 pub mod peer;
 pub mod plot;
+pub mod sim;
 pub mod stability;
 
 use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// Why a benchmark could not run or write its results.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    #[error(transparent)]
+    Simulate(#[from] crate::simulate::SimulateError),
+    #[error(transparent)]
+    Garment(#[from] crate::garment::GarmentError),
+    #[error(transparent)]
+    Drive(#[from] crate::drive::DriveError),
+    #[error(transparent)]
+    Avatar(#[from] crate::avatar::AvatarError),
+    #[error(transparent)]
+    Process(#[from] crate::process::ProcessError),
+    #[error(transparent)]
+    Transport(#[from] crate::transport::TransportError),
+    #[error(transparent)]
+    Recording(#[from] crate::recording::Error),
+    #[error(transparent)]
+    Render(#[from] crate::render::Error),
+    #[error("the peer solver: {0}")]
+    Peer(String),
+    #[error("{0}")]
+    Invalid(String),
+    #[error("{path}: cannot {op}")]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{what}: {source}")]
+    Json {
+        what: String,
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, BenchError>;
 
 /// The machine a benchmark ran on: CPU model, cores, load (Linux `/proc`).
 pub fn machine() -> Value {

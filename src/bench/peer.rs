@@ -6,7 +6,7 @@
 
 use crate::cloth::collision::{lerp_capsule, CapsuleQ, Colliders};
 use crate::garment::Garment;
-use crate::scene::BodyMotion;
+use crate::motion::BodyMotion;
 use glam::Vec3;
 use rapier_cloth_core as rc;
 use std::time::Instant;
@@ -95,12 +95,12 @@ impl PeerSim {
         s: &crate::cloth::SolverSettings,
         density: f32,
         iterations: usize,
-    ) -> anyhow::Result<PeerSim> {
+    ) -> super::Result<PeerSim> {
         let mesh = rc::ClothMesh::new(
             g.positions.iter().map(|&q| v(q)).collect(),
             g.triangles.clone(),
         )
-        .map_err(|e| anyhow::anyhow!("peer mesh: {e:?}"))?;
+        .map_err(|e| super::BenchError::Peer(format!("mesh: {e:?}")))?;
         let material = rc::ClothMaterial {
             surface_density: density,
             stretch_compliance: 0.0,
@@ -110,8 +110,8 @@ impl PeerSim {
             contact_radius: s.thickness,
             stitch_compliance: 0.0,
         };
-        let cloth =
-            rc::Cloth::new(mesh, material).map_err(|e| anyhow::anyhow!("peer cloth: {e:?}"))?;
+        let cloth = rc::Cloth::new(mesh, material)
+            .map_err(|e| super::BenchError::Peer(format!("cloth: {e:?}")))?;
         Ok(PeerSim {
             cloth,
             solver: rc::Solver::new(),
@@ -182,7 +182,7 @@ pub fn run(
     substeps: u32,
     iterations: usize,
     sample_frames: &[usize],
-) -> anyhow::Result<PeerRun> {
+) -> super::Result<PeerRun> {
     let mut peer = PeerSim::new(g, s, density, iterations)?;
     let mut prev = Colliders::default();
     let mut cur = Colliders::default();

@@ -29,7 +29,8 @@ use crate::garment::procedural::{build, GarmentKind};
 use crate::garment::{Garment, Grade};
 use crate::geometry::TriMesh;
 use crate::measurements::{Measurements, Preset, RestPose};
-use crate::scene::{Prepared, WalkingCapsules};
+use crate::motion::WalkingCapsules;
+use crate::simulate::Prepared;
 use crate::skeleton::Joint;
 use glam::{Quat, Vec2, Vec3};
 use serde_json::{json, Value};
@@ -741,7 +742,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
     let m = Measurements::preset(Preset::Standard);
     let settings = SolverSettings { dt, ..c.settings };
     let cloth = Cloth::new(&c.garment, 0.15, settings);
-    let motion: Box<dyn crate::scene::BodyMotion> = if c.avatar {
+    let motion: Box<dyn crate::motion::BodyMotion> = if c.avatar {
         match PoseDriven::on_avatar(m, c.poses, dt, false) {
             Ok(d) => Box::new(d),
             Err(e) => {

@@ -86,7 +86,6 @@ pub struct CaseReport {
     pub outcomes: Vec<(String, FitOutcome)>,
 }
 
-
 fn body(p: Preset, size: CaseSize) -> Result<Body> {
     let spec = BodySpec::Parametric(Measurements::preset(p));
     Ok(Body::at_rest(&spec.name(), spec.build(size.body_vertices)?))
@@ -151,13 +150,13 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
                 Err(e) => {
                     let why = e.to_string();
                     return Ok(CaseReport {
-                    case: name.into(),
-                    description: desc.into(),
-                    skipped: Some(why),
-                    main: FitReport::default(),
-                    fits: vec![],
-                    best_grade: None,
-                    loop_rms_m: None,
+                        case: name.into(),
+                        description: desc.into(),
+                        skipped: Some(why),
+                        main: FitReport::default(),
+                        fits: vec![],
+                        best_grade: None,
+                        loop_rms_m: None,
                         loop_within_5mm: None,
                         outcomes: vec![],
                     });

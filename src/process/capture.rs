@@ -7,14 +7,7 @@ use super::{stage_err, PoseSource, Result, SourcePoll};
 use crate::payload::{monotonic_ns, FrameHeader, PosePayload, FLAG_END_OF_STREAM, MAX_BODIES};
 use crate::transport::{Publish, Transport, POSE};
 
-/// How fast a replay goes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Pace {
-    /// At the recording's own timestamps (× `speed`).
-    Recorded { speed: f64 },
-    /// As fast as the source yields frames (latency benchmarks, tests).
-    AsFastAsPossible,
-}
+pub use crate::capture::Pace;
 
 #[derive(Debug, Clone)]
 pub struct CaptureOptions {

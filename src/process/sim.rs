@@ -20,6 +20,12 @@ pub const MAX_DT: f32 = 0.1;
 /// `dt` of the first step (no previous pose): one sensor frame at 30 Hz.
 pub const FIRST_DT: f32 = 1.0 / 30.0;
 
+/// The one dt clamp: into [`MIN_DT`, `MAX_DT`] (the sim loop's step from the capture
+/// stamps, and every cloth step's guard).
+pub fn clamp_dt(dt: f32) -> f32 {
+    dt.clamp(MIN_DT, MAX_DT)
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct SimOptions {
     /// Subscribe to poses only once a renderer listens, so the first frames are not lost
@@ -163,9 +169,7 @@ pub fn run_sim<T: Transport>(
             }
             (None, Some((h, pose))) => {
                 let dt = match last_capture_ns {
-                    Some(prev) => {
-                        (h.capture_time_ns.saturating_sub(prev) as f32 * 1e-9).clamp(MIN_DT, MAX_DT)
-                    }
+                    Some(prev) => clamp_dt(h.capture_time_ns.saturating_sub(prev) as f32 * 1e-9),
                     None => FIRST_DT,
                 };
                 last_capture_ns = Some(h.capture_time_ns);

@@ -1,0 +1,373 @@
+//! `tryon simulate`: a scene's garment on its moving body, frame by frame, as fast as it
+//! goes ([`Prepared`]), with what the run measured ([`run_scene`]).
+//!
+//! Output of a run into a folder: `garment.bin` ([`GarmentBin`]), `first.obj` and
+//! `last.obj` (the garment at the start and after the last frame) and `summary.json`.
+
+use crate::cloth::collision::Colliders;
+use crate::cloth::Cloth;
+use crate::cloth::STAGES;
+use crate::drive::{settle_on_body, step_on_body};
+use crate::garment::{fabric::Fabric, Garment};
+use crate::motion::{BodyMotion, StaticMesh, WalkingCapsules};
+use crate::scene::{Scene, SceneError};
+use glam::Vec3;
+use serde_json::json;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a run could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error("{path}: cannot {op}")]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, SimulateError>;
+
+fn io(path: &Path, op: &'static str, source: std::io::Error) -> SimulateError {
+    SimulateError::Io {
+        path: path.to_path_buf(),
+        op,
+        source,
+    }
+}
+
+/// `garment.bin`: little-endian; header `b"TRYG"`, u32 version (1), u32 vertex count V,
+/// u32 triangle count T, T×3 u32 indices; then per frame: u32 frame number, V×3 f32
+/// positions (metres, Y up), T×2 f32 principal stretches (η1, η2).
+pub struct GarmentBin {
+    w: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
+}
+
+impl GarmentBin {
+    pub fn create(path: &Path, tris: &[[u32; 3]], vertices: usize) -> Result<Self> {
+        let f = std::fs::File::create(path).map_err(|e| io(path, "create", e))?;
+        let mut b = GarmentBin {
+            w: std::io::BufWriter::new(f),
+            path: path.to_path_buf(),
+        };
+        b.put(b"TRYG")?;
+        for v in [1u32, vertices as u32, tris.len() as u32] {
+            b.put(&v.to_le_bytes())?;
+        }
+        for i in tris.iter().flatten() {
+            b.put(&i.to_le_bytes())?;
+        }
+        Ok(b)
+    }
+
+    fn put(&mut self, bytes: &[u8]) -> Result<()> {
+        self.w
+            .write_all(bytes)
+            .map_err(|e| io(&self.path, "write", e))
+    }
+
+    /// One frame: its number, the positions and the per-triangle (η1, η2).
+    pub fn frame(&mut self, frame: u32, x: &[Vec3], eta: &[[f32; 2]]) -> Result<()> {
+        self.put(&frame.to_le_bytes())?;
+        for c in x.iter().flat_map(|q| q.to_array()) {
+            self.put(&c.to_le_bytes())?;
+        }
+        for c in eta.iter().flatten() {
+            self.put(&c.to_le_bytes())?;
+        }
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> Result<()> {
+        self.w.flush().map_err(|e| io(&self.path, "write", e))
+    }
+}
+
+/// A scene ready to run frame by frame.
+pub struct Prepared {
+    pub garment: Garment,
+    pub cloth: Cloth,
+    pub motion: Box<dyn BodyMotion>,
+    pub prev: Colliders,
+    pub cur: Colliders,
+    pub frame: usize,
+    pub strain_map: bool,
+}
+
+impl Prepared {
+    /// Everything a run of `scene` needs, built once.
+    pub fn new(scene: &Scene) -> crate::scene::Result<Prepared> {
+        let g = scene.garment()?;
+        let fabric = scene.fabric()?;
+        let motion: Box<dyn BodyMotion> = if let Some(f) = &scene.body.file {
+            let mesh = crate::garment::obj::read_body_mesh(f)?;
+            let normals = mesh.vertex_normals();
+            Box::new(StaticMesh { mesh, normals })
+        } else {
+            let walk = match scene.body.motion.as_str() {
+                // The parametric avatar retargeted from the checked-in walk recording.
+                "walk" => {
+                    let m = crate::drive::AvatarMotion::walking(
+                        &scene.measurements()?,
+                        scene.needs_legs(),
+                    )
+                    .map_err(|e| scene.field_error("body.motion", e.to_string()))?;
+                    return Self::with_motion(scene, g, &fabric, Box::new(m));
+                }
+                "walk-capsules" => true,
+                "static" => false,
+                other => {
+                    return Err(scene.field_error(
+                        "body.motion",
+                        format!("`{other}` is not one of walk, walk-capsules, static"),
+                    ))
+                }
+            };
+            Box::new(WalkingCapsules::new(
+                scene.measurements()?,
+                scene.needs_legs(),
+                walk,
+            ))
+        };
+        Self::with_motion(scene, g, &fabric, motion)
+    }
+
+    fn with_motion(
+        scene: &Scene,
+        g: Garment,
+        fabric: &Fabric,
+        motion: Box<dyn BodyMotion>,
+    ) -> crate::scene::Result<Prepared> {
+        let (g, cloth) = scene.cloth(g, fabric)?;
+        Ok(Prepared {
+            garment: g,
+            cloth,
+            motion,
+            prev: Colliders::default(),
+            cur: Colliders::default(),
+            frame: 0,
+            strain_map: scene.features.strain_map,
+        })
+    }
+
+    /// `frames` quasi-static frames on the body at time 0, velocities zeroed after each:
+    /// the garment settles onto the rest body as the real-time session's does before its
+    /// first pose ([`crate::drive::SETTLE_FRAMES`]). Benchmarks start here: the cut
+    /// garment, never settled, made the 2K shirt's walk look twice as cheap (5.1 against
+    /// 10.4 ms/frame median with one settled frame, iterations 1).
+    pub fn settle(&mut self, frames: usize) {
+        self.motion.colliders_at(0.0, &mut self.cur);
+        settle_on_body(&mut self.cloth, &mut self.prev, &self.cur, frames);
+        self.cloth.timers = Default::default();
+    }
+
+    /// Steps one frame (the body moves to time (frame + 1)·dt).
+    pub fn step(&mut self) -> crate::cloth::FrameReport {
+        let dt = crate::process::sim::clamp_dt(self.cloth.settings.dt);
+        if self.frame == 0 {
+            self.motion.colliders_at(0.0, &mut self.cur);
+        }
+        let t = (self.frame + 1) as f32 * dt;
+        self.frame += 1;
+        let motion = &mut self.motion;
+        step_on_body(
+            &mut self.cloth,
+            &mut self.prev,
+            &mut self.cur,
+            dt,
+            self.strain_map,
+            |c| motion.colliders_at(t, c),
+        )
+    }
+}
+
+/// The garment as a plain OBJ (positions and triangles only).
+pub fn write_obj(path: &Path, x: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
+    let mut s = String::with_capacity(x.len() * 40 + tris.len() * 24);
+    for p in x {
+        s.push_str(&format!("v {:.6} {:.6} {:.6}\n", p.x, p.y, p.z));
+    }
+    for t in tris {
+        s.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+    }
+    std::fs::write(path, s).map_err(|e| io(path, "write", e))
+}
+
+/// Result of running a scene.
+pub struct RunResult {
+    pub summary: serde_json::Value,
+    pub frame_ms: Vec<f64>,
+    pub max_strain: f32,
+    pub min_strain: f32,
+    pub substeps: Vec<u32>,
+}
+
+/// Runs `frames` frames of a prepared scene, optionally writing frames to `out`.
+pub fn run_scene(
+    scene: &Scene,
+    p: &mut Prepared,
+    frames: usize,
+    out: Option<&Path>,
+) -> Result<RunResult> {
+    // Start as the real-time session does: settled on the rest body.
+    p.settle(crate::drive::SETTLE_FRAMES);
+    let mut bin = match out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| io(dir, "create", e))?;
+            write_obj(&dir.join("first.obj"), &p.cloth.x, &p.cloth.tris)?;
+            Some(GarmentBin::create(
+                &dir.join("garment.bin"),
+                &p.cloth.tris,
+                p.cloth.x.len(),
+            )?)
+        }
+        None => None,
+    };
+    let mut frame_ms = Vec::with_capacity(frames);
+    let mut per_frame = Vec::with_capacity(frames);
+    let mut substeps = Vec::with_capacity(frames);
+    let (mut max_s, mut min_s) = (f32::MIN, f32::MAX);
+    let mut counts = crate::cloth::collision::CollisionCounts::default();
+    let mut nan_detected = false;
+    for f in 0..frames {
+        let t = Instant::now();
+        let r = p.step();
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        frame_ms.push(ms);
+        substeps.push(r.substeps);
+        nan_detected |= r.nan_rollbacks > 0 || p.cloth.has_nan();
+        counts.vertex_contacts += r.collisions.vertex_contacts;
+        counts.history_saves += r.collisions.history_saves;
+        counts.pierced_edges += r.collisions.pierced_edges;
+        counts.self_contacts += r.collisions.self_contacts;
+        if p.strain_map {
+            max_s = max_s.max(r.fit.max_stretch);
+            min_s = min_s.min(r.fit.max_compression);
+            per_frame.push(json!({
+                "frame": f + 1, "ms": ms, "substeps": r.substeps,
+                "max_stretch": r.fit.max_stretch, "max_compression": r.fit.max_compression,
+                "area_over_limit": r.fit.area_over_limit,
+                "area_over_stretch": r.fit.area_over_stretch,
+                "area_over_compression": r.fit.area_over_compression,
+                "mean_strain": r.fit.mean_strain,
+            }));
+        }
+        if let Some(w) = bin.as_mut() {
+            w.frame((f + 1) as u32, &p.cloth.x, &p.cloth.eta)?;
+        }
+        if frames >= 10 && (f + 1) % (frames / 10).max(1) == 0 {
+            eprintln!("  frame {}/{frames}: {ms:.2} ms", f + 1);
+        }
+    }
+    if !p.strain_map {
+        // Strain not tracked per frame: measure the final state once (reported honestly).
+        let fit = p.cloth.measure_strain();
+        max_s = fit.max_stretch;
+        min_s = fit.max_compression;
+    }
+    if let Some(w) = bin {
+        w.finish()?;
+    }
+    if let Some(dir) = out {
+        write_obj(&dir.join("last.obj"), &p.cloth.x, &p.cloth.tris)?;
+    }
+    let pen = p.cloth.penetrating_vertices(&p.cur, 0.001);
+    let stage_ms: serde_json::Map<String, serde_json::Value> = STAGES
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| p.cloth.stages_ran[*i])
+        .map(|(i, s)| {
+            (
+                s.to_string(),
+                json!(p.cloth.timers.seconds[i] * 1e3 / frames.max(1) as f64),
+            )
+        })
+        .collect();
+    let mut sorted = frame_ms.clone();
+    let summary = json!({
+        "scene": scene.name,
+        "garment": p.garment.name,
+        "frames": frames,
+        "settle_frames": crate::drive::SETTLE_FRAMES,
+        "vertices": p.cloth.vertex_count(),
+        "triangles": p.cloth.tris.len(),
+        // Where the garment is shown refined on its simulation (`garment.refine`).
+        "simulated_vertices": p.cloth.driver().map_or(p.cloth.vertex_count(), |d| d.vertices()),
+        "median_ms_per_frame": crate::stats::midpoint_median(&mut sorted),
+        "mean_ms_per_frame": frame_ms.iter().sum::<f64>() / frames.max(1) as f64,
+        // `sorted` was sorted by the median: the frames a real-time loop must also fit in.
+        "p95_ms_per_frame": crate::stats::quantile(&sorted, 0.95),
+        "max_ms_per_frame": crate::stats::quantile(&sorted, 1.0),
+        "max_strain": max_s,
+        "min_strain": min_s,
+        "strain_limit": p.cloth.settings.strain_limit,
+        "penetrating_vertices_last_frame": pen,
+        "nan_detected": nan_detected,
+        "nan_rollbacks": p.cloth.nan_rollbacks,
+        "stages": p.cloth.stage_names(),
+        "stage_ms_per_frame": stage_ms,
+        "self_collision": p.cloth.settings.self_collision,
+        "capsules": p.cur.capsules.len(),
+        "body_mesh": p.cur.mesh.is_some(),
+        "dt": p.cloth.settings.dt,
+        "substeps_min": substeps.iter().min(),
+        "substeps_max": substeps.iter().max(),
+        "iterations": p.cloth.settings.iterations,
+        "collisions": counts,
+        "clamped_settings": p.cloth.clamped_settings,
+        "bad_collider_frames": p.cloth.bad_collider_frames,
+        "speed_clamps": p.cloth.speed_clamps,
+        "per_frame": per_frame,
+    });
+    Ok(RunResult {
+        summary,
+        frame_ms,
+        max_strain: max_s,
+        min_strain: min_s,
+        substeps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refined_scene_shows_the_garment_refined_and_an_absurd_refinement_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.toml");
+        let text = "name = 'x'\n[body]\nmotion = 'static'\n[garment]\nvertices = 300\nrefine = ";
+        std::fs::write(&p, format!("{text}2\n")).unwrap();
+        let s = Scene::from_file(&p).unwrap();
+        let run = Prepared::new(&s).unwrap();
+        let simulated = run.cloth.driver().unwrap().vertices();
+        assert_eq!(run.garment.vertex_count(), run.cloth.vertex_count());
+        assert!(run.cloth.vertex_count() > 3 * simulated, "{simulated}");
+        std::fs::write(&p, format!("{text}50\n")).unwrap();
+        let e = Prepared::new(&Scene::from_file(&p).unwrap())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("garment.refine") && e.contains("50"), "{e}");
+    }
+
+    #[test]
+    fn a_tshirt_scene_has_no_leg_capsules_and_pants_have_them() {
+        let t = Scene::builtin("tshirt-walk").unwrap();
+        let p = Scene::builtin("pants-walk").unwrap();
+        assert!(!t.needs_legs() && p.needs_legs());
+        let mut w = WalkingCapsules::new(t.measurements().unwrap(), false, true);
+        let mut c = Colliders::default();
+        w.colliders_at(0.3, &mut c);
+        let n_t = c.capsules.len();
+        let mut w = WalkingCapsules::new(t.measurements().unwrap(), true, true);
+        w.colliders_at(0.3, &mut c);
+        assert_eq!(c.capsules.len(), n_t + 4);
+    }
+}
