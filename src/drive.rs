@@ -321,41 +321,6 @@ pub fn pose_frame_from_payload(p: &PosePayload, seq: u64, time_ns: u64) -> PoseF
     f
 }
 
-/// A joint pose as the renderer receives it on the `body` topic.
-pub fn joint_pose_from_body(b: &BodyPayload) -> JointPose {
-    let mut p = JointPose {
-        world_positions: [Vec3::ZERO; JOINT_COUNT],
-        world_rotations: [Quat::IDENTITY; JOINT_COUNT],
-    };
-    for j in 0..JOINT_COUNT {
-        p.world_positions[j] = b.position(j);
-        p.world_rotations[j] = b.rotation(j);
-    }
-    p
-}
-
-/// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).
-pub fn default_recording() -> PathBuf {
-    recording("walk.mcap")
-}
-
-/// The walk `tryon bench latency` replays: 10 s, nine whole strides, so looping it has no
-/// seam (the 4 s walk ends mid-stride: a pose jump at every loop).
-pub fn seamless_walk() -> PathBuf {
-    recording("walk-10s.mcap")
-}
-
-/// `recordings/NAME` from the working directory, else from the crate root.
-fn recording(name: &str) -> PathBuf {
-    let here = Path::new("recordings").join(name);
-    if here.is_file() {
-        return here;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("recordings")
-        .join(name)
-}
-
 /// A recording cleaned and retargeted onto a rest skeleton once, so any time can be asked
 /// for, in any order: `pose_at(t)` interpolates the two nearest frames (lerp positions,
 /// slerp rotations), blends in from the rest pose over `blend_in_s` and holds the last
@@ -454,7 +419,7 @@ impl AvatarMotion {
     /// default recording.
     pub fn walking(m: &Measurements, legs: bool) -> Result<Self> {
         let d = AvatarDriver::new(m, &parts_for(legs), DriverOptions::default())?;
-        Self::new(d, &default_recording())
+        Self::new(d, &crate::recording::default_recording())
     }
 }
 
@@ -622,6 +587,12 @@ impl SimStages for SceneSim {
         GarmentLayout {
             vertex_count: self.cloth.x.len(),
             triangles: self.cloth.tris.clone(),
+            avatar: crate::payload::AvatarDescriptor::new(
+                &self.driver.measurements,
+                self.driver.options.body_vertices,
+                RestPose::A,
+                self.cloth.settings.strain_limit,
+            ),
         }
     }
 

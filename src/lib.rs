@@ -23,6 +23,7 @@ pub mod import;
 pub mod measurements;
 pub mod motion;
 pub mod payload;
+pub mod pipeline;
 pub mod pose;
 pub mod process;
 pub mod recording;

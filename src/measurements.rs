@@ -76,6 +76,8 @@ pub enum MeasurementError {
         min: f32,
         max: f32,
     },
+    #[error("measurements `{text}`: {why}")]
+    Parse { text: String, why: String },
     #[error("measurement `{field}` = {value} m does not fit a body {height} m tall ({why})")]
     Inconsistent {
         field: &'static str,
@@ -140,6 +142,44 @@ impl Measurements {
                 neck: 0.28,
             },
         }
+    }
+
+    /// A body as a flag or case names it: a preset name (slim, standard, strong, child),
+    /// or a comma list of `name=metres` over the standard preset (`height=1.8,chest=0.95`).
+    /// Validated.
+    pub fn parse(text: &str) -> Result<Measurements, MeasurementError> {
+        use clap::ValueEnum;
+        if let Ok(p) = Preset::from_str(text.trim(), true) {
+            return Ok(Measurements::preset(p));
+        }
+        let bad = |why: String| MeasurementError::Parse {
+            text: text.to_string(),
+            why,
+        };
+        let mut m = Measurements::preset(Preset::Standard);
+        for kv in text.split(',').filter(|k| !k.trim().is_empty()) {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| bad(format!("`{kv}` is not name=metres or a preset")))?;
+            let v: f32 = v
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("{} = `{}` is not a number", k.trim(), v.trim())))?;
+            let f = match k.trim() {
+                "height" => &mut m.height,
+                "chest" => &mut m.chest,
+                "waist" => &mut m.waist,
+                "hip" => &mut m.hip,
+                "shoulder" => &mut m.shoulder,
+                "arm" => &mut m.arm,
+                "leg" => &mut m.leg,
+                "neck" => &mut m.neck,
+                other => return Err(bad(format!("unknown measurement `{other}`"))),
+            };
+            *f = v;
+        }
+        m.validate()?;
+        Ok(m)
     }
 
     /// Rejects absurd bodies with an error that names the field.

@@ -8,7 +8,7 @@
 //! | `pose`             | `PosePayload`  | tracked bodies (1..=6; 0 = end of stream) |
 //! | `body`             | `BodyPayload`  | avatars (1..=6; 0 = end of stream)    |
 //! | `garment`          | `f32`          | 3·vertices positions, then 2·triangles strain (η1, η2) |
-//! | `garment-topology` | `u32`          | 3·triangles vertex indices (sent once, kept as history) |
+//! | `garment-topology` | `u32`          | the [`AvatarDescriptor`] ([`AVATAR_WORDS`] words), then 3·triangles vertex indices (sent once, kept as history) |
 //!
 //! Quaternions are stored x y z w. Positions are metres, Y up (the crate's convention).
 //! Timestamps in `StageStamps` are CLOCK_MONOTONIC nanoseconds, comparable across processes.
@@ -20,7 +20,7 @@ use crate::skeleton::joints::JOINT_COUNT;
 /// "TRYN": first field of every header, so garbage is recognised before anything else.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"TRYN");
 /// Bumped whenever any type in this module changes layout or meaning.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 /// Kinect v2 tracks up to six bodies.
 pub const MAX_BODIES: usize = 6;
 /// Header flag: the stream ends here; the slice is empty.
@@ -219,6 +219,85 @@ impl BodyPayload {
 
     pub fn rotation(&self, j: usize) -> glam::Quat {
         glam::Quat::from_array(self.world_rotations[j])
+    }
+}
+
+/// The avatar whose joint transforms the `body` topic carries: sent at the head of the
+/// topology message, so a renderer builds the same avatar as the sim without being told
+/// (no scene or measurement flags to match between processes).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+#[type_name("tryon.AvatarDescriptor.v1")]
+pub struct AvatarDescriptor {
+    /// Body measurements, metres: height, chest, waist, hip, shoulder, arm, leg, neck.
+    pub measurements: [f32; 8],
+    /// The vertex count asked of the parametric avatar mesh.
+    pub body_vertices: u32,
+    /// The rest pose of its arms: 0 = A, 1 = T, 2 = relaxed.
+    pub rest_pose: u32,
+    /// The strain limits (η − 1) the stress map is drawn against: lower, upper.
+    pub strain_limit: [f32; 2],
+}
+
+/// Words (`u32`) of an [`AvatarDescriptor`] at the head of a topology message.
+pub const AVATAR_WORDS: usize = std::mem::size_of::<AvatarDescriptor>() / 4;
+
+impl AvatarDescriptor {
+    pub fn new(
+        m: &crate::measurements::Measurements,
+        body_vertices: usize,
+        rest_pose: crate::measurements::RestPose,
+        strain_limit: [f32; 2],
+    ) -> Self {
+        use crate::measurements::RestPose;
+        AvatarDescriptor {
+            measurements: [
+                m.height, m.chest, m.waist, m.hip, m.shoulder, m.arm, m.leg, m.neck,
+            ],
+            body_vertices: body_vertices.min(u32::MAX as usize) as u32,
+            rest_pose: match rest_pose {
+                RestPose::A => 0,
+                RestPose::T => 1,
+                RestPose::Relaxed => 2,
+            },
+            strain_limit,
+        }
+    }
+
+    pub fn measurements(&self) -> crate::measurements::Measurements {
+        let [height, chest, waist, hip, shoulder, arm, leg, neck] = self.measurements;
+        crate::measurements::Measurements {
+            height,
+            chest,
+            waist,
+            hip,
+            shoulder,
+            arm,
+            leg,
+            neck,
+        }
+    }
+
+    pub fn rest_pose(&self) -> crate::measurements::RestPose {
+        use crate::measurements::RestPose;
+        match self.rest_pose {
+            1 => RestPose::T,
+            2 => RestPose::Relaxed,
+            _ => RestPose::A,
+        }
+    }
+}
+
+impl Default for AvatarDescriptor {
+    /// The standard body, 6,000 vertices, A pose, ±10%.
+    fn default() -> Self {
+        use crate::measurements::{Measurements, Preset, RestPose};
+        AvatarDescriptor::new(
+            &Measurements::preset(Preset::Standard),
+            6000,
+            RestPose::A,
+            [-0.1, 0.1],
+        )
     }
 }
 
@@ -520,11 +599,56 @@ pub fn validate_garment(
 }
 
 /// Checks a received triangle list; returns it as index triples.
-pub fn validate_topology<'a>(h: &FrameHeader, data: &'a [u32]) -> Result<&'a [[u32; 3]]> {
+/// The topology message's slice: the avatar descriptor, then the triangles.
+pub fn topology_slice(avatar: &AvatarDescriptor, triangles: &[[u32; 3]]) -> Vec<u32> {
+    let mut v = Vec::with_capacity(AVATAR_WORDS + 3 * triangles.len());
+    v.extend_from_slice(bytemuck::cast_slice(std::slice::from_ref(avatar)));
+    v.extend_from_slice(triangles.as_flattened());
+    v
+}
+
+/// Checks a topology message: its header, an avatar descriptor a renderer can build
+/// (measurements [`crate::measurements::Measurements::validate`] accepts, 100..=200,000
+/// vertices, a known rest pose, strain limits lower < 0 < upper), and triangles within
+/// the vertices with the `topology_id` they hash to.
+pub fn validate_topology<'a>(
+    h: &FrameHeader,
+    data: &'a [u32],
+) -> Result<(AvatarDescriptor, &'a [[u32; 3]])> {
     const T: &str = "garment-topology";
     check_header(T, h, data.len())?;
     let tris = h.triangle_count as usize;
-    count(T, h, "slice length (3·triangles)", data.len(), 3 * tris)?;
+    count(
+        T,
+        h,
+        "slice length (avatar words + 3·triangles)",
+        data.len(),
+        AVATAR_WORDS + 3 * tris,
+    )?;
+    let (head, data) = data.split_at(AVATAR_WORDS);
+    let avatar: AvatarDescriptor = bytemuck::pod_read_unaligned(bytemuck::cast_slice(head));
+    let bad = |field: &'static str, index: usize| PayloadError::Value {
+        topic: T,
+        sequence: h.sequence,
+        field,
+        index,
+    };
+    if let Some(i) = avatar.measurements.iter().position(|v| !v.is_finite()) {
+        return Err(bad("avatar.measurements", i));
+    }
+    if avatar.measurements().validate().is_err() {
+        return Err(bad("avatar.measurements", 0));
+    }
+    if !(100..=200_000).contains(&avatar.body_vertices) {
+        return Err(bad("avatar.body_vertices", 0));
+    }
+    if avatar.rest_pose > 2 {
+        return Err(bad("avatar.rest_pose", 0));
+    }
+    let [lo, hi] = avatar.strain_limit;
+    if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0) {
+        return Err(bad("avatar.strain_limit", 0));
+    }
     if let Some(index) = data.iter().position(|&i| i >= h.vertex_count) {
         return Err(PayloadError::Value {
             topic: T,
@@ -544,7 +668,7 @@ pub fn validate_topology<'a>(h: &FrameHeader, data: &'a [u32]) -> Result<&'a [[u
             expected: id.to_string(),
         });
     }
-    Ok(t)
+    Ok((avatar, t))
 }
 
 #[cfg(test)]
@@ -568,6 +692,7 @@ mod tests {
             8 + 300 + 400 + 25 + 25 + 2
         );
         assert_eq!(std::mem::size_of::<BodyPayload>(), 8 + 300 + 400 + 4);
+        assert_eq!(std::mem::size_of::<AvatarDescriptor>(), 32 + 4 + 4 + 8);
     }
 
     #[test]
@@ -659,14 +784,42 @@ mod tests {
     #[test]
     fn a_topology_with_an_index_past_the_vertices_is_rejected() {
         let tris = [[0u32, 1, 2], [0, 2, 9]];
+        let data = topology_slice(&AvatarDescriptor::default(), &tris);
         let h = FrameHeader {
-            element_count: 6,
+            element_count: data.len() as u32,
             vertex_count: 4,
             triangle_count: 2,
             topology_id: topology_id(4, &tris),
             ..FrameHeader::default()
         };
-        let e = validate_topology(&h, tris.as_flattened()).unwrap_err();
+        let e = validate_topology(&h, &data).unwrap_err();
         assert!(e.to_string().contains("indices[5]"), "{e}");
+    }
+
+    #[test]
+    fn a_topology_carries_the_avatar_and_refuses_one_no_renderer_can_build() {
+        let tris = [[0u32, 1, 2], [0, 2, 3]];
+        let m = crate::measurements::Measurements::preset(crate::measurements::Preset::Strong);
+        let a = AvatarDescriptor::new(&m, 4000, crate::measurements::RestPose::T, [-0.05, 0.08]);
+        let mut data = topology_slice(&a, &tris);
+        let h = FrameHeader {
+            element_count: data.len() as u32,
+            vertex_count: 4,
+            triangle_count: 2,
+            topology_id: topology_id(4, &tris),
+            ..FrameHeader::default()
+        };
+        let (got, t) = validate_topology(&h, &data).unwrap();
+        assert_eq!(got, a);
+        assert_eq!(got.measurements(), m);
+        assert_eq!(got.rest_pose(), crate::measurements::RestPose::T);
+        assert_eq!(t, &tris);
+        data[0] = f32::NAN.to_bits(); // height
+        let e = validate_topology(&h, &data).unwrap_err();
+        assert!(e.to_string().contains("avatar.measurements[0]"), "{e}");
+        let mut data = topology_slice(&a, &tris);
+        data[AVATAR_WORDS - 1] = (-0.1f32).to_bits(); // upper strain limit
+        let e = validate_topology(&h, &data).unwrap_err();
+        assert!(e.to_string().contains("avatar.strain_limit"), "{e}");
     }
 }

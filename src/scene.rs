@@ -26,7 +26,7 @@ pub enum SceneError {
     #[error("{path}: {source}")]
     Toml {
         path: PathBuf,
-        source: toml::de::Error,
+        source: Box<toml::de::Error>,
     },
     #[error("unknown built-in scene `{0}` (see `tryon simulate --list-scenes`)")]
     Unknown(String),
@@ -231,7 +231,7 @@ impl Scene {
         })?;
         let toml_err = |source| SceneError::Toml {
             path: path.into(),
-            source,
+            source: Box::new(source),
         };
         let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
         // A `[solver]` table names what it changes; the rest stays as the built-in scenes
@@ -271,12 +271,15 @@ impl Scene {
         Ok(s)
     }
 
-    /// A built-in name or a `.toml` path.
+    /// A built-in name or a `.toml` path; `tshirt` and `default` are `tshirt-walk`.
     pub fn resolve(name_or_path: &str) -> Result<Scene> {
         if name_or_path.ends_with(".toml") || Path::new(name_or_path).is_file() {
             Scene::from_file(Path::new(name_or_path))
         } else {
-            Scene::builtin(name_or_path)
+            Scene::builtin(match name_or_path {
+                "tshirt" | "default" => "tshirt-walk",
+                other => other,
+            })
         }
     }
 

@@ -9,7 +9,9 @@ use crate::cloth::Cloth;
 use crate::cloth::STAGES;
 use crate::drive::{settle_on_body, step_on_body};
 use crate::garment::{fabric::Fabric, Garment};
+use crate::measurements::{Measurements, Preset};
 use crate::motion::{BodyMotion, StaticMesh, WalkingCapsules};
+use crate::render::{FrameSource, RenderError, RenderFrame, Renderer};
 use crate::scene::{Scene, SceneError};
 use glam::Vec3;
 use serde_json::json;
@@ -22,6 +24,10 @@ use std::time::Instant;
 pub enum SimulateError {
     #[error(transparent)]
     Scene(#[from] SceneError),
+    #[error(transparent)]
+    Drive(#[from] crate::drive::DriveError),
+    #[error(transparent)]
+    Render(#[from] RenderError),
     #[error("{path}: cannot {op}")]
     Io {
         path: PathBuf,
@@ -331,6 +337,130 @@ pub fn run_scene(
         max_strain: max_s,
         min_strain: min_s,
         substeps,
+    })
+}
+
+/// Frame `k` of a scene (built-in name or TOML file): its garment simulated for `k`
+/// frames (after settling on the rest pose) on the avatar moved by the scene's motion
+/// (`walk`: the checked-in walk recording through retargeting and skinning; `static`:
+/// the rest pose), drawn with its stress map.
+pub fn scene_frame(scene: &str, body: Option<Preset>, k: usize) -> Result<RenderFrame> {
+    use crate::drive::{DriverOptions, PoseTrack, SceneSim};
+    let sc = Scene::resolve(scene)?;
+    let mut sim = SceneSim::new(
+        &sc,
+        body.map(Measurements::preset),
+        DriverOptions::default(),
+    )?;
+    let walk = sc.body.motion == "walk";
+    let track = if walk {
+        Some(PoseTrack::load(
+            &crate::recording::default_recording(),
+            sim.driver.rest,
+            sim.driver.options.blend_in_s,
+        )?)
+    } else {
+        None
+    };
+    let dt = sim.cloth.settings.dt;
+    for i in 0..k {
+        if let Some(t) = &track {
+            let p = t.pose_at((i + 1) as f32 * dt);
+            sim.driver.set_pose(&p);
+        }
+        sim.step_cloth(dt);
+    }
+    let strain: Vec<[f32; 2]> = sim.strain().iter().map(|e| e.to_array()).collect();
+    let garment = crate::render::GarmentData {
+        positions: sim.positions().to_vec(),
+        triangles: sim.cloth.tris.clone(),
+        shading: crate::render::GarmentShading::Strain {
+            eta: strain,
+            limit: sim.strain_limit,
+        },
+    };
+    let skeleton = sim.driver.pose.world_positions;
+    let (p, n, t) = sim.driver.skin_all();
+    Ok(RenderFrame {
+        body: Some(crate::render::MeshData {
+            positions: p.to_vec(),
+            normals: n.to_vec(),
+            triangles: t.to_vec(),
+        }),
+        garment: Some(garment),
+        skeleton: Some(skeleton),
+        overlay: String::new(),
+        acknowledgment: sc
+            .garment
+            .file
+            .as_deref()
+            .and_then(crate::render::acknowledgment_for),
+        captured_unix_ns: None,
+    })
+}
+
+/// What `tryon snapshot` draws.
+#[derive(Debug, Clone)]
+pub struct SnapshotOptions {
+    /// A scene name or TOML file (`None`: the default scene); `preview` is the stand-in
+    /// preview body.
+    pub scene: Option<String>,
+    /// Which frame of the scene's motion.
+    pub frame: usize,
+    pub out: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    /// Body measurements preset (default: the scene's).
+    pub body: Option<Preset>,
+    pub stress_map: bool,
+    pub skeleton: bool,
+}
+
+/// What `tryon snapshot` wrote.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Snapshot {
+    pub out: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub adapter: String,
+    pub distinct_colours: usize,
+    pub foreground_share: f64,
+}
+
+/// Frame `frame` of a scene drawn to one PNG, without starting processes.
+pub fn snapshot(o: &SnapshotOptions) -> Result<Snapshot> {
+    let mut frame = match o.scene.as_deref() {
+        Some("preview") => {
+            let mut src = crate::render::sequence::preview_source(
+                Some("preview"),
+                o.body.unwrap_or(Preset::Standard),
+                None,
+            )
+            .map_err(|e| SimulateError::Render(RenderError::Blank(e)))?;
+            src.next = o.frame;
+            src.next_frame()?
+                .ok_or_else(|| RenderError::Blank("the scene has no frames".into()))?
+        }
+        name => scene_frame(name.unwrap_or("tshirt"), o.body, o.frame)?,
+    };
+    frame.overlay = format!("tryon snapshot  frame {}", o.frame);
+    let mut r = Renderer::new_headless(o.width, o.height)?;
+    eprintln!("adapter: {}", r.adapter_name());
+    r.options.stress_map = o.stress_map;
+    r.options.skeleton = o.skeleton;
+    r.update(&frame);
+    let img = r
+        .render()?
+        .ok_or_else(|| RenderError::Readback("off-screen render returned no image".into()))?;
+    let stats = crate::render::check_picture(&img)?;
+    crate::render::write_png(&o.out, &img)?;
+    Ok(Snapshot {
+        out: o.out.clone(),
+        width: img.width,
+        height: img.height,
+        adapter: r.adapter_name(),
+        distinct_colours: stats.distinct_colours,
+        foreground_share: stats.foreground_share as f64,
     })
 }
 

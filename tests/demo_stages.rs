@@ -1,8 +1,10 @@
 //! The real sim stages on a short piece of the checked-in walk.
 
-use tryon::cli::demo::{build_scene_sim, pose_payload, ReplaySource};
-use tryon::drive::{default_recording, DriverOptions, SceneSim};
+use tryon::drive::{DriverOptions, SceneSim};
+use tryon::pipeline::build_scene_sim;
+use tryon::process::source::{pose_payload, ReplaySource};
 use tryon::process::{PoseSource, SimStages, SourcePoll};
+use tryon::recording::default_recording;
 
 fn poses(n: usize) -> Vec<tryon::payload::PosePayload> {
     let mut src = ReplaySource::open(&default_recording(), false).unwrap();

@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use tryon::cli::record::read_steps;
+use tryon::recording::sim_output::read_steps;
 
 /// The pipelines share two cores: one test at a time.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -135,7 +135,8 @@ fn in_process_and_three_processes_give_the_same_garment_and_two_sessions_do_not_
         );
     }
     // The arm-swing session simulated its own poses.
-    let last = |s: &[tryon::cli::record::RecordedStep]| s.last().unwrap().joints.unwrap().0;
+    let last =
+        |s: &[tryon::recording::sim_output::RecordedStep]| s.last().unwrap().joints.unwrap().0;
     let (w, s) = (last(&procs), last(&swing));
     let moved = w
         .iter()

@@ -54,6 +54,7 @@ impl SimStages for GridStages {
         GarmentLayout {
             vertex_count: GRID * GRID,
             triangles: self.tris.clone(),
+            avatar: AvatarDescriptor::default(),
         }
     }
 
@@ -689,7 +690,7 @@ fn malformed_garment_frames_are_rejected_by_the_renderer_which_carries_on() {
     let (nv, tris) = (GRID * GRID, stages.tris.clone());
     let id = topology_id(nv, &tris);
     let mut topo = t
-        .publisher(tryon::transport::TOPOLOGY, 3 * tris.len())
+        .publisher(tryon::transport::TOPOLOGY, AVATAR_WORDS + 3 * tris.len())
         .unwrap();
     let len = garment_slice_len(nv, tris.len());
     let mut garment = t.publisher(tryon::transport::GARMENT, len + 8).unwrap();
@@ -706,7 +707,8 @@ fn malformed_garment_frames_are_rejected_by_the_renderer_which_carries_on() {
         topology_id: id,
         ..FrameHeader::default()
     };
-    topo.send(&h(0), &[tris.as_flattened()]).unwrap();
+    let topology = topology_slice(&AvatarDescriptor::default(), &tris);
+    topo.send(&h(0), &[&topology]).unwrap();
     topo.update_connections().unwrap();
     std::thread::sleep(Duration::from_millis(50));
     let good = vec![0.25f32; len];

@@ -1,8 +1,9 @@
 //! The render commands end to end, through their library entry points.
 
-use tryon::cli::render::{render_sequence, snapshot, PreviewSource};
 use tryon::measurements::{Measurements, Preset};
+use tryon::render::sequence::{render_sequence, PreviewSource};
 use tryon::render::{self, Renderer};
+use tryon::simulate::{snapshot, SnapshotOptions};
 
 fn adapter_here() -> bool {
     match render::gpu::probe_adapter() {
@@ -17,8 +18,17 @@ fn adapter_here() -> bool {
     }
 }
 
-fn argv(words: &[&str]) -> Vec<String> {
-    words.iter().map(|s| s.to_string()).collect()
+fn options(scene: Option<&str>, out: &std::path::Path) -> SnapshotOptions {
+    SnapshotOptions {
+        scene: scene.map(String::from),
+        frame: 0,
+        out: out.to_path_buf(),
+        width: 400,
+        height: 300,
+        body: None,
+        stress_map: true,
+        skeleton: false,
+    }
 }
 
 #[test]
@@ -28,21 +38,11 @@ fn a_snapshot_of_the_default_scene_is_a_real_picture() {
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s.png");
-    let o = out.to_str().unwrap();
-    snapshot(argv(&[
-        "tryon snapshot",
-        "--out",
-        o,
-        "--width",
-        "400",
-        "--height",
-        "300",
-    ]))
-    .unwrap();
+    snapshot(&options(None, &out)).unwrap();
     let img = render::read_png(&out).unwrap();
     assert_eq!((img.width, img.height), (400, 300));
     render::check_picture(&img).unwrap();
-    let e = snapshot(argv(&["tryon snapshot", "--scene", "nope", "--out", o])).unwrap_err();
+    let e = snapshot(&options(Some("nope"), &out)).unwrap_err();
     assert!(e.to_string().contains("scene `nope`"), "{e}");
 }
 
@@ -50,7 +50,7 @@ fn a_snapshot_of_the_default_scene_is_a_real_picture() {
 fn a_headless_sequence_writes_every_frame_and_a_contact_sheet() {
     let mut r = match Renderer::new_headless(160, 120) {
         Ok(r) => r,
-        Err(render::Error::NoAdapter(why)) => return eprintln!("skipping: {why}"),
+        Err(render::RenderError::NoAdapter(why)) => return eprintln!("skipping: {why}"),
         Err(e) => panic!("{e}"),
     };
     let dir = tempfile::tempdir().unwrap();

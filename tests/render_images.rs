@@ -4,8 +4,8 @@
 use glam::{Vec2, Vec3};
 use tryon::measurements::{Measurements, Preset};
 use tryon::render::{
-    self, check_picture, compare, preview, srgb_to_linear, Error, GarmentData, GarmentShading,
-    Image, RenderFrame, Renderer,
+    self, check_picture, compare, preview, srgb_to_linear, GarmentData, GarmentShading, Image,
+    RenderError, RenderFrame, Renderer,
 };
 use tryon::stress_map::{self, stress_color};
 
@@ -15,7 +15,7 @@ fn renderer(w: u32, h: u32) -> Option<Renderer> {
             eprintln!("adapter: {}", r.adapter_name());
             Some(r)
         }
-        Err(Error::NoAdapter(why)) => {
+        Err(RenderError::NoAdapter(why)) => {
             eprintln!("skipping: no graphics adapter ({why})");
             None
         }
@@ -158,7 +158,7 @@ fn an_empty_frame_renders_blank_and_fails_the_picture_check() {
         return;
     };
     let empty = draw(&mut r, &RenderFrame::default());
-    assert!(matches!(check_picture(&empty), Err(Error::Blank(_))));
+    assert!(matches!(check_picture(&empty), Err(RenderError::Blank(_))));
     let scene = draw(
         &mut r,
         &preview::frame(&Measurements::preset(Preset::Standard), 0),
@@ -203,7 +203,7 @@ fn a_resized_renderer_draws_the_new_size_and_refuses_a_zero_size() {
     let img = draw(&mut r, &f);
     assert_eq!((img.width, img.height), (200, 120));
     check_picture(&img).unwrap();
-    assert!(matches!(r.resize(0, 10), Err(Error::BadSize { .. })));
+    assert!(matches!(r.resize(0, 10), Err(RenderError::BadSize { .. })));
 }
 
 #[test]

@@ -40,6 +40,14 @@ impl JointPose {
             world_rotations: [Quat::IDENTITY; JOINT_COUNT],
         }
     }
+
+    /// A joint pose as the renderer receives it on the `body` topic.
+    pub fn from_body(b: &crate::payload::BodyPayload) -> JointPose {
+        JointPose {
+            world_positions: std::array::from_fn(|j| b.position(j)),
+            world_rotations: std::array::from_fn(|j| b.rotation(j)),
+        }
+    }
 }
 
 /// A scale that was outside its limits and was clamped.

@@ -6,8 +6,11 @@
 
 pub mod accuracy;
 pub mod body;
+pub mod ipc;
+pub mod latency;
 pub mod peer;
 pub mod plot;
+pub mod render;
 pub mod sim;
 pub mod stability;
 
@@ -34,7 +37,7 @@ pub enum BenchError {
     #[error(transparent)]
     Recording(#[from] crate::recording::Error),
     #[error(transparent)]
-    Render(#[from] crate::render::Error),
+    Render(#[from] crate::render::RenderError),
     #[error("the peer solver: {0}")]
     Peer(String),
     #[error("{0}")]

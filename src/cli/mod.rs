@@ -6,7 +6,6 @@ pub mod bench;
 pub mod demo;
 pub mod fit;
 pub mod pose;
-pub mod record;
 pub mod render;
 pub mod simulate;
 

@@ -3,6 +3,8 @@
 use crate::clean::{CleanConfig, CleanStats, Cleaner};
 use crate::import;
 use crate::pose::{PoseFrame, TrackingState};
+use crate::process::source::{ReplaySource, UdpSource};
+use crate::process::spec::CaptureSpec;
 use crate::recording::{write_recording, PoseReader, RecordingMeta};
 use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
 use crate::skeleton::JOINT_COUNT;
@@ -259,22 +261,10 @@ pub fn inspect(argv: Vec<String>) -> anyhow::Result<()> {
 #[command(about = "Replay an MCAP pose recording or listen for UDP pose frames; clean; publish")]
 struct CaptureArgs {
     #[command(flatten)]
-    flags: crate::cli::demo::CaptureFlags,
-    /// Recording to replay (default: the synthetic walk in recordings/).
-    #[arg(long, visible_alias = "recording", conflicts_with = "listen")]
-    replay: Option<PathBuf>,
-    /// Listen for JSON pose datagrams, e.g. udp://127.0.0.1:9870.
-    #[arg(long)]
-    listen: Option<String>,
+    spec: CaptureSpec,
     /// Same as `--pace fast`.
     #[arg(long)]
     as_fast_as_possible: bool,
-    /// Start over at the end of the recording.
-    #[arg(long = "loop")]
-    looping: bool,
-    /// Stop after this many seconds (0 = until the source ends or Ctrl-C).
-    #[arg(long, default_value_t = 0.0)]
-    seconds: f64,
     /// Print the final summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
@@ -284,38 +274,38 @@ struct CaptureArgs {
 /// shared memory (waiting for a sim unless `--no-wait-for-sim`).
 pub fn capture(argv: Vec<String>) -> anyhow::Result<()> {
     let mut a: CaptureArgs = super::parse(argv)?;
-    if !(a.seconds.is_finite() && a.seconds >= 0.0) {
-        bail!("--seconds {} is not a non-negative number", a.seconds);
-    }
-    if !(a.flags.speed.is_finite() && a.flags.speed > 0.0 && a.flags.speed <= 1000.0) {
-        bail!("--speed {} is not in (0, 1000]", a.flags.speed);
+    if !(a.spec.seconds.is_finite() && a.spec.seconds >= 0.0) {
+        bail!("--seconds {} is not a non-negative number", a.spec.seconds);
     }
     if a.as_fast_as_possible {
-        a.flags.pace = crate::cli::demo::PaceArg::Fast;
+        a.spec.set_pace(crate::capture::Pace::AsFastAsPossible);
     }
-    crate::transport::check_session(&a.flags.process.session)?;
+    a.spec
+        .pace()
+        .map_err(|e| anyhow::anyhow!("--pace/--speed: {e}"))?;
     let t0 = Instant::now();
-    let (report, clean, udp) = if let Some(addr) = &a.listen {
-        let mut src = crate::cli::demo::UdpSource::bind(addr)?;
+    let (report, clean, udp) = if let Some(addr) = &a.spec.listen {
+        let mut src = UdpSource::bind(addr)?;
         eprintln!("capture: listening on udp://{}", src.listener.local_addr()?);
-        if a.seconds > 0.0 {
-            src.stop_after(a.seconds);
+        if a.spec.seconds > 0.0 {
+            src.stop_after(a.spec.seconds);
         }
-        let r = crate::cli::demo::run_capture_process(&a.flags, &mut src)?;
+        let r = crate::pipeline::capture_process(&a.spec, &mut src)?;
         if let Some(e) = &src.listener.last_error {
             eprintln!("capture: last rejected datagram: {e}");
         }
         (r, src.clean_stats(), Some(src.listener.stats))
     } else {
         let path = a
+            .spec
             .replay
             .clone()
-            .unwrap_or_else(crate::drive::default_recording);
-        let mut src = crate::cli::demo::ReplaySource::open(&path, a.looping)?;
-        if a.seconds > 0.0 {
-            src.stop_after(a.seconds);
+            .unwrap_or_else(crate::recording::default_recording);
+        let mut src = ReplaySource::open(&path, a.spec.looping)?;
+        if a.spec.seconds > 0.0 {
+            src.stop_after(a.spec.seconds);
         }
-        let r = crate::cli::demo::run_capture_process(&a.flags, &mut src)?;
+        let r = crate::pipeline::capture_process(&a.spec, &mut src)?;
         (r, src.clean_stats(), None)
     };
     let c = &clean;

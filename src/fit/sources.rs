@@ -34,29 +34,7 @@ impl BodySpec {
             return Ok(BodySpec::Parametric(Measurements::preset(p)));
         }
         if let Some(rest) = s.strip_prefix("measurements:") {
-            let mut m = Measurements::preset(Preset::Standard);
-            for kv in rest.split(',').filter(|k| !k.is_empty()) {
-                let (k, v) = kv
-                    .split_once('=')
-                    .ok_or_else(|| bad(format!("`{kv}` is not name=metres")))?;
-                let v: f32 = v
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad(format!("`{kv}`: `{v}` is not a number")))?;
-                let f = match k.trim() {
-                    "height" => &mut m.height,
-                    "chest" => &mut m.chest,
-                    "waist" => &mut m.waist,
-                    "hip" => &mut m.hip,
-                    "shoulder" => &mut m.shoulder,
-                    "arm" => &mut m.arm,
-                    "leg" => &mut m.leg,
-                    "neck" => &mut m.neck,
-                    other => return Err(bad(format!("unknown measurement `{other}`"))),
-                };
-                *f = v;
-            }
-            m.validate().map_err(|e| bad(e.to_string()))?;
+            let m = Measurements::parse(rest).map_err(|e| bad(e.to_string()))?;
             return Ok(BodySpec::Parametric(m));
         }
         if s == "makehuman" {

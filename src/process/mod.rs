@@ -27,36 +27,55 @@ pub mod rate;
 pub mod realtime;
 pub mod render;
 pub mod sim;
+pub mod source;
+pub mod spec;
+pub mod supervise;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
-use crate::payload::{BodyPayload, FrameHeader, GarmentView, PayloadError, PosePayload};
+use crate::payload::{
+    AvatarDescriptor, BodyPayload, FrameHeader, GarmentView, PayloadError, PosePayload,
+};
 use crate::transport::TransportError;
 
 /// What a stage implementation returns when it cannot go on.
 pub type StageError = Box<dyn std::error::Error + Send + Sync>;
 
+/// Why a process loop, a source or a child process could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum ProcessError {
     #[error(transparent)]
     Transport(#[from] TransportError),
-    #[error("{stage} stage: {message}")]
+    #[error("{stage} stage")]
     Stage {
         stage: &'static str,
-        message: String,
+        #[source]
+        source: StageError,
     },
     #[error("{0}")]
     Setup(String),
+    #[error(transparent)]
+    Recording(#[from] crate::recording::Error),
+    #[error("{path}: cannot {op}")]
+    Io {
+        path: std::path::PathBuf,
+        op: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("`tryon {name}` exited with {status}: {last_line}")]
+    Child {
+        name: &'static str,
+        status: String,
+        last_line: String,
+    },
 }
 
 pub type Result<T> = std::result::Result<T, ProcessError>;
 
-pub(crate) fn stage_err(stage: &'static str, e: StageError) -> ProcessError {
-    ProcessError::Stage {
-        stage,
-        message: e.to_string(),
-    }
+pub(crate) fn stage_err(stage: &'static str, source: StageError) -> ProcessError {
+    ProcessError::Stage { stage, source }
 }
 
 /// One cleaned pose frame as a source yields it.
@@ -86,11 +105,13 @@ pub trait PoseSource {
     fn poll(&mut self) -> std::result::Result<SourcePoll, StageError>;
 }
 
-/// The garment's fixed topology, known at start-up; it sizes the shared-memory slices.
+/// The garment's fixed topology, known at start-up (it sizes the shared-memory slices),
+/// and the avatar whose joint transforms go with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GarmentLayout {
     pub vertex_count: usize,
     pub triangles: Vec<[u32; 3]>,
+    pub avatar: AvatarDescriptor,
 }
 
 /// What one sim step produced, borrowed from the stages' own state.
@@ -126,6 +147,8 @@ pub struct RenderFrame<'a> {
     pub body: Option<&'a BodyPayload>,
     pub garment: GarmentView<'a>,
     pub triangles: &'a [[u32; 3]],
+    /// The avatar the body's joint transforms skin (from the topology message).
+    pub avatar: &'a AvatarDescriptor,
 }
 
 /// The render stage: a window or a headless frame writer.

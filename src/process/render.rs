@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 use super::latency::LatencyCollector;
 use super::{stage_err, FrameSink, Rejections, RenderFrame, Result, SequenceGaps};
 use crate::payload::{
-    monotonic_ns, validate_body, validate_garment, validate_topology, BodyPayload, FrameHeader,
-    GarmentView,
+    monotonic_ns, validate_body, validate_garment, validate_topology, AvatarDescriptor,
+    BodyPayload, FrameHeader, GarmentView,
 };
 use crate::transport::wait::Poller;
 use crate::transport::{Subscribe, Transport, BODY, GARMENT, STEP_STARTED, TOPOLOGY};
@@ -36,6 +36,7 @@ pub struct RenderReport {
 struct Topology {
     header: FrameHeader,
     triangles: Vec<[u32; 3]>,
+    avatar: AvatarDescriptor,
 }
 
 /// Runs the render loop until end of stream, `max_frames`, the sink closes, or `stop`.
@@ -71,9 +72,10 @@ pub fn run_render<T: Transport>(
             break;
         }
         if let Some(l) = topo_sub.receive_latest(|h, d| {
-            validate_topology(h, d).map(|t| Topology {
+            validate_topology(h, d).map(|(avatar, t)| Topology {
                 header: *h,
                 triangles: t.to_vec(),
+                avatar,
             })
         })? {
             match l.value {
@@ -182,6 +184,7 @@ pub fn run_render<T: Transport>(
                 body: body.as_ref().map(|(_, b)| b),
                 garment,
                 triangles: &t.triangles,
+                avatar: &t.avatar,
             })
             .map_err(|e| stage_err("render", e))?;
         h.stamps.rendered_ns = monotonic_ns();

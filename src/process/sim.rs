@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 use super::rate::PoseInterpolator;
 use super::{primary_body, Rejections, Result, SequenceGaps, SimStages};
 use crate::payload::{
-    garment_slice_len, monotonic_ns, topology_id, validate_pose, FrameHeader, PosePayload,
-    FLAG_END_OF_STREAM,
+    garment_slice_len, monotonic_ns, topology_id, topology_slice, validate_pose, FrameHeader,
+    PosePayload, AVATAR_WORDS, FLAG_END_OF_STREAM,
 };
 use crate::transport::wait::Poller;
 use crate::transport::{
@@ -74,7 +74,7 @@ pub fn run_sim<T: Transport>(
     let topo = topology_id(nv, &layout.triangles);
     let mut body_pub = transport.publisher(BODY, 1)?;
     let mut garment_pub = transport.publisher(GARMENT, garment_slice_len(nv, nt))?;
-    let mut topo_pub = transport.publisher(TOPOLOGY, 3 * nt)?;
+    let mut topo_pub = transport.publisher(TOPOLOGY, AVATAR_WORDS + 3 * nt)?;
     let mut started_pub = transport.publisher(STEP_STARTED, 1)?;
     let topo_header = FrameHeader {
         vertex_count: nv as u32,
@@ -82,7 +82,10 @@ pub fn run_sim<T: Transport>(
         topology_id: topo,
         ..FrameHeader::default()
     };
-    topo_pub.send(&topo_header, &[layout.triangles.as_flattened()])?;
+    topo_pub.send(
+        &topo_header,
+        &[&topology_slice(&layout.avatar, &layout.triangles)],
+    )?;
     if opts.wait_for_render {
         let mut said = false;
         while garment_pub.subscriber_count() == 0 && !stop.load(Ordering::Relaxed) {

@@ -50,7 +50,7 @@ impl ReplaySource {
     pub fn open_default(recording: Option<&Path>) -> Result<Self> {
         let path = recording
             .map(Path::to_path_buf)
-            .unwrap_or_else(crate::drive::default_recording);
+            .unwrap_or_else(crate::recording::default_recording);
         Self::open(&path, false)
     }
 

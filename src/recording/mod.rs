@@ -140,6 +140,30 @@ pub fn frame_from_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
 /// A fast path for the `/pose` JSON (what recordings hold), ~3× quicker than serde: it
 /// accepts only well-formed messages of exactly this shape and returns `None` for
 /// anything else, which then goes through serde_json (and its error messages).
+pub mod sim_output;
+
+/// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).
+pub fn default_recording() -> PathBuf {
+    recording("walk.mcap")
+}
+
+/// The walk `tryon bench latency` replays: 10 s, nine whole strides, so looping it has no
+/// seam (the 4 s walk ends mid-stride: a pose jump at every loop).
+pub fn seamless_walk() -> PathBuf {
+    recording("walk-10s.mcap")
+}
+
+/// `recordings/NAME` from the working directory, else from the crate root.
+fn recording(name: &str) -> PathBuf {
+    let here = Path::new("recordings").join(name);
+    if here.is_file() {
+        return here;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("recordings")
+        .join(name)
+}
+
 mod fast {
     use super::*;
 

@@ -2,7 +2,7 @@
 
 use super::camera::{Camera, View};
 use super::mesh::{self, Overlay, Vertex};
-use super::{Error, Image, RenderFrame, Result};
+use super::{Image, RenderError, RenderFrame, Result};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -92,7 +92,7 @@ pub struct Renderer {
 
 fn check_size(width: u32, height: u32) -> Result<()> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(Error::BadSize { width, height });
+        return Err(RenderError::BadSize { width, height });
     }
     Ok(())
 }
@@ -105,7 +105,7 @@ pub fn probe_adapter() -> Result<wgpu::AdapterInfo> {
         power_preference: wgpu::PowerPreference::HighPerformance,
         ..Default::default()
     }))
-    .map_err(|e| Error::NoAdapter(e.to_string()))?;
+    .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
     Ok(adapter.get_info())
 }
 
@@ -128,7 +128,7 @@ impl Renderer {
             power_preference: wgpu::PowerPreference::HighPerformance,
             ..Default::default()
         }))
-        .map_err(|e| Error::NoAdapter(e.to_string()))?;
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let (device, queue) = open_device(&adapter)?;
         let color = device.create_texture(&color_desc(width, height));
         let readback = readback_buffer(&device, width, height);
@@ -155,13 +155,13 @@ impl Renderer {
         );
         let surface = instance
             .create_surface(window)
-            .map_err(|e| Error::Surface(e.to_string()))?;
+            .map_err(|e| RenderError::Surface(e.to_string()))?;
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             compatible_surface: Some(&surface),
             ..Default::default()
         }))
-        .map_err(|e| Error::NoAdapter(e.to_string()))?;
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let (device, queue) = open_device(&adapter)?;
         let caps = surface.get_capabilities(&adapter);
         let format = caps
@@ -170,7 +170,7 @@ impl Renderer {
             .copied()
             .find(|f| f.is_srgb())
             .or_else(|| caps.formats.first().copied())
-            .ok_or_else(|| Error::Surface("the surface offers no format".into()))?;
+            .ok_or_else(|| RenderError::Surface("the surface offers no format".into()))?;
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
             format,
@@ -473,7 +473,7 @@ impl Renderer {
                     return Ok(None)
                 }
                 wgpu::CurrentSurfaceTexture::Validation => {
-                    return Err(Error::Surface(
+                    return Err(RenderError::Surface(
                         "validation error acquiring the frame".into(),
                     ))
                 }
@@ -602,15 +602,15 @@ impl Renderer {
         });
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Readback(e.to_string()))?;
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
         rx.recv()
-            .map_err(|e| Error::Readback(e.to_string()))?
-            .map_err(|e| Error::Readback(e.to_string()))?;
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
         let mut rgba = Vec::with_capacity((w * h * 4) as usize);
         {
             let data = buf
                 .get_mapped_range(..)
-                .map_err(|e| Error::Readback(e.to_string()))?;
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
             for y in 0..h as usize {
                 let s = y * row as usize;
                 rgba.extend_from_slice(&data[s..s + (w * 4) as usize]);
@@ -632,7 +632,7 @@ fn open_device(adapter: &wgpu::Adapter) -> Result<(wgpu::Device, wgpu::Queue)> {
         required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
         ..Default::default()
     }))
-    .map_err(|e| Error::Device {
+    .map_err(|e| RenderError::Device {
         adapter: adapter.get_info().name,
         reason: e.to_string(),
     })

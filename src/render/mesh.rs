@@ -2,7 +2,7 @@
 //! per triangle, so the stress map stays per triangle) plus screen-space overlay quads
 //! (text, skeleton). Also linear blend skinning for bodies sent as bone matrices.
 
-use super::{Bounds, Error, GarmentShading, MeshData, RenderFrame, Result};
+use super::{Bounds, GarmentShading, MeshData, RenderError, RenderFrame, Result};
 use crate::stress_map::stress_color;
 use glam::{Mat4, Vec2, Vec3};
 
@@ -43,7 +43,7 @@ fn check_indices(what: &'static str, n: usize, tris: &[[u32; 3]]) -> Result<()> 
         .enumerate()
         .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
     {
-        return Err(Error::BadMesh {
+        return Err(RenderError::BadMesh {
             what,
             detail: format!("triangle {k} = {t:?} refers past the {n} vertices"),
         });
@@ -143,7 +143,7 @@ pub fn scene_vertices(
             if len == n_tri {
                 Ok(())
             } else {
-                Err(Error::BadMesh {
+                Err(RenderError::BadMesh {
                     what: "garment shading",
                     detail: format!("{len} {what} for {n_tri} triangles"),
                 })
@@ -331,7 +331,7 @@ impl SkinnedMesh {
     pub fn pose(&self, bones: &[Mat4]) -> Result<MeshData> {
         let n = self.rest.positions.len();
         if self.joints.len() != n || self.weights.len() != n {
-            return Err(Error::BadMesh {
+            return Err(RenderError::BadMesh {
                 what: "skinned body",
                 detail: format!(
                     "{n} vertices but {} joint sets and {} weight sets",
@@ -354,7 +354,7 @@ impl SkinnedMesh {
                 if w == 0.0 {
                     continue;
                 }
-                let bone = bones.get(b).ok_or_else(|| Error::BadMesh {
+                let bone = bones.get(b).ok_or_else(|| RenderError::BadMesh {
                     what: "skinned body",
                     detail: format!("vertex {v} uses bone {b} of {}", bones.len()),
                 })?;

@@ -14,6 +14,9 @@ pub mod font;
 pub mod gpu;
 pub mod mesh;
 pub mod preview;
+pub mod replay;
+pub mod sequence;
+pub mod sink;
 pub mod window;
 
 pub use camera::{Bounds, Camera};
@@ -29,7 +32,7 @@ pub const BERKELEY_ACKNOWLEDGMENT: &str =
 
 /// Everything that can go wrong while drawing or writing images.
 #[derive(Debug, thiserror::Error)]
-pub enum Error {
+pub enum RenderError {
     #[error("no graphics adapter found ({0}); on a machine without a GPU install Mesa's CPU drivers (mesa-vulkan-drivers, libegl-mesa0, libgl1-mesa-dri)")]
     NoAdapter(String),
     #[error("could not open a device on adapter `{adapter}`: {reason}")]
@@ -50,9 +53,22 @@ pub enum Error {
     SizeMismatch(u32, u32, u32, u32),
     #[error("window: {0}")]
     Window(String),
+    #[error("the avatar to draw: {0}")]
+    Avatar(#[from] crate::avatar::AvatarError),
+    #[error("{path}: cannot {op}")]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the draw thread: {0}")]
+    Thread(String),
+    #[error(transparent)]
+    Replay(#[from] crate::recording::sim_output::SimOutputError),
 }
 
-pub type Result<T> = std::result::Result<T, Error>;
+pub type Result<T> = std::result::Result<T, RenderError>;
 
 /// A triangle mesh with per-vertex normals (e.g. the skinned avatar). Normals may be
 /// empty: they are then computed from the triangles.
@@ -98,11 +114,12 @@ pub struct RenderFrame {
     pub captured_unix_ns: Option<u64>,
 }
 
-/// Where frames to draw come from: the stand-in sequence
-/// (`cli::render::PreviewSource`), a replay, or the transport's subscriber.
+/// Where frames to draw come from: the stand-in sequence ([`sequence::PreviewSource`]),
+/// a replay of a sim's recording ([`replay::ReplayFrames`]), or the transport
+/// ([`sink::MailboxSource`]).
 pub trait FrameSource {
     /// The next frame, or `None` when the source is exhausted.
-    fn next_frame(&mut self) -> anyhow::Result<Option<RenderFrame>>;
+    fn next_frame(&mut self) -> Result<Option<RenderFrame>>;
     /// Starts again from the first frame (the window's reset key).
     fn rewind(&mut self) {}
 }
@@ -185,13 +202,13 @@ pub fn write_frame_png(frame: &RenderFrame, size: u32, path: &Path) -> Result<()
     r.update(frame);
     let img = r
         .render()?
-        .ok_or_else(|| Error::Readback("the renderer returned no image".into()))?;
+        .ok_or_else(|| RenderError::Readback("the renderer returned no image".into()))?;
     write_png(path, &img)
 }
 
 /// Writes an image as an 8-bit RGBA PNG.
 pub fn write_png(path: &Path, img: &Image) -> Result<()> {
-    let err = |reason: String| Error::Png {
+    let err = |reason: String| RenderError::Png {
         path: path.to_path_buf(),
         reason,
     };
@@ -208,7 +225,7 @@ pub fn write_png(path: &Path, img: &Image) -> Result<()> {
 
 /// Reads an 8-bit RGB or RGBA PNG (e.g. a golden reference).
 pub fn read_png(path: &Path) -> Result<Image> {
-    let err = |reason: String| Error::Png {
+    let err = |reason: String| RenderError::Png {
         path: path.to_path_buf(),
         reason,
     };
@@ -248,7 +265,7 @@ pub fn contact_sheet(images: &[Image]) -> Result<Image> {
     const GAP: u32 = 4;
     let first = images
         .first()
-        .ok_or_else(|| Error::Blank("a contact sheet of no images".into()))?;
+        .ok_or_else(|| RenderError::Blank("a contact sheet of no images".into()))?;
     let cols = (images.len() as f32).sqrt().ceil() as u32;
     let rows = (images.len() as u32).div_ceil(cols);
     let tw = THUMB_W.min(first.width);
@@ -296,7 +313,7 @@ pub struct PictureStats {
 pub fn check_picture(img: &Image) -> Result<PictureStats> {
     if img.width < 16 || img.height < 16 || img.rgba.len() != (img.width * img.height * 4) as usize
     {
-        return Err(Error::Blank(format!(
+        return Err(RenderError::Blank(format!(
             "{}x{} with {} bytes",
             img.width,
             img.height,
@@ -316,7 +333,7 @@ pub fn check_picture(img: &Image) -> Result<PictureStats> {
         foreground_share: 1.0 - background as f32 / sampled as f32,
     };
     if stats.distinct_colours < 50 || stats.foreground_share < 0.02 {
-        return Err(Error::Blank(format!(
+        return Err(RenderError::Blank(format!(
             "{} distinct colours, {:.1}% of pixels not background",
             stats.distinct_colours,
             stats.foreground_share * 100.0
@@ -337,7 +354,9 @@ pub struct ImageDiff {
 /// Compares two equally sized images channel by channel (alpha ignored).
 pub fn compare(a: &Image, b: &Image, threshold: u8) -> Result<ImageDiff> {
     if (a.width, a.height) != (b.width, b.height) {
-        return Err(Error::SizeMismatch(a.width, a.height, b.width, b.height));
+        return Err(RenderError::SizeMismatch(
+            a.width, a.height, b.width, b.height,
+        ));
     }
     let (mut sum, mut off) = (0u64, 0usize);
     for (p, q) in a.rgba.chunks(4).zip(b.rgba.chunks(4)) {
@@ -359,7 +378,7 @@ mod tests {
     #[test]
     fn a_uniform_image_is_blank_and_a_noisy_one_is_not() {
         let flat = Image::filled(100, 100, [30, 30, 30, 255]);
-        assert!(matches!(check_picture(&flat), Err(Error::Blank(_))));
+        assert!(matches!(check_picture(&flat), Err(RenderError::Blank(_))));
         let mut noisy = flat.clone();
         for (i, p) in noisy
             .rgba

@@ -2,7 +2,7 @@
 //! into a surface. Keys: S stress map on/off, K skeleton, P or Space pause, R reset camera
 //! (and rewind), Left/Right orbit, Q or Escape quit.
 
-use super::{Error, FrameSource, Renderer, Result};
+use super::{FrameSource, RenderError, Renderer, Result};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use winit::application::ApplicationHandler;
@@ -33,13 +33,13 @@ struct App {
     started: Instant,
     last_frame: Instant,
     fps: f32,
-    error: Option<anyhow::Error>,
+    error: Option<RenderError>,
 }
 
 /// Opens the window and draws frames from `source` until closed.
-pub fn run_window(opts: WindowOptions, source: Box<dyn FrameSource>) -> anyhow::Result<()> {
+pub fn run_window(opts: WindowOptions, source: Box<dyn FrameSource>) -> Result<()> {
     let event_loop = EventLoop::new()
-        .map_err(|e| Error::Window(format!("no display to open a window on: {e}")))?;
+        .map_err(|e| RenderError::Window(format!("no display to open a window on: {e}")))?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
         opts,
@@ -55,7 +55,7 @@ pub fn run_window(opts: WindowOptions, source: Box<dyn FrameSource>) -> anyhow::
     };
     event_loop
         .run_app(&mut app)
-        .map_err(|e| Error::Window(e.to_string()))?;
+        .map_err(|e| RenderError::Window(e.to_string()))?;
     match app.error {
         Some(e) => Err(e),
         None => Ok(()),
@@ -75,7 +75,7 @@ impl App {
         }
         let window = Arc::new(
             el.create_window(attrs)
-                .map_err(|e| Error::Window(e.to_string()))?,
+                .map_err(|e| RenderError::Window(e.to_string()))?,
         );
         let size = window.inner_size();
         let mut r = Renderer::new_window(window.clone(), size.width.max(1), size.height.max(1))?;
@@ -89,7 +89,7 @@ impl App {
         Ok(())
     }
 
-    fn draw(&mut self) -> anyhow::Result<()> {
+    fn draw(&mut self) -> Result<()> {
         let Some(r) = self.renderer.as_mut() else {
             return Ok(());
         };
@@ -157,7 +157,7 @@ impl ApplicationHandler for App {
     fn resumed(&mut self, el: &ActiveEventLoop) {
         if self.window.is_none() {
             if let Err(e) = self.open(el) {
-                self.error = Some(e.into());
+                self.error = Some(e);
                 el.exit();
             }
         }
@@ -170,7 +170,7 @@ impl ApplicationHandler for App {
                 if let Some(r) = self.renderer.as_mut() {
                     if size.width > 0 && size.height > 0 {
                         if let Err(e) = r.resize(size.width, size.height) {
-                            self.error = Some(e.into());
+                            self.error = Some(e);
                             el.exit();
                         }
                     }

@@ -1,5 +1,5 @@
-//! `--record-out FILE.mcap` of `tryon sim` / `tryon demo`, and its reader for
-//! `tryon render --replay FILE.mcap`.
+//! What a sim produced, as MCAP: the writer behind `--record-out FILE.mcap` of `tryon sim`
+//! / `tryon demo`, and its reader behind `tryon render --replay FILE.mcap`.
 //!
 //! Channels (JSON encoding, jsonschema schemas, zstd chunks; log time = the sim's stream
 //! time in ns from the first step):
@@ -12,53 +12,87 @@
 //! * `/garment/strain` (`tryon.GarmentStrain`): the exact per-triangle (η1, η2), so a
 //!   replay draws the same stress map as the live run.
 //!
-//! Writing runs on a thread of its own: the sim only copies the step's output into a
-//! channel, serialisation and compression never delay the next step.
+//! Writing runs on a thread of its own ([`SimOutputWriter`]): the sim only copies the
+//! step's output into a channel, serialisation and compression never delay the next step.
+//! The file's `tryon.avatar` metadata record holds the avatar ([`AvatarDescriptor`]), so a
+//! replay skins the same body.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
-use anyhow::{bail, Context};
 use glam::{Quat, Vec2, Vec3};
 
-use crate::avatar::lbs::Skinner;
-use crate::measurements::Measurements;
-use crate::payload::{BodyPayload, PosePayload};
-use crate::process::{GarmentLayout, SimStages, StepOutput};
-use crate::render::{FrameSource, GarmentData, GarmentShading, MeshData, RenderFrame};
+use crate::payload::{AvatarDescriptor, BodyPayload, PosePayload};
 use crate::skeleton::{Joint, JOINT_COUNT};
 
 pub const AVATAR_TF_TOPIC: &str = "/avatar/tf";
 pub const GARMENT_TOPIC: &str = "/garment";
 pub const STRAIN_TOPIC: &str = "/garment/strain";
 pub const WORLD_FRAME: &str = "world";
+/// The metadata record that names the avatar.
+pub const AVATAR_METADATA: &str = "tryon.avatar";
 
-struct Step {
-    time_ns: u64,
-    seq: u64,
-    pose: PosePayload,
-    body: BodyPayload,
-    positions: Vec<Vec3>,
-    strain: Vec<Vec2>,
+/// Why a sim-output file could not be written or read. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SimOutputError {
+    #[error("{path}: cannot {op}")]
+    Io {
+        path: PathBuf,
+        op: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: MCAP")]
+    Mcap {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error("{path}: {what}")]
+    Content { path: PathBuf, what: String },
+    #[error("{path}: the recording thread {what}")]
+    Thread { path: PathBuf, what: &'static str },
 }
 
-/// Wraps the sim stages and records every step they produce.
-pub struct RecordingStages<S: SimStages> {
-    pub inner: S,
+pub type Result<T> = std::result::Result<T, SimOutputError>;
+
+/// What a recording needs to know of the garment and the avatar, once.
+#[derive(Debug, Clone)]
+pub struct SimOutputLayout {
+    pub vertex_count: usize,
+    pub triangles: Vec<[u32; 3]>,
+    pub avatar: AvatarDescriptor,
+}
+
+/// One sim step to record.
+pub struct Step {
+    /// The sim's stream time from its first step, ns (the messages' log time).
+    pub time_ns: u64,
+    pub seq: u64,
+    pub pose: PosePayload,
+    pub body: BodyPayload,
+    pub positions: Vec<Vec3>,
+    pub strain: Vec<Vec2>,
+}
+
+/// The recording thread: steps go in through a bounded channel and never wait for the
+/// disk; a step the thread cannot keep up with is dropped and counted.
+pub struct SimOutputWriter {
     tx: Option<mpsc::SyncSender<Step>>,
-    writer: Option<std::thread::JoinHandle<anyhow::Result<u64>>>,
-    clock_ns: u64,
-    seq: u64,
+    writer: Option<std::thread::JoinHandle<Result<u64>>>,
+    path: PathBuf,
     /// Steps the writer could not keep up with (not recorded).
     pub dropped: u64,
 }
 
-impl<S: SimStages> RecordingStages<S> {
-    pub fn create(inner: S, path: &Path, strain_limit: f32) -> anyhow::Result<Self> {
-        let layout = inner.layout();
-        let file =
-            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+impl SimOutputWriter {
+    pub fn create(path: &Path, layout: SimOutputLayout) -> Result<Self> {
+        let file = std::fs::File::create(path).map_err(|source| SimOutputError::Io {
+            path: path.to_path_buf(),
+            op: "create",
+            source,
+        })?;
         let (tx, rx) = mpsc::sync_channel::<Step>(64);
         let p = path.to_path_buf();
         let writer = std::thread::Builder::new()
@@ -66,68 +100,48 @@ impl<S: SimStages> RecordingStages<S> {
             .spawn(move || {
                 // Off the sim's core: the file is written beside the step, not in its way.
                 crate::process::realtime::pin(crate::process::realtime::Cores::Others);
-                write_all(file, &p, &layout, strain_limit, rx)
+                write_all(file, &p, &layout, rx)
+            })
+            .map_err(|source| SimOutputError::Io {
+                path: path.to_path_buf(),
+                op: "start the recording thread for",
+                source,
             })?;
         Ok(Self {
-            inner,
             tx: Some(tx),
             writer: Some(writer),
-            clock_ns: 0,
-            seq: 0,
+            path: path.to_path_buf(),
             dropped: 0,
         })
     }
 
+    /// Hands a step to the recording thread (dropped and counted when it is behind).
+    pub fn push(&mut self, s: Step) {
+        if let Some(tx) = &self.tx {
+            if tx.try_send(s).is_err() {
+                self.dropped += 1;
+            }
+        }
+    }
+
     /// Flushes and closes the file; returns the steps written.
-    pub fn finish(&mut self) -> anyhow::Result<u64> {
+    pub fn finish(&mut self) -> Result<u64> {
         self.tx.take();
         match self.writer.take() {
-            Some(w) => w
-                .join()
-                .map_err(|_| anyhow::anyhow!("the recording thread panicked"))?,
+            Some(w) => w.join().map_err(|_| SimOutputError::Thread {
+                path: self.path.clone(),
+                what: "panicked",
+            })?,
             None => Ok(0),
         }
     }
 }
 
-impl<S: SimStages> Drop for RecordingStages<S> {
+impl Drop for SimOutputWriter {
     fn drop(&mut self) {
         if let Err(e) = self.finish() {
-            eprintln!("record: {e:#}");
+            eprintln!("record: {e}");
         }
-    }
-}
-
-impl<S: SimStages> SimStages for RecordingStages<S> {
-    fn layout(&self) -> GarmentLayout {
-        self.inner.layout()
-    }
-
-    fn stage_ms(&self) -> Vec<(String, f64)> {
-        self.inner.stage_ms()
-    }
-
-    fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
-        if self.seq > 0 {
-            self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
-        }
-        let (time_ns, seq) = (self.clock_ns, self.seq);
-        self.seq += 1;
-        let out = self.inner.step(pose, dt);
-        if let Some(tx) = &self.tx {
-            let s = Step {
-                time_ns,
-                seq,
-                pose: *pose,
-                body: out.body,
-                positions: out.positions.to_vec(),
-                strain: out.strain.to_vec(),
-            };
-            if tx.try_send(s).is_err() {
-                self.dropped += 1;
-            }
-        }
-        out
     }
 }
 
@@ -172,16 +186,41 @@ fn schemas() -> [(&'static str, serde_json::Value); 3] {
 fn write_all(
     file: std::fs::File,
     path: &Path,
-    layout: &GarmentLayout,
-    limit: f32,
+    layout: &SimOutputLayout,
     rx: mpsc::Receiver<Step>,
-) -> anyhow::Result<u64> {
-    let ctx = || format!("writing {}", path.display());
+) -> Result<u64> {
+    let ctx = |source| SimOutputError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    };
+    let json = |e: serde_json::Error| SimOutputError::Content {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    };
+    let limit = layout.avatar.strain_limit[1];
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
         .create(std::io::BufWriter::new(file))
-        .with_context(ctx)?;
+        .map_err(ctx)?;
+    let a = &layout.avatar;
+    let meta = BTreeMap::from([
+        (
+            "measurements".to_string(),
+            serde_json::to_string(&a.measurements()).map_err(json)?,
+        ),
+        ("body_vertices".to_string(), a.body_vertices.to_string()),
+        ("rest_pose".to_string(), a.rest_pose.to_string()),
+        (
+            "strain_limit".to_string(),
+            serde_json::to_string(&a.strain_limit).map_err(json)?,
+        ),
+    ]);
+    w.write_metadata(&mcap::records::Metadata {
+        name: AVATAR_METADATA.into(),
+        metadata: meta,
+    })
+    .map_err(ctx)?;
     let none = BTreeMap::new();
     let [tf_s, scene_s, strain_s] = schemas();
     let pose_schema = w
@@ -190,10 +229,10 @@ fn write_all(
             "jsonschema",
             br#"{"title":"tryon.PoseFrame","type":"object"}"#,
         )
-        .with_context(ctx)?;
+        .map_err(ctx)?;
     let pose_ch = w
         .add_channel(pose_schema, crate::recording::POSE_TOPIC, "json", &none)
-        .with_context(ctx)?;
+        .map_err(ctx)?;
     let mut ch = Vec::new();
     for (topic, (name, schema)) in [AVATAR_TF_TOPIC, GARMENT_TOPIC, STRAIN_TOPIC]
         .into_iter()
@@ -201,8 +240,8 @@ fn write_all(
     {
         let s = w
             .add_schema(name, "jsonschema", schema.to_string().as_bytes())
-            .with_context(ctx)?;
-        ch.push(w.add_channel(s, topic, "json", &none).with_context(ctx)?);
+            .map_err(ctx)?;
+        ch.push(w.add_channel(s, topic, "json", &none).map_err(ctx)?);
     }
     let indices: Vec<u32> = layout.triangles.iter().flatten().copied().collect();
     let mut n = 0u64;
@@ -213,18 +252,20 @@ fn write_all(
             (pose_ch, crate::recording::frame_to_json(&frame)),
             (
                 ch[0],
-                serde_json::to_vec(&transforms_json(&s.body, s.time_ns))?,
+                serde_json::to_vec(&transforms_json(&s.body, s.time_ns)).map_err(json)?,
             ),
             (
                 ch[1],
-                serde_json::to_vec(&scene_json(&s, &indices, layout, limit, &mut colors))?,
+                serde_json::to_vec(&scene_json(&s, &indices, layout, limit, &mut colors))
+                    .map_err(json)?,
             ),
             (
                 ch[2],
                 serde_json::to_vec(&serde_json::json!({
                     "seq": s.seq, "limit": limit,
                     "eta": s.strain.iter().map(|e| [e.x, e.y]).collect::<Vec<_>>(),
-                }))?,
+                }))
+                .map_err(json)?,
             ),
         ];
         for (c, data) in msgs {
@@ -234,11 +275,11 @@ fn write_all(
                 log_time: s.time_ns,
                 publish_time: s.time_ns,
             };
-            w.write_to_known_channel(&header, &data).with_context(ctx)?;
+            w.write_to_known_channel(&header, &data).map_err(ctx)?;
         }
         n += 1;
     }
-    w.finish().with_context(ctx)?;
+    w.finish().map_err(ctx)?;
     Ok(n)
 }
 
@@ -262,7 +303,7 @@ fn transforms_json(b: &BodyPayload, ns: u64) -> serde_json::Value {
 fn scene_json(
     s: &Step,
     indices: &[u32],
-    layout: &GarmentLayout,
+    layout: &SimOutputLayout,
     limit: f32,
     colors: &mut [[f32; 4]],
 ) -> serde_json::Value {
@@ -319,20 +360,25 @@ fn num(v: &serde_json::Value) -> f32 {
 }
 
 /// Reads every step of a `--record-out` file (grouped by log time).
-pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+pub fn read_steps(path: &Path) -> Result<Vec<RecordedStep>> {
+    let bytes = std::fs::read(path).map_err(|source| SimOutputError::Io {
+        path: path.to_path_buf(),
+        op: "read",
+        source,
+    })?;
+    let mcap_err = |source| SimOutputError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut steps: BTreeMap<u64, RecordedStep> = BTreeMap::new();
     for (i, m) in mcap::MessageStream::new(&bytes)
-        .with_context(|| format!("{}: not an MCAP file", path.display()))?
+        .map_err(mcap_err)?
         .enumerate()
     {
-        let m = m.with_context(|| format!("{}: message {i}", path.display()))?;
-        let bad = |what: &str| {
-            anyhow::anyhow!(
-                "{}: {} message {i}: {what}",
-                path.display(),
-                m.channel.topic
-            )
+        let m = m.map_err(mcap_err)?;
+        let bad = |what: &str| SimOutputError::Content {
+            path: path.to_path_buf(),
+            what: format!("{} message {i}: {what}", m.channel.topic),
         };
         let topic = m.channel.topic.as_str();
         if ![AVATAR_TF_TOPIC, GARMENT_TOPIC, STRAIN_TOPIC].contains(&topic) {
@@ -396,104 +442,72 @@ pub fn read_steps(path: &Path) -> anyhow::Result<Vec<RecordedStep>> {
         .into_values()
         .filter(|s| !s.positions.is_empty())
         .collect();
+    let content = |what: String| SimOutputError::Content {
+        path: path.to_path_buf(),
+        what,
+    };
     if steps.is_empty() {
-        bail!(
-            "{}: no `{GARMENT_TOPIC}` frames (is it a file written by --record-out?)",
-            path.display()
-        );
+        return Err(content(format!(
+            "no `{GARMENT_TOPIC}` frames (is it a file written by --record-out?)"
+        )));
     }
     for s in &steps {
         if s.positions.iter().any(|p| !p.is_finite()) {
-            bail!(
-                "{}: garment at t = {} ns is not finite",
-                path.display(),
+            return Err(content(format!(
+                "garment at t = {} ns is not finite",
                 s.time_ns
-            );
+            )));
         }
     }
     Ok(steps)
 }
 
-/// `tryon render --replay FILE.mcap`: the recorded steps as frames, the avatar skinned
-/// from the recorded joint transforms.
-pub struct ReplayFrames {
-    steps: Vec<RecordedStep>,
-    next: usize,
-    skinner: Skinner,
-    pub path: PathBuf,
-}
-
-impl ReplayFrames {
-    pub fn open(path: &Path, m: &Measurements) -> anyhow::Result<Self> {
-        let steps = read_steps(path)?;
-        let avatar =
-            crate::avatar::body::build_parametric(m, crate::measurements::RestPose::A, 6000)?;
-        Ok(Self {
-            steps,
-            next: 0,
-            skinner: Skinner::new(&avatar)?,
+/// The avatar a file's `tryon.avatar` metadata names (`None` in a file without it).
+pub fn read_avatar(path: &Path) -> Result<Option<AvatarDescriptor>> {
+    let bytes = std::fs::read(path).map_err(|source| SimOutputError::Io {
+        path: path.to_path_buf(),
+        op: "read",
+        source,
+    })?;
+    let bad = |what: String| SimOutputError::Content {
+        path: path.to_path_buf(),
+        what: format!("{AVATAR_METADATA} metadata: {what}"),
+    };
+    let summary = mcap::Summary::read(&bytes).map_err(|source| SimOutputError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let Some(summary) = summary else {
+        return Ok(None);
+    };
+    for idx in summary.metadata_indexes.iter() {
+        if idx.name != AVATAR_METADATA {
+            continue;
+        }
+        let m = mcap::read::metadata(&bytes, idx).map_err(|source| SimOutputError::Mcap {
             path: path.to_path_buf(),
-        })
+            source,
+        })?;
+        let get = |k: &str| m.metadata.get(k).ok_or_else(|| bad(format!("no `{k}`")));
+        let measurements: crate::measurements::Measurements =
+            serde_json::from_str(get("measurements")?).map_err(|e| bad(e.to_string()))?;
+        let body_vertices: usize = get("body_vertices")?
+            .parse()
+            .map_err(|e| bad(format!("body_vertices: {e}")))?;
+        let rest_pose: u32 = get("rest_pose")?
+            .parse()
+            .map_err(|e| bad(format!("rest_pose: {e}")))?;
+        let strain_limit: [f32; 2] =
+            serde_json::from_str(get("strain_limit")?).map_err(|e| bad(e.to_string()))?;
+        let mut d = AvatarDescriptor::new(
+            &measurements,
+            body_vertices,
+            crate::measurements::RestPose::A,
+            strain_limit,
+        );
+        d.rest_pose = rest_pose.min(2);
+        measurements.validate().map_err(|e| bad(e.to_string()))?;
+        return Ok(Some(d));
     }
-
-    pub fn len(&self) -> usize {
-        self.steps.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.steps.is_empty()
-    }
-}
-
-impl FrameSource for ReplayFrames {
-    fn next_frame(&mut self) -> anyhow::Result<Option<RenderFrame>> {
-        let Some(s) = self.steps.get(self.next) else {
-            return Ok(None);
-        };
-        let k = self.next;
-        self.next += 1;
-        let body = s.joints.map(|(p, q)| {
-            let pose = crate::avatar::lbs::JointPose {
-                world_positions: p,
-                world_rotations: q,
-            };
-            self.skinner.skin_kinect(&pose);
-            MeshData {
-                positions: self.skinner.positions.clone(),
-                normals: self.skinner.normals.clone(),
-                triangles: self.skinner.triangles().to_vec(),
-            }
-        });
-        let shading = if s.eta.len() == s.triangles.len() {
-            GarmentShading::Strain {
-                eta: s.eta.clone(),
-                limit: s.limit,
-            }
-        } else {
-            GarmentShading::Fabric([0.55, 0.6, 0.7])
-        };
-        Ok(Some(RenderFrame {
-            body,
-            garment: Some(GarmentData {
-                positions: s.positions.clone(),
-                triangles: s.triangles.clone(),
-                shading,
-            }),
-            skeleton: s.joints.map(|(p, _)| p),
-            overlay: format!(
-                "REPLAY {}  FRAME {k}  T {:.2} S",
-                self.path
-                    .file_name()
-                    .map(|f| f.to_string_lossy().to_uppercase())
-                    .unwrap_or_default(),
-                s.time_ns as f64 * 1e-9
-            ),
-            acknowledgment: None,
-            captured_unix_ns: None,
-        }))
-    }
-
-    fn rewind(&mut self) {
-        self.next = 0;
-    }
+    Ok(None)
 }
