@@ -182,6 +182,19 @@ impl Measurements {
         Ok(m)
     }
 
+    /// This body `height` tall, its lengths (shoulder, arm, leg) scaled with it so it
+    /// stays proportioned; girths unchanged.
+    pub fn with_height(mut self, height: f32) -> Measurements {
+        let k = height / self.height;
+        if k.is_finite() && k > 0.0 {
+            self.shoulder *= k;
+            self.arm *= k;
+            self.leg *= k;
+        }
+        self.height = height;
+        self
+    }
+
     /// Rejects absurd bodies with an error that names the field.
     pub fn validate(&self) -> Result<(), MeasurementError> {
         let fields = [

@@ -5,12 +5,16 @@
 //! with everything (`tryon bench all`, [`machine`] + `summary.md`).
 
 pub mod accuracy;
+pub mod all;
+pub mod avatar;
 pub mod body;
 pub mod ipc;
 pub mod latency;
 pub mod peer;
 pub mod plot;
+pub mod pose;
 pub mod render;
+pub mod report;
 pub mod sim;
 pub mod stability;
 
@@ -58,6 +62,24 @@ pub enum BenchError {
 }
 
 pub type Result<T> = std::result::Result<T, BenchError>;
+
+/// The accuracy sweep: `quick` or full, `frames` per run where given (1..=10000).
+pub fn accuracy_plan(quick: bool, frames: Option<usize>) -> Result<accuracy::AccuracyPlan> {
+    let mut plan = if quick {
+        accuracy::AccuracyPlan::quick()
+    } else {
+        accuracy::AccuracyPlan::full()
+    };
+    if let Some(f) = frames {
+        if !(1..=10_000).contains(&f) {
+            return Err(BenchError::Invalid(format!(
+                "--frames {f} is outside 1..10000"
+            )));
+        }
+        plan.frames = f;
+    }
+    Ok(plan)
+}
 
 /// The machine a benchmark ran on: CPU model, cores, load (Linux `/proc`).
 pub fn machine() -> Value {

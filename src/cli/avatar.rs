@@ -2,14 +2,10 @@
 //! `tryon bench avatar`: skinning and collision-body update speed.
 
 use crate::avatar::body::build_parametric;
-use crate::avatar::collision::{parts_for_upper_body, CollisionBody};
-use crate::avatar::lbs::{JointPose, Skinner};
 use crate::avatar::makehuman::MakeHumanRig;
 use crate::avatar::measure::{closedness, measure};
 use crate::measurements::{Measurements, Preset, RestPose};
-use crate::skeleton::{Joint, JOINT_COUNT};
 use clap::Parser;
-use glam::{Quat, Vec3};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -99,15 +95,8 @@ pub fn avatar(argv: Vec<String>) -> anyhow::Result<()> {
         return makehuman(&a, rig);
     }
     let mut m = Measurements::preset(a.preset);
-    // Height alone scales the preset's lengths so the body stays proportioned.
     if let Some(h) = a.height {
-        let k = h / m.height;
-        if k.is_finite() && k > 0.0 {
-            m.shoulder *= k;
-            m.arm *= k;
-            m.leg *= k;
-        }
-        m.height = h;
+        m = m.with_height(h);
     }
     for (v, f) in [
         (a.chest, &mut m.chest),
@@ -180,114 +169,25 @@ struct BenchArgs {
     json: bool,
 }
 
-/// A moving pose for benchmarks: arms and legs swinging (rotation about X / Z per frame).
-pub fn swing_pose(rest: &[Vec3; JOINT_COUNT], frame: usize) -> JointPose {
-    let mut p = JointPose::rest(rest);
-    let t = frame as f32 * 0.05;
-    for (j, axis, amp) in [
-        (Joint::ShoulderLeft, Vec3::Z, 0.6),
-        (Joint::ShoulderRight, Vec3::Z, -0.6),
-        (Joint::HipLeft, Vec3::X, 0.4),
-        (Joint::HipRight, Vec3::X, -0.4),
-        (Joint::SpineMid, Vec3::Y, 0.2),
-    ] {
-        p.world_rotations[j.index()] = Quat::from_axis_angle(axis, amp * t.sin());
-    }
-    // World rotations: children of a rotated joint carry its rotation.
-    for j in crate::skeleton::joints::topological_order() {
-        if let Some(par) = j.parent() {
-            if p.world_rotations[j.index()] == Quat::IDENTITY {
-                p.world_rotations[j.index()] = p.world_rotations[par.index()];
-            } else {
-                p.world_rotations[j.index()] =
-                    p.world_rotations[par.index()] * p.world_rotations[j.index()];
-            }
-        }
-    }
-    p
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
+/// `tryon bench avatar`
 pub fn bench_avatar(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchArgs = super::parse(argv)?;
-    anyhow::ensure!(
-        a.frames > 0 && a.runs > 0,
-        "--frames and --runs must be positive"
-    );
-    let m = Measurements::preset(Preset::Standard);
-    eprintln!("building a {}-vertex body...", a.vertices);
-    let av = build_parametric(&m, RestPose::A, a.vertices)?;
-    let rest = m.rest_joints(RestPose::A);
-    let mut sk = Skinner::new(&av)?;
-    let mut col = CollisionBody::build(&av, &parts_for_upper_body(), 1500)?;
-    let poses: Vec<JointPose> = (0..64).map(|f| swing_pose(&rest, f)).collect();
-    let (mut skin_ms, mut col_ms, mut lean_ms) = (Vec::new(), Vec::new(), Vec::new());
-    for run in 0..a.runs {
-        let t = Instant::now();
-        for f in 0..a.frames {
-            sk.skin_kinect(&poses[f % poses.len()]);
-        }
-        skin_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
-        let t = Instant::now();
-        for _ in 0..a.frames {
-            col.update(&sk);
-        }
-        col_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
-        // Collision body straight from the pose (only its own vertices skinned).
-        let t = Instant::now();
-        for f in 0..a.frames {
-            sk.pose_kinect(&poses[f % poses.len()]);
-            col.update_from_pose(&sk);
-        }
-        lean_ms.push(t.elapsed().as_secs_f64() * 1e3 / a.frames as f64);
-        eprintln!(
-            "run {}: skin {:.4} ms/frame, collision {:.4} ms/frame",
-            run + 1,
-            skin_ms[run],
-            col_ms[run]
-        );
-    }
-    anyhow::ensure!(
-        sk.positions.iter().all(|p| p.is_finite()),
-        "skinning produced a non-finite vertex"
-    );
-    let (s, c, l) = (
-        median(skin_ms.clone()),
-        median(col_ms.clone()),
-        median(lean_ms.clone()),
-    );
+    let r = crate::bench::avatar::run(&crate::bench::avatar::AvatarBenchOptions {
+        vertices: a.vertices,
+        frames: a.frames,
+        runs: a.runs,
+    })?;
     if a.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "vertices": av.mesh.positions.len(),
-                "triangles": av.mesh.triangles.len(),
-                "frames": a.frames,
-                "runs": a.runs,
-                "skin_ms_per_frame": s,
-                "skin_ms_runs": skin_ms,
-                "skin_target_ms": 0.3,
-                "collision_ms_per_frame": c,
-                "collision_ms_runs": col_ms,
-                "collision_from_pose_ms_per_frame": l,
-                "collision_target_ms": 0.2,
-                "collision_vertices": col.mesh.positions.len(),
-                "collision_capsules": col.capsules.len(),
-            })
-        );
+        println!("{r}");
     } else {
         println!(
             "skinning {} vertices: {:.4} ms/frame (target 0.3); collision body ({} vertices, {} capsules): {:.4} ms/frame (target 0.2), {:.4} ms/frame straight from the pose; medians of {} runs x {} frames",
-            av.mesh.positions.len(),
-            s,
-            col.mesh.positions.len(),
-            col.capsules.len(),
-            c,
-            l,
+            r["vertices"],
+            r["skin_ms_per_frame"].as_f64().unwrap_or(f64::NAN),
+            r["collision_vertices"],
+            r["collision_capsules"],
+            r["collision_ms_per_frame"].as_f64().unwrap_or(f64::NAN),
+            r["collision_from_pose_ms_per_frame"].as_f64().unwrap_or(f64::NAN),
             a.runs,
             a.frames
         );

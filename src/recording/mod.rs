@@ -140,6 +140,7 @@ pub fn frame_from_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
 /// A fast path for the `/pose` JSON (what recordings hold), ~3× quicker than serde: it
 /// accepts only well-formed messages of exactly this shape and returns `None` for
 /// anything else, which then goes through serde_json (and its error messages).
+pub mod inspect;
 pub mod sim_output;
 
 /// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).
