@@ -1,6 +1,9 @@
 //! Geometric primitives shared by the avatar (which produces them) and the cloth solver
 //! (which collides against them). Metres, right-handed, Y up.
 
+/// MakeHuman's units (decimetres) to metres: its base mesh, proxies and clothes.
+pub const MAKEHUMAN_TO_METRES: f32 = 0.1;
+
 use glam::Vec3;
 
 /// A tapered capsule: the set of points within a linearly interpolated radius of segment a-b.

@@ -15,8 +15,7 @@ use glam::Vec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Decimetres → metres.
-pub const MAKEHUMAN_TO_METRES: f32 = 0.1;
+pub use crate::geometry::MAKEHUMAN_TO_METRES;
 
 /// The MPFB2 rigs shipped with the data.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

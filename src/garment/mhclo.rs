@@ -9,8 +9,6 @@ use super::{Garment, GarmentError, Result};
 use glam::Vec3;
 use std::path::Path;
 
-/// MakeHuman units (decimetres) to metres.
-pub const MH_TO_M: f32 = 0.1;
 
 /// One binding: three base-mesh vertices, weights, offset (decimetres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,7 +123,7 @@ pub fn load(path: &Path, base_positions_dm: &[Vec3]) -> Result<Garment> {
             })?;
             q += *v * b.weights[k];
         }
-        p.push(q * MH_TO_M);
+        p.push(q * crate::geometry::MAKEHUMAN_TO_METRES);
     }
     let tris: Vec<[u32; 3]> = faces.iter().map(|f| f.map(|c| c.0)).collect();
     let name = path

@@ -293,7 +293,7 @@ pub fn read_body_mesh(path: &Path) -> Result<TriMesh> {
     let d = read_obj(path)?;
     let body = d.groups.iter().position(|g| g == "body");
     let scale = if body.is_some() {
-        super::mhclo::MH_TO_M
+        crate::geometry::MAKEHUMAN_TO_METRES
     } else {
         1.0
     };
