@@ -9,7 +9,6 @@ use super::{Garment, GarmentError, Result};
 use glam::Vec3;
 use std::path::Path;
 
-
 /// One binding: three base-mesh vertices, weights, offset (decimetres).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Binding {
