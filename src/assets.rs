@@ -47,10 +47,10 @@ pub fn find(rel: impl AsRef<Path>) -> Option<PathBuf> {
 
 /// `rel` under the assets folder (whether or not it exists), or an error that says how to
 /// point `tryon` at the assets.
-pub fn require(rel: impl AsRef<Path>) -> Result<PathBuf, MissingAssets> {
+pub fn require(rel: impl AsRef<Path>) -> Result<PathBuf, AssetError> {
     let rel = rel.as_ref();
     match root() {
-        None => Err(MissingAssets {
+        None => Err(AssetError {
             what: rel.display().to_string(),
             looked: None,
         }),
@@ -59,7 +59,7 @@ pub fn require(rel: impl AsRef<Path>) -> Result<PathBuf, MissingAssets> {
             if p.exists() {
                 Ok(p)
             } else {
-                Err(MissingAssets {
+                Err(AssetError {
                     what: rel.display().to_string(),
                     looked: Some(p),
                 })
@@ -84,21 +84,21 @@ pub fn resolve_relative(path: &Path, base_dir: Option<&Path>) -> PathBuf {
 }
 
 /// The MakeHuman body's folder (`bodies/makehuman` under the assets folder).
-pub fn makehuman_body_dir() -> Result<PathBuf, MissingAssets> {
+pub fn makehuman_body_dir() -> Result<PathBuf, AssetError> {
     require("bodies/makehuman")
 }
 
 /// An asset that is not there, with where it was looked for.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("{}", self.message())]
-pub struct MissingAssets {
+pub struct AssetError {
     /// The asset's path relative to the assets folder.
     pub what: String,
     /// Where it was looked for (`None`: no assets folder is set).
     pub looked: Option<PathBuf>,
 }
 
-impl MissingAssets {
+impl AssetError {
     fn message(&self) -> String {
         match &self.looked {
             None => format!(

@@ -43,7 +43,7 @@ pub enum DriveError {
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
     #[error(transparent)]
-    Recording(#[from] crate::recording::Error),
+    Recording(#[from] crate::recording::RecordingError),
     #[error("{path}: {why}")]
     Motion { path: PathBuf, why: String },
 }

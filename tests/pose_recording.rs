@@ -1,7 +1,9 @@
 //! MCAP pose recordings: round trip and bad files.
 
 use std::collections::BTreeMap;
-use tryon::recording::{read_recording, write_recording, Error, PoseReader, RecordingMeta};
+use tryon::recording::{
+    read_recording, write_recording, PoseReader, RecordingError, RecordingMeta,
+};
 use tryon::synth::{synthesize, Motion, SynthOptions};
 
 fn walk_file(dir: &std::path::Path) -> (std::path::PathBuf, Vec<tryon::pose::PoseFrame>) {
@@ -100,7 +102,7 @@ fn a_truncated_file_is_rejected_with_its_name() {
         let t = dir.path().join(format!("trunc{cut}.mcap"));
         std::fs::write(&t, &bytes[..cut]).unwrap();
         let e = PoseReader::open(&t).and_then(|r| r.read_all()).unwrap_err();
-        assert!(matches!(e, Error::Truncated { .. }), "{e}");
+        assert!(matches!(e, RecordingError::Truncated { .. }), "{e}");
         assert!(e.to_string().contains(&format!("trunc{cut}.mcap")), "{e}");
     }
 }
@@ -135,7 +137,10 @@ fn a_corrupt_pose_chunk_is_rejected_not_panicked_on() {
         match PoseReader::open(&c).and_then(|r| r.read_all()) {
             Ok(_) => panic!("flipped byte {at} went unnoticed"),
             Err(e) => {
-                assert!(matches!(e, Error::CorruptChunk { .. }), "byte {at}: {e}");
+                assert!(
+                    matches!(e, RecordingError::CorruptChunk { .. }),
+                    "byte {at}: {e}"
+                );
                 assert!(e.to_string().contains("corrupt.mcap"), "{e}");
             }
         }
@@ -163,7 +168,7 @@ fn a_file_with_an_unknown_schema_is_rejected_and_the_error_lists_what_it_has() {
     w.finish().unwrap();
     drop(w);
     let e = PoseReader::open(&p).err().unwrap();
-    assert!(matches!(e, Error::UnknownSchema { .. }), "{e}");
+    assert!(matches!(e, RecordingError::UnknownSchema { .. }), "{e}");
     let m = e.to_string();
     assert!(m.contains("other.mcap") && m.contains("other.Thing"), "{m}");
 }
@@ -173,7 +178,10 @@ fn a_file_that_is_not_mcap_or_missing_gives_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("text.mcap");
     std::fs::write(&p, "hello, this is not an MCAP file at all").unwrap();
-    assert!(matches!(PoseReader::open(&p), Err(Error::NotMcap { .. })));
+    assert!(matches!(
+        PoseReader::open(&p),
+        Err(RecordingError::NotMcap { .. })
+    ));
     let e = PoseReader::open(dir.path().join("nope.mcap"))
         .err()
         .unwrap();

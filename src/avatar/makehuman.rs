@@ -38,10 +38,7 @@ impl MakeHumanRig {
 /// `bodies/makehuman` of the assets folder ([`crate::assets`]), or an error that says how
 /// to point `tryon` at it.
 pub fn default_dir() -> Result<PathBuf> {
-    crate::assets::makehuman_body_dir().map_err(|e| AvatarError::Io {
-        path: e.what.clone(),
-        why: e.to_string(),
-    })
+    Ok(crate::assets::makehuman_body_dir()?)
 }
 
 struct Obj {

@@ -36,6 +36,8 @@ pub struct Avatar {
 pub enum AvatarError {
     #[error(transparent)]
     Measurements(#[from] crate::measurements::MeasurementError),
+    #[error(transparent)]
+    Assets(#[from] crate::assets::AssetError),
     #[error("{path}: {why}")]
     Io { path: String, why: String },
     #[error("{path}: malformed {what}: {why}")]

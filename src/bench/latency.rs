@@ -46,7 +46,7 @@ pub fn run(o: &LatencyBenchOptions) -> Result<(Value, LatencyReport)> {
         spec.render.png_every = 30;
         spec.render.width = 640;
         spec.render.height = 360;
-        let r = run_processes(&spec).map_err(|e| BenchError::Invalid(format!("{name}: {e}")))?;
+        let r = run_processes(&spec)?;
         runs.insert(name.into(), r["render"].clone());
     }
     let rec = &runs["recorded_pace"];
@@ -67,7 +67,6 @@ pub fn run(o: &LatencyBenchOptions) -> Result<(Value, LatencyReport)> {
                  renderer, which says little about a kiosk GPU",
         "runs": runs,
     });
-    write_json(&o.out.join("latency.json"), &out)
-        .map_err(|e| BenchError::Invalid(e.to_string()))?;
+    write_json(&o.out.join("latency.json"), &out)?;
     Ok((out, lat))
 }

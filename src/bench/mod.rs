@@ -37,9 +37,11 @@ pub enum BenchError {
     #[error(transparent)]
     Process(#[from] crate::process::ProcessError),
     #[error(transparent)]
+    Pipeline(#[from] crate::pipeline::PipelineError),
+    #[error(transparent)]
     Transport(#[from] crate::transport::TransportError),
     #[error(transparent)]
-    Recording(#[from] crate::recording::Error),
+    Recording(#[from] crate::recording::RecordingError),
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),
     #[error("the peer solver: {0}")]

@@ -48,12 +48,16 @@ pub enum FitError {
     Input { field: &'static str, what: String },
     #[error(transparent)]
     Avatar(#[from] crate::avatar::AvatarError),
+    #[error("body")]
+    Measurements(#[from] crate::measurements::MeasurementError),
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
     #[error(transparent)]
     Garment(#[from] crate::garment::GarmentError),
     #[error(transparent)]
-    Import(#[from] crate::import::Error),
+    Import(#[from] crate::import::ImportError),
     #[error(transparent)]
-    Recording(#[from] crate::recording::Error),
+    Recording(#[from] crate::recording::RecordingError),
     #[error("unknown fit case `{0}` (see `tryon fit --list-cases`)")]
     UnknownCase(String),
     #[error("case `{case}` needs {what}")]

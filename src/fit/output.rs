@@ -67,10 +67,6 @@ pub fn write_stress_png(
     path: &Path,
     acknowledgment: Option<String>,
 ) -> Result<()> {
-    let err = |what: String| FitError::Output {
-        path: path.display().to_string(),
-        what,
-    };
     let limit = outcome.report.strain_limit[1].max(-outcome.report.strain_limit[0]);
     let frame = RenderFrame {
         body: Some(MeshData {
@@ -96,7 +92,7 @@ pub fn write_stress_png(
         acknowledgment,
         ..Default::default()
     };
-    crate::render::write_frame_png(&frame, 800, path).map_err(|e| err(e.to_string()))
+    Ok(crate::render::write_frame_png(&frame, 800, path)?)
 }
 
 /// Writes `DIR/<stem>.obj`, `DIR/<stem>-stress.png` (a failure to render is reported on

@@ -34,13 +34,11 @@ impl BodySpec {
             return Ok(BodySpec::Parametric(Measurements::preset(p)));
         }
         if let Some(rest) = s.strip_prefix("measurements:") {
-            let m = Measurements::parse(rest).map_err(|e| bad(e.to_string()))?;
+            let m = Measurements::parse(rest)?;
             return Ok(BodySpec::Parametric(m));
         }
         if s == "makehuman" {
-            return Ok(BodySpec::MakeHuman(
-                avatar::makehuman::default_dir().map_err(|e| bad(e.to_string()))?,
-            ));
+            return Ok(BodySpec::MakeHuman(avatar::makehuman::default_dir()?));
         }
         if let Some(dir) = s.strip_prefix("makehuman:") {
             return Ok(BodySpec::MakeHuman(dir.into()));

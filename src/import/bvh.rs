@@ -10,7 +10,7 @@
 //! `pose` convention (bone ending at the joint, +Y along it): `G(parent) · B` with G the BVH
 //! joint's world rotation relative to its rest pose and B the bind frame of the rest bone.
 
-use super::{parse_f32, read_text, Error, Imported, Result};
+use super::{parse_f32, read_text, ImportError, Imported, Result};
 use crate::pose::{JointSample, PoseFrame, TrackingState};
 use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Quat, Vec3};
@@ -193,7 +193,7 @@ fn axis_fix(rest: &[Vec3]) -> Quat {
 }
 
 fn parse(path: &Path, text: &str) -> Result<Bvh> {
-    let err = |line: usize, what: String| Error::Parse {
+    let err = |line: usize, what: String| ImportError::Parse {
         path: path.to_owned(),
         line,
         what,
@@ -335,7 +335,7 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
         .filter(|t| t.is_finite() && *t > 0.0)
         .ok_or_else(|| err(0, "missing or non-positive `Frame Time:`".into()))?;
     if motion.is_empty() {
-        return Err(Error::Empty {
+        return Err(ImportError::Empty {
             path: path.to_owned(),
         });
     }
@@ -397,7 +397,7 @@ impl Bvh {
 /// Imports a BVH file, resampled to `rate_hz`; `unit` = metres per file unit (None: guess).
 pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> {
     if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 1000.0) {
-        return Err(Error::Invalid {
+        return Err(ImportError::Invalid {
             path: path.to_owned(),
             what: format!("rate {rate_hz} Hz is outside 0..1000"),
         });
@@ -418,7 +418,7 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     }
     if !missing.is_empty() {
         let found: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
-        return Err(Error::MissingJoints {
+        return Err(ImportError::MissingJoints {
             path: path.to_owned(),
             missing: missing.join(", "),
             found: found.join(", "),
@@ -456,7 +456,7 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     let fix = axis_fix(&rest);
     let rest: Vec<Vec3> = rest.iter().map(|p| fix * *p).collect();
     if !(unit.is_finite() && unit > 0.0) {
-        return Err(Error::Invalid {
+        return Err(ImportError::Invalid {
             path: path.to_owned(),
             what: format!("unit {unit} m is not a positive number"),
         });

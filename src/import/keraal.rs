@@ -3,7 +3,7 @@
 //! i / rate (30 Hz). No tracking states (all joints tracked); an all-zero quaternion
 //! (leaf joints) is "no orientation".
 
-use super::{parse_f32, read_text, Error, Imported, Result};
+use super::{parse_f32, read_text, ImportError, Imported, Result};
 use crate::pose::{PoseFrame, TrackingState};
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
 use glam::{Quat, Vec3};
@@ -11,7 +11,7 @@ use std::path::Path;
 
 pub fn import(path: &Path, rate_hz: f32) -> Result<Imported> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(Error::Invalid {
+        return Err(ImportError::Invalid {
             path: path.to_owned(),
             what: format!("rate {rate_hz} Hz is not a positive number"),
         });
@@ -25,7 +25,7 @@ pub fn import(path: &Path, rate_hz: f32) -> Result<Imported> {
             continue;
         }
         if toks.len() != 7 * JOINT_COUNT {
-            return Err(Error::Parse {
+            return Err(ImportError::Parse {
                 path: path.to_owned(),
                 line: line_no,
                 what: format!(
@@ -59,7 +59,7 @@ pub fn import(path: &Path, rate_hz: f32) -> Result<Imported> {
         frames.push(f);
     }
     if frames.is_empty() {
-        return Err(Error::Empty {
+        return Err(ImportError::Empty {
             path: path.to_owned(),
         });
     }

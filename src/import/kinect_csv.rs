@@ -2,7 +2,7 @@
 //! (ticks of 100 ns; camera space, metres; state 0 not tracked, 1 inferred, 2 tracked).
 //! Timestamps are made relative to the first line; no orientations.
 
-use super::{parse_f32, read_text, Error, Imported, Result};
+use super::{parse_f32, read_text, ImportError, Imported, Result};
 use crate::pose::{PoseFrame, TrackingState};
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
 use glam::Vec3;
@@ -20,7 +20,7 @@ pub fn import(path: &Path) -> Result<Imported> {
         }
         let toks: Vec<&str> = line.trim_end_matches(',').split(',').collect();
         if toks.len() != 1 + 4 * JOINT_COUNT {
-            return Err(Error::Parse {
+            return Err(ImportError::Parse {
                 path: path.to_owned(),
                 line: line_no,
                 what: format!(
@@ -29,14 +29,14 @@ pub fn import(path: &Path) -> Result<Imported> {
                 ),
             });
         }
-        let ticks: u64 = toks[0].trim().parse().map_err(|_| Error::Parse {
+        let ticks: u64 = toks[0].trim().parse().map_err(|_| ImportError::Parse {
             path: path.to_owned(),
             line: line_no,
             what: format!("timestamp `{}` is not a tick count", toks[0]),
         })?;
         let base = *t0.get_or_insert(ticks);
         let Some(rel) = ticks.checked_sub(base) else {
-            return Err(Error::Parse {
+            return Err(ImportError::Parse {
                 path: path.to_owned(),
                 line: line_no,
                 what: format!("timestamp {ticks} is before the first line's {base}"),
@@ -56,7 +56,7 @@ pub fn import(path: &Path) -> Result<Imported> {
             };
             s.position = Vec3::new(c(0, "x")?, c(1, "y")?, c(2, "z")?);
             let st: i64 = toks[k + 3].trim().parse().unwrap_or(-1);
-            s.state = TrackingState::from_kinect(st).ok_or_else(|| Error::Parse {
+            s.state = TrackingState::from_kinect(st).ok_or_else(|| ImportError::Parse {
                 path: path.to_owned(),
                 line: line_no,
                 what: format!("{name}.state `{}` is not 0, 1 or 2", toks[k + 3]),
@@ -65,7 +65,7 @@ pub fn import(path: &Path) -> Result<Imported> {
         frames.push(f);
     }
     if frames.is_empty() {
-        return Err(Error::Empty {
+        return Err(ImportError::Empty {
             path: path.to_owned(),
         });
     }

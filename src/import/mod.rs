@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 /// Why an import failed; names the file and, where it applies, the line and field.
 #[derive(Debug, thiserror::Error)]
-pub enum Error {
+pub enum ImportError {
     #[error("{path}: cannot read")]
     Io {
         path: PathBuf,
@@ -40,7 +40,7 @@ pub enum Error {
     Invalid { path: PathBuf, what: String },
 }
 
-pub type Result<T> = std::result::Result<T, Error>;
+pub type Result<T> = std::result::Result<T, ImportError>;
 
 /// Imported frames plus their nominal rate.
 #[derive(Clone, Debug)]
@@ -50,7 +50,7 @@ pub struct Imported {
 }
 
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+    let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
         path: path.to_owned(),
         source,
     })?;
@@ -58,7 +58,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
 }
 
 pub(crate) fn parse_f32(path: &Path, line: usize, field: &str, tok: &str) -> Result<f32> {
-    tok.trim().parse::<f32>().map_err(|_| Error::Parse {
+    tok.trim().parse::<f32>().map_err(|_| ImportError::Parse {
         path: path.to_owned(),
         line,
         what: format!("{field}: `{tok}` is not a number"),

@@ -56,7 +56,7 @@ pub enum ProcessError {
     #[error("{0}")]
     Setup(String),
     #[error(transparent)]
-    Recording(#[from] crate::recording::Error),
+    Recording(#[from] crate::recording::RecordingError),
     #[error("{path}: cannot {op}")]
     Io {
         path: std::path::PathBuf,

@@ -12,7 +12,7 @@
 //!   frame is at its position, rotated by its orientation (identity when it has none).
 //!
 //! Message log/publish time = the frame's `timestamp_ns`. The reader accepts only the pose
-//! schema it knows and reports truncated files and corrupt chunks as [`Error`]s that name
+//! schema it knows and reports truncated files and corrupt chunks as [`RecordingError`]s that name
 //! the file; it never panics.
 
 use crate::pose::{JointSample, PoseFrame, TrackingState};
@@ -31,7 +31,7 @@ pub const CAMERA_FRAME: &str = "kinect_camera";
 
 /// What went wrong reading or writing a recording. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
-pub enum Error {
+pub enum RecordingError {
     #[error("{path}: cannot {op}")]
     Io {
         path: PathBuf,
@@ -62,7 +62,7 @@ pub enum Error {
     },
 }
 
-pub type Result<T> = std::result::Result<T, Error>;
+pub type Result<T> = std::result::Result<T, RecordingError>;
 
 /// Free-form facts about a recording, stored as MCAP metadata record `tryon`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -259,12 +259,12 @@ pub fn frame_transforms_json(f: &PoseFrame) -> Vec<u8> {
 
 /// Writes `frames` to `path` (both topics, zstd chunks, metadata `tryon`).
 pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) -> Result<()> {
-    let io = |op, source| Error::Io {
+    let io = |op, source| RecordingError::Io {
         path: path.to_owned(),
         op,
         source,
     };
-    let we = |source| Error::Write {
+    let we = |source| RecordingError::Write {
         path: path.to_owned(),
         source,
     };
@@ -342,7 +342,7 @@ impl PoseReader {
     /// Opens `path`, checks that it is a complete MCAP with the pose schema.
     pub fn open(path: impl AsRef<Path>) -> Result<PoseReader> {
         let path = path.as_ref().to_owned();
-        let bytes = std::fs::read(&path).map_err(|source| Error::Io {
+        let bytes = std::fs::read(&path).map_err(|source| RecordingError::Io {
             path: path.clone(),
             op: "read",
             source,
@@ -353,10 +353,10 @@ impl PoseReader {
     /// As [`open`](Self::open) on bytes already in memory; `path` names them in errors.
     pub fn from_bytes(path: PathBuf, bytes: Vec<u8>) -> Result<PoseReader> {
         if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
-            return Err(Error::NotMcap { path });
+            return Err(RecordingError::NotMcap { path });
         }
         if !bytes.ends_with(mcap::MAGIC) {
-            return Err(Error::Truncated {
+            return Err(RecordingError::Truncated {
                 path,
                 what: format!(
                     "{} bytes, no end magic: the file was cut short",
@@ -366,7 +366,7 @@ impl PoseReader {
         }
         let summary = mcap::Summary::read(&bytes)
             .map_err(|e| classify(&path, e))?
-            .ok_or_else(|| Error::Truncated {
+            .ok_or_else(|| RecordingError::Truncated {
                 path: path.clone(),
                 what: "no summary section".into(),
             })?;
@@ -392,7 +392,7 @@ impl PoseReader {
                     .is_some_and(|s| s.name == POSE_SCHEMA_NAME && s.encoding == "jsonschema")
         });
         let Some(pose) = pose else {
-            return Err(Error::UnknownSchema {
+            return Err(RecordingError::UnknownSchema {
                 path,
                 found: if found.is_empty() {
                     "no channels".into()
@@ -427,7 +427,7 @@ impl PoseReader {
             .collect();
         pose_chunks.sort_by_key(|c| c.chunk_start_offset);
         if pose_chunks.is_empty() && announced_frames.unwrap_or(0) > 0 {
-            return Err(Error::Corrupt {
+            return Err(RecordingError::Corrupt {
                 path,
                 what: "pose messages announced but no chunk index lists them (unindexed MCAP)"
                     .into(),
@@ -479,7 +479,7 @@ impl PoseReader {
         idx: &mcap::records::ChunkIndex,
         index: &mut usize,
     ) -> Result<Vec<Result<PoseFrame>>> {
-        let corrupt = |what: String| Error::CorruptChunk {
+        let corrupt = |what: String| RecordingError::CorruptChunk {
             path: self.path.clone(),
             what: format!("chunk at byte {}: {what}", idx.chunk_start_offset),
         };
@@ -568,7 +568,7 @@ impl PoseReader {
     fn decode(&self, data: &[u8], sequence: u32, index: &mut usize) -> Result<PoseFrame> {
         let i = *index;
         *index += 1;
-        frame_from_json(data).map_err(|what| Error::BadFrame {
+        frame_from_json(data).map_err(|what| RecordingError::BadFrame {
             path: self.path.clone(),
             index: i,
             seq: Some(sequence as u64),
@@ -589,24 +589,24 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<(Vec<PoseFrame>, Recordi
     Ok((frames, r.meta.clone()))
 }
 
-fn classify(path: &Path, e: mcap::McapError) -> Error {
+fn classify(path: &Path, e: mcap::McapError) -> RecordingError {
     use mcap::McapError as M;
     let path = path.to_owned();
     let what = e.to_string();
     match e {
-        M::UnexpectedEof | M::BadFooter => Error::Truncated { path, what },
-        M::BadMagic => Error::NotMcap { path },
+        M::UnexpectedEof | M::BadFooter => RecordingError::Truncated { path, what },
+        M::BadMagic => RecordingError::NotMcap { path },
         M::BadChunkCrc { .. }
         | M::DecompressionError(_)
         | M::UnexpectedEoc
         | M::BadChunkLength { .. }
         | M::ChunkTooLarge(_)
-        | M::UnsupportedCompression(_) => Error::CorruptChunk { path, what },
-        M::Io(io) => Error::CorruptChunk {
+        | M::UnsupportedCompression(_) => RecordingError::CorruptChunk { path, what },
+        M::Io(io) => RecordingError::CorruptChunk {
             path,
             what: format!("decompression failed: {io}"),
         },
-        _ => Error::Corrupt { path, what },
+        _ => RecordingError::Corrupt { path, what },
     }
 }
 
