@@ -4,7 +4,8 @@
 //! pose stream (`pose`, `recording`, `import`, `synth`) → `clean` → `skeleton` (swing/twist
 //! retargeting) → `avatar` (scaled LBS, collision body) → `cloth` (garment dynamics,
 //! collisions, strain) → `render`. `transport`/`process` connect capture, sim and render
-//! over iceoryx2 shared memory; `fit` is the paper's garment transfer; `bench` measures.
+//! over iceoryx2 shared memory; `fit` is the paper's garment transfer; `bench` measures
+//! (`stats`: medians and quantiles; `progress`: progress bars on long loops).
 //!
 //! Units: metres, seconds, kilograms; right-handed, Y up.
 
@@ -23,10 +24,12 @@ pub mod measurements;
 pub mod payload;
 pub mod pose;
 pub mod process;
+pub mod progress;
 pub mod recording;
 pub mod render;
 pub mod scene;
 pub mod skeleton;
+pub mod stats;
 pub mod stress_map;
 pub mod synth;
 pub mod transport;

@@ -17,7 +17,9 @@ use crate::cloth::collision::Colliders;
 use crate::cloth::{Cloth, Membrane};
 use crate::garment::resample::Embedding;
 use crate::garment::Garment;
+use crate::progress::Progress;
 use crate::scene::{Scene, WalkingCapsules};
+use crate::stats::median;
 use glam::Vec3;
 use serde_json::{json, Value};
 use std::time::Instant;
@@ -312,16 +314,6 @@ pub fn errors(reference: &Sim, run: &Sim) -> (f64, f64) {
     (((sum / n.max(1) as f64).sqrt()) * 1e3, max * 1e3)
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        0.0
-    } else {
-        s[s.len() / 2]
-    }
-}
-
 fn run_json(s: &Sim, rms: f64, max: f64) -> Value {
     json!({
         "label": s.config.label,
@@ -340,40 +332,47 @@ fn run_json(s: &Sim, rms: f64, max: f64) -> Value {
     })
 }
 
-/// Runs the sweep (progress on stderr) and returns the report object.
+/// Runs the sweep (a progress bar on a terminal, one line per run on stderr) and returns
+/// the report object.
 pub fn run(plan: &AccuracyPlan) -> anyhow::Result<Value> {
     let t0 = Instant::now();
-    eprintln!(
+    let progress = Progress::new(1 + plan.runs.len() as u64, "bench accuracy");
+    progress.println(format!(
         "bench accuracy: reference `{}` ({} frames)",
         plan.reference.label, plan.frames
-    );
+    ));
+    progress.set_message(format!("reference {}", plan.reference.label));
     let reference = simulate(&plan.reference, plan)?;
+    progress.inc();
     let (r0, m0) = errors(&reference, &reference);
     let mut runs = vec![run_json(&reference, r0, m0)];
     runs[0]["reference"] = json!(true);
     let mut sims: Vec<(String, Vec<Vec<Vec3>>)> = Vec::new();
     for c in &plan.runs {
         let t = Instant::now();
+        progress.set_message(c.label.clone());
         match simulate(c, plan) {
             Ok(s) => {
                 let (rms, max) = errors(&reference, &s);
-                eprintln!(
+                progress.println(format!(
                     "  {}: {:.2} ms/frame, rms {:.2} mm, max {:.1} mm ({:.1} s)",
                     c.label,
                     median(&s.frame_ms),
                     rms,
                     max,
                     t.elapsed().as_secs_f64()
-                );
+                ));
                 runs.push(run_json(&s, rms, max));
                 sims.push((c.label.clone(), s.samples));
             }
             Err(e) => {
-                eprintln!("  {}: failed: {e:#}", c.label);
+                progress.println(format!("  {}: failed: {e:#}", c.label));
                 runs.push(json!({"label": c.label, "config": c, "error": format!("{e:#}")}));
             }
         }
+        progress.inc();
     }
+    progress.finish();
     mark_pareto(&mut runs);
     let leave_out = leave_out_report(plan, &runs, &sims);
     Ok(json!({

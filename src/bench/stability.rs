@@ -29,8 +29,10 @@ use crate::garment::procedural::{build, GarmentKind};
 use crate::garment::{Garment, Grade};
 use crate::geometry::TriMesh;
 use crate::measurements::{Measurements, Preset, RestPose};
+use crate::progress::Progress;
 use crate::scene::{Prepared, WalkingCapsules};
 use crate::skeleton::Joint;
+use crate::stats::median;
 use glam::{Quat, Vec2, Vec3};
 use serde_json::{json, Value};
 use std::time::Instant;
@@ -694,16 +696,6 @@ fn body_speed(prev: &Colliders, cur: &Colliders, dt: f32) -> f32 {
         .fold(0.0, f32::max)
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        0.0
-    } else {
-        s[s.len() / 2]
-    }
-}
-
 /// Share of triangles whose (η1, η2) are inside the limits (1e-3 tolerance).
 pub fn strain_ok_fraction(cloth: &Cloth) -> f32 {
     let [lo, hi] = cloth.settings.strain_limit;
@@ -893,7 +885,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
         };
         match draw_last_frame(&p, &line, path) {
             Ok(()) => drawn = path.file_name().map(|f| f.to_string_lossy().to_string()),
-            Err(e) => eprintln!("  {}: no picture: {e:#}", c.name),
+            Err(e) => crate::progress::log(format!("  {}: no picture: {e:#}", c.name)),
         }
     }
     let mut out = json!({
@@ -975,7 +967,8 @@ fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> anyhow::
     Ok(())
 }
 
-/// Runs every case of the plan (progress on stderr); returns the report object.
+/// Runs every case of the plan (a progress bar on a terminal, one line per case on
+/// stderr); returns the report object.
 pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     let t = Instant::now();
     let mut out = Vec::new();
@@ -983,26 +976,32 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
     // The control's standing kinetic energy, for the cases whose event is at frame 0
     // (the garment started inside the body): not zero, the garment is never quite still.
     let needs_standing = all.iter().any(|c| plan.runs(c.name) && c.event.0 < 10);
+    let wanted = |c: &Case| plan.runs(c.name) || (c.name == CASES[0] && needs_standing);
+    let progress = Progress::new(
+        all.iter().filter(|c| wanted(c)).count() as u64,
+        "bench stability",
+    );
     let mut standing_ke = None;
     for c in all.into_iter() {
         let control = c.name == CASES[0];
-        let wanted = plan.runs(c.name) || (control && needs_standing);
-        if !wanted {
+        if !wanted(&c) {
             continue;
         }
         let name = c.name;
+        progress.set_message(name);
         let png = plan
             .pictures
             .as_ref()
             .map(|d| d.join(format!("{}.png", c.name)));
         let r = run_case(c, standing_ke, png.as_deref());
+        progress.inc();
         if control {
             standing_ke = r["baseline_ke_j"].as_f64();
             if !plan.runs(name) {
                 continue;
             }
         }
-        eprintln!(
+        progress.println(format!(
             "  {name}: {} {}",
             if r["passed"].as_bool() == Some(true) {
                 "passed"
@@ -1010,9 +1009,10 @@ pub fn run(plan: &StabilityPlan) -> anyhow::Result<Value> {
                 "FAILED"
             },
             r["failures"]
-        );
+        ));
         out.push(r);
     }
+    progress.finish();
     let passed = out.iter().filter(|c| c["passed"] == true).count();
     Ok(json!({
         "bench": "stability",

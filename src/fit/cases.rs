@@ -10,6 +10,7 @@ use super::{fit, Body, FitError, FitOptions, FitOutcome, FitReport, Result};
 use crate::garment::procedural::{build, GarmentKind};
 use crate::garment::{Garment, Grade};
 use crate::measurements::{Measurements, Preset};
+use crate::progress::Progress;
 use std::path::PathBuf;
 
 /// (name, what it shows). The first is the quick one.
@@ -127,7 +128,17 @@ fn single(name: &str, desc: &str, outcome: FitOutcome) -> CaseReport {
     }
 }
 
-/// Runs case `name`.
+/// How many fits case `name` runs (the steps of its progress bar).
+fn fit_count(name: &str) -> u64 {
+    match name {
+        "grades" | "loop" => 4,
+        "pose-standing" | "pose-fight" | "pose-gym" => 2,
+        _ => 1,
+    }
+}
+
+/// Runs case `name`; with `progress`, a bar over its fits on a terminal and the fit's
+/// stage lines on stderr.
 pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
     let desc = CASES
         .iter()
@@ -135,6 +146,30 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
         .ok_or_else(|| FitError::UnknownCase(name.into()))?
         .1;
     let o = opts(progress);
+    let bar = if progress {
+        Progress::new(fit_count(name), &format!("fit {name}"))
+    } else {
+        Progress::hidden()
+    };
+    let fit = |g: &Garment, r: &Body, t: &Body, o: &FitOptions| {
+        bar.set_message(format!("{} onto {}", g.name, t.name));
+        let out = fit(g, r, t, o);
+        bar.inc();
+        out
+    };
+    let report = run_case(name, desc, size, progress, &o, &fit);
+    bar.finish();
+    report
+}
+
+fn run_case(
+    name: &str,
+    desc: &str,
+    size: CaseSize,
+    progress: bool,
+    o: &FitOptions,
+    fit: &dyn Fn(&Garment, &Body, &Body, &FitOptions) -> Result<FitOutcome>,
+) -> Result<CaseReport> {
     match name {
         "body-slim" | "body-standard" | "body-strong" | "child" => {
             let p = match name {
@@ -146,7 +181,7 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
             let r = body(Preset::Standard, size)?;
             let t = body(p, size)?;
             let g = tshirt(Grade::M, size)?;
-            Ok(single(name, desc, fit(&g, &r, &t, &o)?))
+            Ok(single(name, desc, fit(&g, &r, &t, o)?))
         }
         "pose-standing" | "pose-fight" | "pose-gym" => {
             let file = format!("{}01.bvh", name.trim_start_matches("pose-"));
@@ -169,10 +204,10 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
             let g = tshirt(Grade::M, size)?;
             // First onto the T-pose (the paper's source pose), then onto the BVH pose.
             let tp = r.clone().posed(PoseSpec::TPose.resolve(&r.rest)?);
-            let first = fit(&g, &r, &tp, &o)?;
+            let first = fit(&g, &r, &tp, o)?;
             let pose = PoseSpec::Bvh { path, frame: 0 }.resolve(&r.rest)?;
             let t = r.clone().posed(pose);
-            let second = fit(&first.garment, &tp, &t, &o)?;
+            let second = fit(&first.garment, &tp, &t, o)?;
             Ok(CaseReport {
                 case: name.into(),
                 description: desc.into(),
@@ -191,7 +226,7 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
             let mut outcomes = Vec::new();
             for grade in [Grade::S, Grade::M, Grade::L, Grade::XL] {
                 let g = tshirt(grade, size)?;
-                let out = fit(&g, &r, &t, &o)?;
+                let out = fit(&g, &r, &t, o)?;
                 outcomes.push((format!("{grade:?}"), out));
             }
             let best = outcomes
@@ -208,7 +243,9 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
                 .map(|(n, o)| (n.clone(), o.report.clone()))
                 .expect("four grades ran");
             if progress {
-                eprintln!("fit: best fit on the strong body: grade {best_name}");
+                crate::progress::log(format!(
+                    "fit: best fit on the strong body: grade {best_name}"
+                ));
             }
             Ok(CaseReport {
                 case: name.into(),
@@ -227,16 +264,16 @@ pub fn run(name: &str, size: CaseSize, progress: bool) -> Result<CaseReport> {
             let b = body(Preset::Slim, size)?;
             let c = body(Preset::Strong, size)?;
             let g = tshirt(Grade::M, size)?;
-            let first = fit(&g, &a, &a, &o)?;
-            let on_b = fit(&first.garment, &a, &b, &o)?;
-            let on_c = fit(&on_b.garment, &b, &c, &o)?;
-            let back = fit(&on_c.garment, &c, &a, &o)?;
+            let first = fit(&g, &a, &a, o)?;
+            let on_b = fit(&first.garment, &a, &b, o)?;
+            let on_c = fit(&on_b.garment, &b, &c, o)?;
+            let back = fit(&on_c.garment, &c, &a, o)?;
             let rms = rms_distance(&first.garment.positions, &back.garment.positions);
             if progress {
-                eprintln!(
+                crate::progress::log(format!(
                     "fit: loop back on the standard body: RMS {:.2} mm",
                     rms * 1e3
-                );
+                ));
             }
             let mut main = back.report.clone();
             if rms > 0.005 {

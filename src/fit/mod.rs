@@ -641,7 +641,7 @@ const DEEP: f32 = 0.01;
 
 fn say(opts: &FitOptions, msg: impl FnOnce() -> String) {
     if opts.progress {
-        eprintln!("fit: {}", msg());
+        crate::progress::log(format!("fit: {}", msg()));
     }
 }
 

@@ -11,6 +11,8 @@
 
 use std::collections::BTreeMap;
 
+use hdrhistogram::Histogram;
+
 use crate::payload::FrameHeader;
 
 pub const HOPS: [&str; 5] = [
@@ -21,11 +23,28 @@ pub const HOPS: [&str; 5] = [
     "render",
 ];
 
-/// Durations in nanoseconds, one list per hop.
-#[derive(Debug, Clone, Default)]
+/// Significant figures the histograms keep: a reported figure is at most 0.1% above the
+/// duration it stands for (and exact below 2.048 µs).
+pub const SIGNIFICANT_FIGURES: u8 = 3;
+
+/// An empty histogram of nanosecond durations that grows to whatever is recorded.
+pub fn histogram() -> Histogram<u64> {
+    Histogram::new(SIGNIFICANT_FIGURES).expect("3 significant figures is a valid precision")
+}
+
+/// Records one duration (ns). The histogram grows to hold it (`saturating_record` would
+/// clamp it to the current range instead); past ~146 years it is clamped.
+pub fn record(h: &mut Histogram<u64>, ns: u64) {
+    if h.record(ns).is_err() {
+        h.saturating_record(ns);
+    }
+}
+
+/// Durations in nanoseconds, one histogram per hop.
+#[derive(Debug, Clone)]
 pub struct LatencyCollector {
-    pub hops: [Vec<u64>; 5],
-    pub end_to_end: Vec<u64>,
+    pub hops: [Histogram<u64>; 5],
+    pub end_to_end: Histogram<u64>,
     /// Frames left out at the start (see [`WARMUP_FRAMES`]), and how many were.
     pub warmup: usize,
     skipped: usize,
@@ -58,6 +77,17 @@ pub struct LatencyReport {
     pub end_to_end: Percentiles,
 }
 
+impl Default for LatencyCollector {
+    fn default() -> Self {
+        Self {
+            hops: std::array::from_fn(|_| histogram()),
+            end_to_end: histogram(),
+            warmup: 0,
+            skipped: 0,
+        }
+    }
+}
+
 fn span(from: u64, to: u64) -> Option<u64> {
     (from != 0 && to >= from).then(|| to - from)
 }
@@ -85,54 +115,70 @@ impl LatencyCollector {
             span(s.sim_published_ns, s.render_received_ns),
             span(s.render_received_ns, s.rendered_ns),
         ];
-        for (list, v) in self.hops.iter_mut().zip(spans) {
+        for (h, v) in self.hops.iter_mut().zip(spans) {
             if let Some(v) = v {
-                list.push(v);
+                record(h, v);
             }
         }
         if let Some(v) = span(s.capture_published_ns, s.render_received_ns) {
-            self.end_to_end.push(v);
+            record(&mut self.end_to_end, v);
         }
     }
 
     pub fn merge(&mut self, other: &LatencyCollector) {
         for (a, b) in self.hops.iter_mut().zip(&other.hops) {
-            a.extend_from_slice(b);
+            add(a, b);
         }
-        self.end_to_end.extend_from_slice(&other.end_to_end);
+        add(&mut self.end_to_end, &other.end_to_end);
     }
 
     pub fn report(&self) -> LatencyReport {
         LatencyReport {
-            frames: self.end_to_end.len(),
+            frames: self.end_to_end.len() as usize,
             warmup_frames: self.skipped,
             hops: HOPS
                 .iter()
                 .zip(&self.hops)
-                .map(|(n, v)| (n.to_string(), percentiles(v)))
+                .map(|(n, h)| (n.to_string(), percentiles_of(h)))
                 .collect(),
-            end_to_end: percentiles(&self.end_to_end),
+            end_to_end: percentiles_of(&self.end_to_end),
         }
     }
 }
 
-/// Nearest-rank percentiles of nanosecond durations, in microseconds (zeros when empty).
+fn add(into: &mut Histogram<u64>, from: &Histogram<u64>) {
+    into.add(from)
+        .expect("auto-resizing histograms of the same precision always add");
+}
+
+/// Nearest-rank percentiles of nanosecond durations, in microseconds (zeros when empty),
+/// to [`SIGNIFICANT_FIGURES`].
 pub fn percentiles(ns: &[u64]) -> Percentiles {
-    let mut v = ns.to_vec();
-    v.sort_unstable();
-    let at = |p: f64| -> f64 {
-        if v.is_empty() {
-            return 0.0;
-        }
-        let rank = ((p / 100.0) * v.len() as f64).ceil() as usize;
-        v[rank.clamp(1, v.len()) - 1] as f64 / 1e3
-    };
+    let mut h = histogram();
+    ns.iter().for_each(|&v| record(&mut h, v));
+    percentiles_of(&h)
+}
+
+/// Nearest-rank percentiles of a histogram of nanosecond durations, in microseconds: the
+/// HdrHistogram reports the highest duration of the bucket holding the rank (zeros when
+/// empty).
+pub fn percentiles_of(h: &Histogram<u64>) -> Percentiles {
+    if h.is_empty() {
+        return Percentiles {
+            p50_us: 0.0,
+            p95_us: 0.0,
+            p99_us: 0.0,
+            max_us: 0.0,
+            count: 0,
+        };
+    }
+    let at = |q: f64| h.value_at_quantile(q) as f64 / 1e3;
     Percentiles {
-        p50_us: at(50.0),
-        p95_us: at(95.0),
-        p99_us: at(99.0),
-        max_us: v.last().map_or(0.0, |&x| x as f64 / 1e3),
-        count: v.len(),
+        p50_us: at(0.50),
+        p95_us: at(0.95),
+        p99_us: at(0.99),
+        max_us: h.max() as f64 / 1e3,
+        count: h.len() as usize,
     }
 }
 
@@ -141,14 +187,48 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nearest_rank_percentiles_of_one_to_a_hundred() {
-        let ns: Vec<u64> = (1..=100).map(|i| i * 1000).collect();
+    fn nearest_rank_percentiles_of_one_to_a_hundred_are_exact_below_two_microseconds() {
+        let ns: Vec<u64> = (1..=100).map(|i| i * 10).collect();
         let p = percentiles(&ns);
         assert_eq!(
-            (p.p50_us, p.p95_us, p.p99_us, p.max_us),
-            (50.0, 95.0, 99.0, 100.0)
+            (p.p50_us, p.p95_us, p.p99_us, p.max_us, p.count),
+            (0.5, 0.95, 0.99, 1.0, 100)
         );
         assert_eq!(percentiles(&[]).count, 0);
+        assert_eq!(percentiles(&[]).max_us, 0.0);
+    }
+
+    /// `got` stands for `want` to three significant figures: never below, at most 0.1% above.
+    fn within_precision(got: f64, want: f64) -> bool {
+        got >= want && got <= want * 1.001
+    }
+
+    #[test]
+    fn longer_durations_are_reported_to_three_significant_figures() {
+        let ns: Vec<u64> = (1..=100).map(|i| i * 1_234_567).collect();
+        let p = percentiles(&ns);
+        for (got, k) in [
+            (p.p50_us, 50),
+            (p.p95_us, 95),
+            (p.p99_us, 99),
+            (p.max_us, 100),
+        ] {
+            let want = (k * 1_234_567) as f64 / 1e3;
+            assert!(within_precision(got, want), "p{k}: {got} for {want}");
+        }
+    }
+
+    #[test]
+    fn merged_collectors_report_the_figures_of_all_their_frames() {
+        let (mut a, mut b) = (LatencyCollector::default(), LatencyCollector::default());
+        (1..=50).for_each(|i| record(&mut a.end_to_end, i * 10));
+        (51..=100).for_each(|i| record(&mut b.end_to_end, i * 10));
+        a.merge(&b);
+        let r = a.report();
+        assert_eq!(
+            (r.frames, r.end_to_end.p50_us, r.end_to_end.max_us),
+            (100, 0.5, 1.0)
+        );
     }
 
     #[test]
@@ -161,11 +241,16 @@ mod tests {
         let mut c = LatencyCollector::default();
         c.add(&h);
         let r = c.report();
-        assert_eq!(r.hops["capture->sim"].p50_us, 4.0);
-        assert_eq!(r.hops["sim compute"].p50_us, 10.0);
-        assert_eq!(r.hops["sim->render"].p50_us, 4.0);
-        assert_eq!(r.hops["render"].p50_us, 28.0);
-        assert_eq!(r.end_to_end.p50_us, 19.0);
+        for (hop, want) in [
+            ("capture->sim", 4.0),
+            ("sim compute", 10.0),
+            ("sim->render", 4.0),
+            ("render", 28.0),
+        ] {
+            let got = r.hops[hop].p50_us;
+            assert!(within_precision(got, want), "{hop}: {got} µs, want {want}");
+        }
+        assert!(within_precision(r.end_to_end.p50_us, 19.0));
         let j = serde_json::to_value(&r).unwrap();
         assert!(j["hops"]["sim->render"]["p99_us"].is_number());
     }
@@ -192,6 +277,6 @@ mod tests {
         h.stamps.render_received_ns = 10;
         let mut c = LatencyCollector::default();
         c.add(&h);
-        assert!(c.hops.iter().all(|v| v.is_empty()) && c.end_to_end.is_empty());
+        assert!(c.hops.iter().all(|h| h.is_empty()) && c.end_to_end.is_empty());
     }
 }

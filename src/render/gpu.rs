@@ -1,8 +1,9 @@
 //! The wgpu renderer behind both the off-screen path and the window.
 
 use super::camera::{Camera, View};
+use super::gpu_text::{TextBlock, TextLayer};
 use super::mesh::{self, Overlay, Vertex};
-use super::{Error, Image, RenderFrame, Result};
+use super::{text, Error, Image, RenderFrame, Result};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -55,6 +56,12 @@ const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OFFSCREEN: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const MAX_SIDE: u32 = 8192;
 
+/// Font size of the on-screen text for a frame `height` pixels high: 11 px (capitals about
+/// 7 px high) up to 360 px, growing with the height beyond.
+pub fn text_px(height: u32) -> f32 {
+    11.0 * (height as f32 / 360.0).max(1.0)
+}
+
 /// One renderer for the window and for off-screen frames: `new_*` (init), [`resize`],
 /// [`update`] (the frame to draw), [`render`].
 ///
@@ -77,6 +84,7 @@ pub struct Renderer {
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     vertices: wgpu::Buffer,
+    text: TextLayer,
     frame: RenderFrame,
     /// Camera placement; the framing target is smoothed in the window.
     pub camera: Camera,
@@ -304,6 +312,7 @@ impl Renderer {
             mapped_at_creation: false,
         });
         let (msaa, depth) = attachments(&device, format, samples, width, height);
+        let text = TextLayer::new(&device, format, samples, DEPTH);
         Ok(Renderer {
             adapter: adapter.get_info(),
             device,
@@ -320,6 +329,7 @@ impl Renderer {
             globals,
             bind_group,
             vertices,
+            text,
             frame: RenderFrame::default(),
             camera: Camera::default(),
             options: RenderOptions::default(),
@@ -434,28 +444,13 @@ impl Renderer {
                 overlay.skeleton(j, view.view_proj);
             }
         }
-        let scale = (self.height / 360).max(1);
-        if o.overlay && !self.frame.overlay.is_empty() {
-            overlay.text(
-                &self.frame.overlay,
-                6 * scale as i32,
-                6 * scale as i32,
-                scale,
-                [0.95, 0.95, 0.9],
-            );
-        }
-        if let Some(ack) = &self.frame.acknowledgment {
-            // Wrapped to the width, so the whole line is on every image, bottom up.
-            let fit =
-                (self.width.saturating_sub(12 * scale) / (super::font::ADVANCE * scale)).max(8);
-            let lines = super::font::wrap(ack, fit as usize);
-            let line_h = 10 * scale as i32;
-            let mut y = self.height as i32 - 4 * scale as i32 - line_h * lines.len() as i32;
-            for l in &lines {
-                overlay.text(l, 6 * scale as i32, y, scale, [0.85, 0.85, 0.85]);
-                y += line_h;
-            }
-        }
+        let blocks = self.text_blocks();
+        self.text.prepare(
+            &self.device,
+            &self.queue,
+            &blocks,
+            (self.width, self.height),
+        );
         let overlay_count = overlay.vertices.len() as u32;
         verts.extend(overlay.vertices);
         self.upload(&verts, view);
@@ -529,6 +524,7 @@ impl Renderer {
                 pass.set_pipeline(&self.overlay_pipeline);
                 pass.draw(scene_count..scene_count + overlay_count, 0..1);
             }
+            self.text.draw(&mut pass);
         }
         match (&self.target, surface_tex) {
             (Target::Offscreen { color, readback }, _) => {
@@ -542,6 +538,35 @@ impl Renderer {
             }
             _ => Ok(None),
         }
+    }
+
+    /// The on-screen line (top left) and the acknowledgment (bottom, wrapped to the width
+    /// so the whole line is on every image), sized to the frame's height.
+    fn text_blocks(&self) -> Vec<TextBlock> {
+        let px = text_px(self.height);
+        let margin = (px * 0.5).round() as i32;
+        let mut blocks = Vec::new();
+        if self.options.overlay && !self.frame.overlay.is_empty() {
+            blocks.push(TextBlock {
+                lines: vec![self.frame.overlay.clone()],
+                px,
+                x: margin,
+                y: margin,
+                color: [0.95, 0.95, 0.9],
+            });
+        }
+        if let Some(ack) = &self.frame.acknowledgment {
+            let lines = text::wrap(ack, (self.width as i32 - 2 * margin).max(1) as f32, px);
+            let h = (text::line_height(px) * lines.len() as u32 + text::shadow_offset(px)) as i32;
+            blocks.push(TextBlock {
+                lines,
+                px,
+                x: margin,
+                y: self.height as i32 - h - margin / 2,
+                color: [0.85, 0.85, 0.85],
+            });
+        }
+        blocks
     }
 
     fn upload(&mut self, verts: &[Vertex], view: View) {

@@ -1,6 +1,7 @@
 //! CPU side of drawing: turns a [`RenderFrame`] into one vertex list (triangles, one colour
 //! per triangle, so the stress map stays per triangle) plus screen-space overlay quads
-//! (text, skeleton). Also linear blend skinning for bodies sent as bone matrices.
+//! (the skeleton; text is `gpu_text`'s). Also linear blend skinning for bodies sent as bone
+//! matrices.
 
 use super::{Bounds, Error, GarmentShading, MeshData, RenderFrame, Result};
 use crate::stress_map::stress_color;
@@ -263,15 +264,6 @@ impl Overlay {
             ],
             color,
         );
-    }
-
-    /// Text with its top-left corner at (x, y) pixels, with a dark shadow.
-    pub fn text(&mut self, text: &str, x: i32, y: i32, scale: u32, color: [f32; 3]) {
-        for (d, c) in [(scale as i32, [0.0; 3]), (0, color)] {
-            for [rx, ry, rw, rh] in super::font::text_rects(text, x + d, y + d, scale) {
-                self.rect(rx as f32, ry as f32, rw as f32, rh as f32, c);
-            }
-        }
     }
 
     /// A line `thickness` pixels wide between two pixel positions.

@@ -1,5 +1,5 @@
 //! Drawing: the body, the garment (stress map or fabric shading), an optional skeleton
-//! overlay, a floor and an on-screen text line, with wgpu.
+//! overlay, a floor and an on-screen text line (a real font: [`text`]), with wgpu.
 //!
 //! One [`Renderer`] (init → [`Renderer::resize`] → [`Renderer::update`] →
 //! [`Renderer::render`]) serves both the off-screen path (PNG frames, tests, benchmarks)
@@ -10,10 +10,12 @@
 //! Colours in [`RenderFrame`] are linear RGB (0..1); images are sRGB RGBA8.
 
 pub mod camera;
-pub mod font;
 pub mod gpu;
+pub mod gpu_text;
 pub mod mesh;
+pub mod plotting;
 pub mod preview;
+pub mod text;
 pub mod window;
 
 pub use camera::{Bounds, Camera};
@@ -270,13 +272,12 @@ pub fn contact_sheet(images: &[Image]) -> Result<Image> {
             sheet.rgba[dst..dst + (t.width * 4) as usize]
                 .copy_from_slice(&t.rgba[src..src + (t.width * 4) as usize]);
         }
-        let label = format!("#{k}");
-        font::stamp_text(
+        let label = text::TextBitmap::new(&[&format!("#{k}")], 13.0);
+        text::stamp(
             &mut sheet,
             &label,
-            (ox + tw) as i32 - font::text_width(&label, 1) as i32 - 5,
-            (oy + th) as i32 - 11,
-            1,
+            (ox + tw) as i32 - label.width as i32 - 4,
+            (oy + th) as i32 - label.height as i32 - 3,
             [255, 255, 255],
         );
     }

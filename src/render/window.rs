@@ -115,14 +115,14 @@ impl App {
                 .unwrap_or(0);
             let latency = f
                 .captured_unix_ns
-                .map(|t| format!("{:.1} MS", now.saturating_sub(t) as f64 / 1e6))
+                .map(|t| format!("{:.1} ms", now.saturating_sub(t) as f64 / 1e6))
                 .unwrap_or_else(|| "-".into());
             f.overlay = format!(
-                "{:.0} FPS  LATENCY {latency}{}{}",
+                "{:.0} fps  latency {latency}{}{}",
                 self.fps,
-                if self.paused { "  PAUSED" } else { "" },
+                if self.paused { "  paused" } else { "" },
                 if r.options.stress_map {
-                    "  STRESS MAP"
+                    "  stress map"
                 } else {
                     ""
                 }
