@@ -5,6 +5,7 @@
 use plotters::prelude::*;
 
 use crate::render::plotting::plot;
+use crate::render::text::Face;
 use crate::render::Image;
 
 /// A point of a scatter plot.
@@ -44,39 +45,98 @@ fn decade_label(v: f64) -> String {
     }
 }
 
-/// Decades `lo..=hi` (powers of ten): the bold points are the decades, and 2 and 5 in
-/// between when the axis spans at most two decades; the light points are 2..9 × each.
-fn log_ticks(lo: i32, hi: i32) -> (Vec<f64>, Vec<f64>) {
-    let few = hi - lo <= 2;
-    let (mut bold, mut light) = (Vec::new(), Vec::new());
-    for d in lo..=hi {
-        for m in 1..10 {
-            let v = m as f64 * 10f64.powi(d);
-            if d == hi && m > 1 {
-                break;
-            }
-            if m == 1 || (few && (m == 2 || m == 5)) {
-                bold.push(v);
-            } else {
-                light.push(v);
-            }
-        }
-    }
-    (bold, light)
+/// The values 1, 2 and 5 × 10ⁿ around `lo..hi`: the round numbers of a log axis.
+fn round_values(lo: f64, hi: f64) -> impl Iterator<Item = f64> {
+    let (a, b) = (lo.log10().floor() as i32 - 1, hi.log10().ceil() as i32 + 1);
+    (a..=b).flat_map(|d| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(d)))
 }
 
-/// Decade exponents around the positive values `v` (a 1.6× margin), at least one decade.
-fn decades(v: impl Iterator<Item = f64> + Clone) -> (i32, i32) {
+/// Axis bounds around the positive values `v`: the round values (1, 2, 5 × 10ⁿ) just past
+/// a 1.25× margin on each side, so the points neither touch the frame nor sit in a corner
+/// of empty decades. (1, 10) when there are none.
+fn log_bounds(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
     let lo = v.clone().fold(f64::MAX, f64::min);
     let hi = v.fold(f64::MIN, f64::max);
     if lo > hi {
-        return (0, 1);
+        return (1.0, 10.0);
     }
-    let (a, b) = (
-        (lo / 1.6).log10().floor() as i32,
-        (hi * 1.6).log10().ceil() as i32,
-    );
-    (a, b.max(a + 1))
+    let a = round_values(lo, hi)
+        .filter(|&r| r <= lo / 1.25)
+        .fold(f64::MIN, f64::max);
+    let b = round_values(lo, hi)
+        .filter(|&r| r >= hi * 1.25)
+        .fold(f64::MAX, f64::min);
+    (a, b)
+}
+
+fn same(a: f64, b: f64) -> bool {
+    (a / b - 1.0).abs() < 1e-9
+}
+
+/// Ticks of a log axis over `lo..=hi`: labelled (bold) at every round value when it spans
+/// at most 2.5 decades, else at the decades and the two ends; light lines at 1..9 × 10ⁿ.
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
+    let few = (hi / lo).log10() <= 2.5;
+    let decade = |v: f64| same(v, 10f64.powf(v.log10().round()));
+    let mut bold: Vec<f64> = round_values(lo, hi)
+        .filter(|&v| inside(v) && (few || decade(v)))
+        .collect();
+    for end in [lo, hi] {
+        if !bold.iter().any(|&b| same(b, end)) {
+            bold.push(end);
+        }
+    }
+    bold.sort_by(f64::total_cmp);
+    let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let light = (a..=b)
+        .flat_map(|d| (1..10).map(move |m| m as f64 * 10f64.powi(d)))
+        .filter(|&v| inside(v) && !bold.iter().any(|&b| same(b, v)))
+        .collect();
+    (bold, light)
+}
+
+/// Where each point's label goes, as an offset from the point (pixels): the first of a few
+/// spots around it whose box overlaps neither a label placed before nor a point, else the
+/// spot overlapping least. `points` are (x, y, label width); labels are `h` high; `avoid`
+/// are boxes (x, y, w, h) already drawn on, such as the legend.
+fn place_labels(points: &[(i32, i32, i32)], h: i32, avoid: &[[i32; 4]]) -> Vec<(i32, i32)> {
+    let overlap = |a: [i32; 4], b: [i32; 4]| {
+        let w = (a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0]);
+        let v = (a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1]);
+        w.max(0) * v.max(0)
+    };
+    let mut taken: Vec<[i32; 4]> = points
+        .iter()
+        .map(|&(x, y, _)| [x - 7, y - 7, 14, 14])
+        .chain(avoid.iter().copied())
+        .collect();
+    let mut out = Vec::new();
+    for &(x, y, w) in points {
+        let spots = [
+            (8, -h - 2),
+            (8, 2),
+            (-8 - w, -h - 2),
+            (-8 - w, 2),
+            (8, -2 * h - 4),
+            (8, h + 4),
+            (-8 - w, -2 * h - 4),
+            (-8 - w, h + 4),
+        ];
+        let cost = |&(dx, dy): &(i32, i32)| {
+            let b = [x + dx, y + dy, w, h];
+            taken.iter().map(|&t| overlap(b, t)).sum::<i32>()
+        };
+        let best = spots
+            .iter()
+            .copied()
+            .find(|s| cost(s) == 0)
+            .or_else(|| spots.iter().copied().min_by_key(cost))
+            .expect("there are spots");
+        taken.push([x + best.0, y + best.1, w, h]);
+        out.push(best);
+    }
+    out
 }
 
 /// A log-log scatter plot; points with a non-positive coordinate are left out (and said so
@@ -93,18 +153,18 @@ pub fn scatter_loglog(
         .iter()
         .filter(|p| p.x > 0.0 && p.y > 0.0 && p.x.is_finite() && p.y.is_finite())
         .collect();
-    let (x0, x1) = decades(ok.iter().map(|p| p.x));
-    let (y0, y1) = decades(ok.iter().map(|p| p.y));
+    let (x0, x1) = log_bounds(ok.iter().map(|p| p.x));
+    let (y0, y1) = log_bounds(ok.iter().map(|p| p.y));
     plot(960, 640, |root| {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (plot, foot) = root.split_vertically(640 - 30);
         let (xb, xl) = log_ticks(x0, x1);
         let (yb, yl) = log_ticks(y0, y1);
-        let xr = (10f64.powi(x0)..10f64.powi(x1))
+        let xr = (x0..x1)
             .log_scale()
             .with_key_points(xb)
             .with_light_points(xl);
-        let yr = (10f64.powi(y0)..10f64.powi(y1))
+        let yr = (y0..y1)
             .log_scale()
             .with_key_points(yb)
             .with_light_points(yl);
@@ -149,18 +209,65 @@ pub fn scatter_loglog(
             let c = colour(k);
             let mine = ok.iter().filter(|p| p.series.min(COLOURS.len() - 1) == k);
             chart
-                .draw_series(mine.map(|p| {
-                    EmptyElement::at((p.x, p.y))
-                        + Circle::new((0, 0), if p.front { 6 } else { 4 }, c.filled())
-                        + Text::new(p.label.clone(), (8, -16), font(13).color(&c))
-                }))
+                .draw_series(
+                    mine.map(|p| Circle::new((p.x, p.y), if p.front { 6 } else { 4 }, c.filled())),
+                )
                 .map_err(|e| e.to_string())?
                 .label(*name)
                 .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
         }
+        // Labels after every point, placed so that points close together keep readable
+        // labels.
+        const LABEL_PX: u32 = 13;
+        let at: Vec<(i32, i32, i32)> = ok
+            .iter()
+            .map(|p| {
+                let (x, y) = chart.backend_coord(&(p.x, p.y));
+                let w = Face::Sans.width(&p.label, LABEL_PX as f32).ceil() as i32;
+                (x, y, w)
+            })
+            .collect();
+        // The legend goes in the corner with the fewest points under it (its box is
+        // estimated here: plotters lays it out only when drawing it).
+        let (lw, lh) = (
+            ["Pareto front"]
+                .iter()
+                .chain(legend)
+                .map(|l| Face::Sans.width(l, 15.0))
+                .fold(0.0, f32::max) as i32
+                + 60,
+            20 * (legend.len() as i32 + 1) + 30,
+        );
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        let (left, right) = (xs.start + 5, xs.end - lw - 5);
+        let (top, bottom) = (ys.start + 5, ys.end - lh - 5);
+        let (legend_at, legend_box) = [
+            (SeriesLabelPosition::UpperRight, [right, top, lw, lh]),
+            (SeriesLabelPosition::LowerLeft, [left, bottom, lw, lh]),
+            (SeriesLabelPosition::LowerRight, [right, bottom, lw, lh]),
+            (SeriesLabelPosition::UpperLeft, [left, top, lw, lh]),
+        ]
+        .into_iter()
+        .min_by_key(|(_, b)| {
+            at.iter()
+                .filter(|&&(x, y, _)| {
+                    x + 7 >= b[0] && x - 7 <= b[0] + b[2] && y + 7 >= b[1] && y - 7 <= b[1] + b[3]
+                })
+                .count()
+        })
+        .expect("four corners");
+        let spots = place_labels(&at, LABEL_PX as i32, &[legend_box]);
+        let palette: Vec<RGBColor> = (0..COLOURS.len()).map(colour).collect();
+        chart
+            .draw_series(ok.iter().zip(spots).map(|(p, d)| {
+                let c = &palette[p.series.min(COLOURS.len() - 1)];
+                EmptyElement::at((p.x, p.y))
+                    + Text::new(p.label.clone(), d, font(LABEL_PX).color(c))
+            }))
+            .map_err(|e| e.to_string())?;
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_at)
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(160, 160, 160))
             .label_font(font(15))
@@ -268,12 +375,40 @@ mod tests {
     }
 
     #[test]
-    fn a_short_log_axis_has_two_and_five_as_bold_ticks_and_a_long_one_only_decades() {
-        let (bold, light) = log_ticks(0, 1);
-        assert_eq!(bold, [1.0, 2.0, 5.0, 10.0]);
-        assert_eq!(light.len(), 6);
-        let (bold, _) = log_ticks(-1, 3);
-        assert_eq!(bold, [0.1, 1.0, 10.0, 100.0, 1000.0]);
+    fn log_bounds_are_round_values_just_past_the_data() {
+        assert_eq!(log_bounds([35.0, 79.0].into_iter()), (20.0, 100.0));
+        assert_eq!(log_bounds([1.1, 46.0].into_iter()), (0.5, 100.0));
+        assert_eq!(log_bounds(std::iter::empty()), (1.0, 10.0));
+    }
+
+    #[test]
+    fn a_short_log_axis_labels_one_two_five_and_a_long_one_the_decades_and_ends() {
+        let (bold, light) = log_ticks(20.0, 100.0);
+        assert_eq!(bold, [20.0, 50.0, 100.0]);
+        assert_eq!(light, [30.0, 40.0, 60.0, 70.0, 80.0, 90.0]);
+        let (bold, _) = log_ticks(0.5, 2000.0);
+        assert_eq!(bold, [0.5, 1.0, 10.0, 100.0, 1000.0, 2000.0]);
+    }
+
+    #[test]
+    fn labels_of_points_close_together_are_placed_apart_and_off_the_legend() {
+        let pts = [(100, 100, 60), (104, 101, 60), (98, 103, 60)];
+        let spots = place_labels(&pts, 13, &[[150, 80, 50, 50]]);
+        let mut boxes: Vec<[i32; 4]> = pts
+            .iter()
+            .zip(&spots)
+            .map(|(&(x, y, w), &(dx, dy))| [x + dx, y + dy, w, 13])
+            .collect();
+        boxes.push([150, 80, 50, 50]); // something drawn there before
+        for (i, a) in boxes.iter().enumerate() {
+            for b in &boxes[i + 1..] {
+                let apart = a[0] + a[2] <= b[0]
+                    || b[0] + b[2] <= a[0]
+                    || a[1] + a[3] <= b[1]
+                    || b[1] + b[3] <= a[1];
+                assert!(apart, "{a:?} and {b:?} overlap");
+            }
+        }
     }
 
     #[test]
