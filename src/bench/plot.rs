@@ -279,6 +279,12 @@ pub fn scatter_loglog(
     })
 }
 
+/// A linear axis' tick value without trailing zeros: "10000", "2.5", "0.25".
+fn tick_label(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 /// Horizontal bars (value ≥ 0), one per label in the given order top to bottom, with the
 /// value printed after the bar.
 pub fn bars(title: &str, unit: &str, items: &[(String, f64, usize)]) -> Image {
@@ -302,7 +308,11 @@ pub fn bars(title: &str, unit: &str, items: &[(String, f64, usize)]) -> Image {
             .x_label_area_size(40)
             .y_label_area_size(label_w.clamp(60, 480))
             // Room after the longest bar for its value.
-            .build_cartesian_2d(0.0..max * 1.22, (0..rows.max(1)).into_segmented())
+            // An integer range's end is one of its values: 0..rows-1 is `rows` segments.
+            .build_cartesian_2d(
+                0.0..max * 1.22,
+                (0..rows.saturating_sub(1)).into_segmented(),
+            )
             .map_err(|e| e.to_string())?;
         // Row k of the chart (bottom up) holds item rows-1-k, so the first is at the top.
         let label_of = |v: &SegmentValue<u32>| match v {
@@ -315,6 +325,7 @@ pub fn bars(title: &str, unit: &str, items: &[(String, f64, usize)]) -> Image {
             .y_labels(rows.max(1) as usize)
             .y_label_formatter(&label_of)
             .x_desc(unit)
+            .x_label_formatter(&|v| tick_label(*v))
             .label_style(font(14))
             .axis_desc_style(font(15))
             .bold_line_style(RGBColor(215, 215, 215))
@@ -372,6 +383,14 @@ mod tests {
         assert_eq!(decade_label(0.1), "0.1");
         assert_eq!(decade_label(0.02), "0.02");
         assert_eq!(decade_label(5e-3), "0.005");
+    }
+
+    #[test]
+    fn tick_labels_drop_trailing_zeros() {
+        assert_eq!(tick_label(10000.0), "10000");
+        assert_eq!(tick_label(2.5), "2.5");
+        assert_eq!(tick_label(0.25), "0.25");
+        assert_eq!(tick_label(0.0), "0");
     }
 
     #[test]
