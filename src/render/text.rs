@@ -216,9 +216,9 @@ pub fn stamp(img: &mut Image, t: &TextBitmap, x: i32, y: i32, rgb: [u8; 3]) {
                 continue;
             }
             let i = (iy as usize * img.width as usize + ix as usize) * 4;
-            for c in 0..3 {
-                let under = img.rgba[i + c] as f32 * (1.0 - s);
-                img.rgba[i + c] = (rgb[c] as f32 * g + under * (1.0 - g)).round() as u8;
+            for (dst, &src) in img.rgba[i..i + 3].iter_mut().zip(&rgb) {
+                let under = *dst as f32 * (1.0 - s);
+                *dst = (src as f32 * g + under * (1.0 - g)).round() as u8;
             }
             let a = img.rgba[i + 3] as f32 / 255.0;
             let a = 1.0 - (1.0 - a) * (1.0 - s) * (1.0 - g);
