@@ -111,7 +111,15 @@ impl Progress {
 
     /// Stops the bar and leaves it on screen, full, with the time taken.
     pub fn finish(self) {
-        self.bar.set_message("");
+        if !self.bar.is_hidden() {
+            self.bar.set_style(
+                ProgressStyle::with_template(
+                    "{prefix:.bold} [{bar:30.cyan/blue}] {pos}/{len} in {elapsed}",
+                )
+                .expect("the template is valid")
+                .progress_chars("=> "),
+            );
+        }
         self.bar.finish();
     }
 }
