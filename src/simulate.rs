@@ -241,6 +241,7 @@ pub fn run_scene(
     let (mut max_s, mut min_s) = (f32::MIN, f32::MAX);
     let mut counts = crate::cloth::collision::CollisionCounts::default();
     let mut nan_detected = false;
+    let bar = crate::progress::Progress::new(frames as u64, &format!("simulate {}", scene.name));
     for f in 0..frames {
         let t = Instant::now();
         let r = p.step();
@@ -267,10 +268,12 @@ pub fn run_scene(
         if let Some(w) = bin.as_mut() {
             w.frame((f + 1) as u32, &p.cloth.x, &p.cloth.eta)?;
         }
+        bar.inc();
         if frames >= 10 && (f + 1) % (frames / 10).max(1) == 0 {
-            eprintln!("  frame {}/{frames}: {ms:.2} ms", f + 1);
+            bar.println(format!("  frame {}/{frames}: {ms:.2} ms", f + 1));
         }
     }
+    bar.finish();
     if !p.strain_map {
         // Strain not tracked per frame: measure the final state once (reported honestly).
         let fit = p.cloth.measure_strain();

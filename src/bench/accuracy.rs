@@ -191,7 +191,7 @@ pub struct Sim {
     pub error: Option<String>,
 }
 
-fn scene_for(c: &RunConfig, frames: usize) -> anyhow::Result<Scene> {
+fn scene_for(c: &RunConfig, frames: usize) -> super::Result<Scene> {
     let mut s = Scene::builtin("tshirt-walk")?;
     s.frames = frames;
     s.garment.vertices = c.vertices;
@@ -225,7 +225,7 @@ fn violation_fraction(meter: &mut Cloth, x: &[Vec3]) -> f32 {
 }
 
 /// Runs one configuration.
-pub fn simulate(c: &RunConfig, plan: &AccuracyPlan) -> anyhow::Result<Sim> {
+pub fn simulate(c: &RunConfig, plan: &AccuracyPlan) -> super::Result<Sim> {
     let scene = scene_for(c, plan.frames)?;
     let samples_at = plan.sample_frames();
     let mut p = Prepared::new(&scene)?;
@@ -336,7 +336,7 @@ fn run_json(s: &Sim, rms: f64, max: f64) -> Value {
 
 /// Runs the sweep (a progress bar on a terminal, one line per run on stderr) and returns
 /// the report object.
-pub fn run(plan: &AccuracyPlan) -> anyhow::Result<Value> {
+pub fn run(plan: &AccuracyPlan) -> super::Result<Value> {
     let t0 = Instant::now();
     let progress = Progress::new(1 + plan.runs.len() as u64, "bench accuracy");
     progress.println(format!(

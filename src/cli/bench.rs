@@ -69,6 +69,7 @@ struct AllArgs {
 
 pub fn accuracy(argv: Vec<String>) -> anyhow::Result<()> {
     let a: AccuracyArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     let plan = accuracy_plan(a.quick, a.frames)?;
     let mut r = crate::bench::accuracy::run(&plan)?;
     r["machine"] = bench::machine();
@@ -85,6 +86,7 @@ pub fn accuracy(argv: Vec<String>) -> anyhow::Result<()> {
 
 pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
     let a: StabilityArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     if a.list {
         stability::CASES.iter().for_each(|c| println!("{c}"));
         return Ok(());
@@ -138,6 +140,7 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
 /// `tryon bench all`
 pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     let a: AllArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     let (summary, md) = crate::bench::all::run(&a.out, a.quick)?;
     if a.json {
         println!("{}", serde_json::to_string(&summary)?);

@@ -77,6 +77,7 @@ fn finish(
 
 pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
     let a: FitArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     if a.list_cases {
         for (name, _) in cases::CASES {
             println!("{name}");

@@ -35,6 +35,7 @@ struct SimArgs {
 
 pub fn simulate(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SimArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     if a.list_scenes {
         for s in BUILTIN {
             println!("{s}");
@@ -96,6 +97,7 @@ struct BenchArgs {
 
 pub fn bench_sim(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
     let out = crate::bench::sim::run(&crate::bench::sim::SimBenchOptions {
         frames: a.frames,
         peer: !a.no_peer,
