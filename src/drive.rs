@@ -103,7 +103,7 @@ impl Default for DriverOptions {
     fn default() -> Self {
         Self {
             clean: false,
-            body_vertices: 6000,
+            body_vertices: crate::avatar::body::DEFAULT_VERTICES,
             collision_vertices: 1200,
             mesh_collider: true,
             blend_in_s: 0.5,

@@ -25,6 +25,10 @@ use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 
+/// The avatar mesh's default resolution (vertices asked of the parametric body): the
+/// sim's, the renderer's and `tryon avatar`'s.
+pub const DEFAULT_VERTICES: usize = 6000;
+
 /// Smallest and largest resolution accepted (vertices).
 pub const MIN_VERTICES: usize = 1000;
 pub const MAX_VERTICES: usize = 60_000;

@@ -38,7 +38,7 @@ struct AvatarArgs {
     #[arg(long, value_enum, default_value = "a")]
     pose: RestPose,
     /// Approximate vertex count (1000..60000).
-    #[arg(long, default_value_t = 6000)]
+    #[arg(long, default_value_t = crate::avatar::body::DEFAULT_VERTICES)]
     vertices: usize,
     /// Output file: .obj (mesh) or .glb (skinned mesh with rig).
     #[arg(long)]

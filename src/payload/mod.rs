@@ -289,12 +289,12 @@ impl AvatarDescriptor {
 }
 
 impl Default for AvatarDescriptor {
-    /// The standard body, 6,000 vertices, A pose, ±10%.
+    /// The standard body at the sim's default resolution, A pose, ±10%.
     fn default() -> Self {
         use crate::measurements::{Measurements, Preset, RestPose};
         AvatarDescriptor::new(
             &Measurements::preset(Preset::Standard),
-            6000,
+            crate::avatar::body::DEFAULT_VERTICES,
             RestPose::A,
             [-0.1, 0.1],
         )
