@@ -46,7 +46,7 @@ pub enum PipelineError {
         #[source]
         source: crate::drive::DriveError,
     },
-    #[error("--measurements")]
+    #[error(transparent)]
     Measurements(#[from] crate::measurements::MeasurementError),
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),

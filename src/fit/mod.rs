@@ -52,7 +52,7 @@ pub enum FitError {
     Input { field: &'static str, what: String },
     #[error(transparent)]
     Avatar(#[from] crate::avatar::AvatarError),
-    #[error("body")]
+    #[error(transparent)]
     Measurements(#[from] crate::measurements::MeasurementError),
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),
