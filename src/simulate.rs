@@ -104,6 +104,8 @@ pub struct Prepared {
     pub cur: Colliders,
     pub frame: usize,
     pub strain_map: bool,
+    /// The motion's frame period (s): the scene's `dt`.
+    pub frame_dt: f32,
 }
 
 impl Prepared {
@@ -151,15 +153,32 @@ impl Prepared {
         motion: Box<dyn BodyMotion>,
     ) -> crate::scene::Result<Prepared> {
         let (g, cloth) = scene.cloth(g, fabric)?;
-        Ok(Prepared {
-            garment: g,
+        Ok(Prepared::new_with(
+            g,
+            cloth,
+            motion,
+            scene.features.strain_map,
+        ))
+    }
+
+    /// A run of `cloth` (showing `garment`) on `motion`, from the motion's time 0.
+    pub fn new_with(
+        garment: Garment,
+        cloth: Cloth,
+        motion: Box<dyn BodyMotion>,
+        strain_map: bool,
+    ) -> Prepared {
+        let frame_dt = crate::process::sim::clamp_dt(cloth.settings.dt);
+        Prepared {
+            garment,
             cloth,
             motion,
             prev: Colliders::default(),
             cur: Colliders::default(),
             frame: 0,
-            strain_map: scene.features.strain_map,
-        })
+            strain_map,
+            frame_dt,
+        }
     }
 
     /// `frames` quasi-static frames on the body at time 0, velocities zeroed after each:
@@ -175,12 +194,20 @@ impl Prepared {
 
     /// Steps one frame (the body moves to time (frame + 1)·dt).
     pub fn step(&mut self) -> crate::cloth::FrameReport {
-        let dt = crate::process::sim::clamp_dt(self.cloth.settings.dt);
+        self.step_poses(1)
+    }
+
+    /// Steps `k` frames of the motion in one cloth step, as a sim that skipped `k − 1`
+    /// poses does (the body moves to time (frame + k)·dt; `frame` advances by `k`).
+    pub fn step_poses(&mut self, k: usize) -> crate::cloth::FrameReport {
+        let k = k.max(1);
+        let frame_dt = self.frame_dt;
+        let dt = crate::process::sim::clamp_dt(frame_dt * k as f32);
         if self.frame == 0 {
             self.motion.colliders_at(0.0, &mut self.cur);
         }
-        let t = (self.frame + 1) as f32 * dt;
-        self.frame += 1;
+        let t = (self.frame + k) as f32 * frame_dt;
+        self.frame += k;
         let motion = &mut self.motion;
         step_on_body(
             &mut self.cloth,

@@ -16,7 +16,7 @@ use crate::transport::{
 
 /// Step bounds (s): a paused stream must not make one huge step, a burst no zero step.
 pub const MIN_DT: f32 = 1.0 / 240.0;
-pub const MAX_DT: f32 = 0.1;
+pub const MAX_DT: f32 = 0.2;
 /// `dt` of the first step (no previous pose): one sensor frame at 30 Hz.
 pub const FIRST_DT: f32 = 1.0 / 30.0;
 

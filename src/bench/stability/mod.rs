@@ -377,15 +377,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
     } else {
         Box::new(PoseDriven::new(m, c.poses, dt, false))
     };
-    let mut p = Prepared {
-        garment: c.garment,
-        cloth,
-        motion,
-        prev: Colliders::default(),
-        cur: Colliders::default(),
-        frame: 0,
-        strain_map: true,
-    };
+    let mut p = Prepared::new_with(c.garment, cloth, motion, true);
     let n = p.cloth.vertex_count();
     let mut start_inside = 0;
     if c.start_inside > 0.0 {
