@@ -633,11 +633,9 @@ impl SimStages for SceneSim {
         // The cloth step by its own stages (their sum is the `cloth_step` timer).
         let c = &self.cloth;
         out.extend(
-            crate::cloth::STAGES
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| c.stages_ran[*i])
-                .map(|(i, n)| (format!("cloth.{n}"), c.timers.seconds[i] * 1e3 / steps)),
+            c.timers
+                .ran()
+                .map(|(s, secs)| (format!("cloth.{}", s.name()), secs * 1e3 / steps)),
         );
         if t.strain.calls > 0 && self.measure {
             out.push(("strain".into(), per_step(&t.strain)));

@@ -17,6 +17,17 @@ pub struct Capsule {
     pub rb: f32,
 }
 
+/// The signed solid angle (steradians) that triangle (a, b, c), given relative to the
+/// viewpoint, subtends there (Van Oosterom and Strackee): positive when the triangle winds
+/// counter-clockwise seen from the viewpoint's side its normal faces away from.
+#[inline]
+pub fn solid_angle(a: Vec3, b: Vec3, c: Vec3) -> f64 {
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let num = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    2.0 * (num as f64).atan2(den as f64)
+}
+
 /// An indexed triangle mesh with counter-clockwise (outward) winding.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
@@ -128,14 +139,14 @@ impl TriMesh {
     /// About 1 inside a closed outward mesh, 0 outside, 2 where the surface passes over
     /// itself twice (a body intersecting itself). Brute force: a measure.
     pub fn winding_number(&self, p: Vec3) -> f32 {
-        let mut omega = 0.0f64;
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|i| self.positions[i as usize] - p);
-            let (la, lb, lc) = (a.length(), b.length(), c.length());
-            let num = a.dot(b.cross(c));
-            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-            omega += 2.0 * (num as f64).atan2(den as f64);
-        }
+        let omega: f64 = self
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.positions[i as usize] - p);
+                solid_angle(a, b, c)
+            })
+            .sum();
         (omega / (4.0 * std::f64::consts::PI)) as f32
     }
 }

@@ -6,7 +6,7 @@
 //! A scene is what to run; the moving body is [`crate::motion`], the live sim's stages
 //! [`crate::drive`], and the offline run frame by frame [`crate::simulate`].
 
-use crate::cloth::{Cloth, SolverSettings};
+use crate::cloth::{Cloth, SolverPreset, SolverSettings};
 use crate::garment::procedural::GarmentKind;
 use crate::garment::{fabric::Fabric, Garment, Grade};
 use crate::measurements::{Measurements, Preset, RestPose};
@@ -185,20 +185,6 @@ impl Scene {
                 // One sweep: with two the 20K walk cost 1,050 ms/frame against 237 (its
                 // frame-end limit then works on more violators, not fewer, as on the 2K).
                 s.solver.iterations = 1;
-                // Its sweeps alone let it sag (40% of the area over the limit): a coarse
-                // level of 2K vertices carries the load.
-                s.solver.coarse_vertices = 2000;
-                // One at a time: with batched sweeps (60 frames) 28 frames ended within
-                // the limit against 32, max stretch 1.9 against 0.67, 113 vertices inside
-                // the body at the end against 40 (at 377 against 415 ms/frame).
-                s.solver.batched_sweeps = false;
-                // And bending with the true masses: with the contact weights (60 frames)
-                // max stretch 1.30 against 0.67, 45 vertices inside against 40.
-                s.solver.contact_weighted_bending = false;
-                // And the nearest body surface as found: keeping the contact side (60
-                // frames) gave max stretch 2.09 on one frame against 0.67, 80 vertices
-                // inside the body at the end against 40.
-                s.solver.keep_contact_side = false;
             }
             "tshirt-20k-embedded" => {
                 // The 2K walk shown at 18.6K vertices (each triangle split in 9), with the
@@ -210,13 +196,7 @@ impl Scene {
                 s.garment.vertices = 300;
                 s.body.motion = "static".into();
             }
-            "long-sleeve-walk" => {
-                s.garment.kind = "long-sleeve".into();
-                // Bending with the true masses: with the contact weights (90 frames) the
-                // same strain and penetration (16 against 17 vertices inside) at 16-17
-                // against 11 ms/frame, the frame-end limit working harder.
-                s.solver.contact_weighted_bending = false;
-            }
+            "long-sleeve-walk" => s.garment.kind = "long-sleeve".into(),
             "pants-walk" => s.garment.kind = "pants".into(),
             "skirt-walk" => s.garment.kind = "skirt".into(),
             _ => return Err(SceneError::Unknown(name.into())),
@@ -234,12 +214,25 @@ impl Scene {
             source: Box::new(source),
         };
         let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
-        // A `[solver]` table names what it changes; the rest stays as the built-in scenes
-        // (`Scene::default`) have it (serde's field defaults would be `SolverSettings::default()`, the bare
-        // solver's: `substeps = 12` alone would also switch membrane, sweeps and friction).
+        // A `[solver]` table picks a preset (`preset = "realtime"`, the default; see
+        // `cloth::Preset`) and names the fields it changes from it.
         if let Some(toml::Value::Table(user)) = table.get("solver") {
-            if let Ok(mut base) = toml::Table::try_from(Scene::default().solver) {
-                base.extend(user.clone());
+            let mut user = user.clone();
+            let preset = match user.remove("preset") {
+                None => SolverPreset::Realtime,
+                Some(v) => {
+                    let name = v.as_str().unwrap_or_default().to_string();
+                    <SolverPreset as clap::ValueEnum>::from_str(&name, true).map_err(|_| {
+                        SceneError::Field {
+                            scene: path.display().to_string(),
+                            field: "solver.preset",
+                            what: format!("`{name}` is not one of realtime, fit, reference"),
+                        }
+                    })?
+                }
+            };
+            if let Ok(mut base) = toml::Table::try_from(SolverSettings::preset(preset)) {
+                base.extend(user);
                 table.insert("solver".into(), toml::Value::Table(base));
             }
         }
@@ -368,16 +361,12 @@ impl Scene {
         })
     }
 
-    /// The solver settings a run of this scene uses: the `[solver]` table, with
-    /// self-collision where the features ask for it, the fabric's stiffness, and
-    /// `keep_contact_side` off where the garment needs leg colliders (in a stride the
-    /// thighs press together and their surfaces face each other: the rule then held
-    /// vertices on the wrong thigh; `pants-walk`, 90 frames: max stretch 0.45 on 3
-    /// frames against 0.1001 on every frame).
+    /// The solver settings a run of this scene uses: the `[solver]` table (its preset and
+    /// the fields it names), with self-collision where the features ask for it and the
+    /// fabric's bending stiffness.
     pub fn cloth_settings(&self, fabric: &Fabric) -> SolverSettings {
         let mut settings = self.solver;
         settings.self_collision |= self.features.self_collision;
-        settings.keep_contact_side &= !self.needs_legs();
         fabric.apply(&mut settings);
         settings
     }

@@ -6,7 +6,6 @@
 
 use crate::cloth::collision::Colliders;
 use crate::cloth::Cloth;
-use crate::cloth::STAGES;
 use crate::drive::{settle_on_body, step_on_body};
 use crate::garment::{fabric::Fabric, Garment};
 use crate::measurements::{Measurements, Preset};
@@ -314,14 +313,14 @@ pub fn run_scene(
         write_obj(&dir.join("last.obj"), &p.cloth.x, &p.cloth.tris)?;
     }
     let pen = p.cloth.penetrating_vertices(&p.cur, 0.001);
-    let stage_ms: serde_json::Map<String, serde_json::Value> = STAGES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| p.cloth.stages_ran[*i])
-        .map(|(i, s)| {
+    let stage_ms: serde_json::Map<String, serde_json::Value> = p
+        .cloth
+        .timers
+        .ran()
+        .map(|(s, secs)| {
             (
-                s.to_string(),
-                json!(p.cloth.timers.seconds[i] * 1e3 / frames.max(1) as f64),
+                s.name().to_string(),
+                json!(secs * 1e3 / frames.max(1) as f64),
             )
         })
         .collect();

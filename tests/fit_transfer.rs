@@ -107,10 +107,9 @@ fn the_demo_fast_path_puts_the_default_shirt_on_the_users_avatar_without_resizin
 }
 
 /// The loop's first leg, for `fitting_a_fitted_shirt_again_onto_the_same_body_...`.
-fn refit_rms(substep_friction: bool) -> f32 {
+fn refit_rms() -> f32 {
     let a = body(Preset::Standard);
-    let mut o = quick();
-    o.settings.substep_friction = substep_friction;
+    let o = quick();
     let first = fit(&tshirt(Grade::M, Preset::Standard), &a, &a, &o).unwrap();
     let again = fit(&first.garment, &a, &a, &o).unwrap();
     rms_distance(&first.garment.positions, &again.garment.positions)
@@ -118,16 +117,10 @@ fn refit_rms(substep_friction: bool) -> f32 {
 
 #[test]
 fn fitting_a_fitted_shirt_again_onto_the_same_body_leaves_it_where_it_was() {
-    // Without the substep-end friction the sweeps slide contact vertices along the skin
-    // unopposed; with the body's own collision mesh and the fit's damping the shirt no
-    // longer creeps either way (the figures printed), and it must stay within 1 mm.
-    let with = refit_rms(true);
-    let without = refit_rms(false);
-    eprintln!(
-        "refit RMS: {:.2} mm with substep friction, {:.2} mm without",
-        with * 1e3,
-        without * 1e3
-    );
+    // The substep-end friction holds what the sweeps would slide along the skin: with
+    // the body's own collision mesh and the fit's damping the shirt must stay within 1 mm.
+    let with = refit_rms();
+    eprintln!("refit RMS: {:.2} mm", with * 1e3);
     assert!(
         with <= 0.001,
         "refit moved the shirt {:.2} mm RMS",

@@ -14,7 +14,7 @@
 
 use super::stability::stage_report;
 use crate::cloth::collision::Colliders;
-use crate::cloth::{Cloth, Membrane};
+use crate::cloth::Cloth;
 use crate::garment::resample::Embedding;
 use crate::garment::Garment;
 use crate::motion::WalkingCapsules;
@@ -45,7 +45,6 @@ pub struct RunConfig {
     pub iterations: u32,
     pub self_collision: bool,
     pub legs: bool,
-    pub membrane: crate::cloth::Membrane,
     /// Shown refined ([`crate::scene::GarmentSpec::refine`]; 1: as simulated).
     pub refine: u32,
 }
@@ -60,7 +59,6 @@ impl RunConfig {
             iterations,
             self_collision: false,
             legs: false,
-            membrane: Default::default(),
             refine: 1,
         }
     }
@@ -72,11 +70,6 @@ impl RunConfig {
     pub fn with(mut self, self_collision: bool, legs: bool) -> RunConfig {
         self.self_collision = self_collision;
         self.legs = legs;
-        self
-    }
-    /// The same run with another membrane model.
-    pub fn membrane(mut self, m: crate::cloth::Membrane) -> RunConfig {
-        self.membrane = m;
         self
     }
     pub fn peer(label: &str, vertices: usize, substeps: u32, iterations: u32) -> RunConfig {
@@ -115,7 +108,6 @@ impl AccuracyPlan {
                 o("500 s4 i4", 500, 4, 4),
                 o("500 s4 i2 +legs", 500, 4, 2).with(false, true),
                 o("500 s4 i2 +legs +self", 500, 4, 2).with(true, true),
-                o("500 s4 i2 edges", 500, 4, 2).membrane(Membrane::Edges),
                 o("500 s4 i2 shown x4", 500, 4, 2).refined(2),
                 RunConfig::peer("peer 500 s4 i8", 500, 4, 8),
             ],
@@ -150,8 +142,6 @@ impl AccuracyPlan {
                 o("2k s4 i2 +self", 2000, 4, 2).with(true, false),
                 o("2k s4 i2 +legs", 2000, 4, 2).with(false, true),
                 o("2k s4 i2 +legs +self", 2000, 4, 2).with(true, true),
-                o("2k s4 i2 edges", 2000, 4, 2).membrane(Membrane::Edges),
-                o("2k s8 i4 edges", 2000, 8, 4).membrane(Membrane::Edges),
                 o("2k s16 i2 shown x9", 2000, 16, 2).refined(3),
                 p("peer 500 s4 i8", 500, 4, 8),
                 p("peer 2k s4 i8", 2000, 4, 8),
@@ -196,9 +186,7 @@ fn scene_for(c: &RunConfig, frames: usize) -> super::Result<Scene> {
     s.frames = frames;
     s.garment.vertices = c.vertices;
     s.solver.substeps = c.substeps;
-    s.solver.max_substeps = s.solver.max_substeps.max(c.substeps);
     s.solver.iterations = c.iterations;
-    s.solver.membrane = c.membrane;
     s.solver.self_collision = c.self_collision;
     s.features.self_collision = c.self_collision;
     s.body.legs = Some(c.legs);
@@ -442,9 +430,12 @@ fn leave_out_report(
                 .and_then(|s| s["ms_per_frame"].as_f64())
                 .unwrap_or(0.0)
         };
-        let diff: serde_json::Map<String, Value> = crate::cloth::STAGES
+        let diff: serde_json::Map<String, Value> = crate::cloth::Stage::ALL
             .iter()
-            .map(|n| (n.to_string(), json!(stage_ms(r, n) - stage_ms(ra, n))))
+            .map(|s| {
+                let n = s.name();
+                (n.to_string(), json!(stage_ms(r, n) - stage_ms(ra, n)))
+            })
             .collect();
         cmp.push(json!({
             "stage_ms_difference": diff,

@@ -3,7 +3,6 @@
 use crate::bench::report::{accuracy_table, stability_table, write_accuracy, write_stability};
 use crate::bench::{self, accuracy_plan, stability};
 use clap::Parser;
-use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -40,9 +39,6 @@ struct StabilityArgs {
     /// Garment vertices (default: 500 quick, 2000 full).
     #[arg(long)]
     vertices: Option<usize>,
-    /// Membrane model for every case: triangles | edges (default: the avatar's, edges).
-    #[arg(long)]
-    membrane: Option<String>,
     /// The capsule stand-in body instead of the skinned avatar (the same solver settings).
     #[arg(long)]
     capsules: bool,
@@ -111,11 +107,6 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
     }
     if a.capsules {
         plan.avatar = false;
-        plan.membrane = Default::default();
-    }
-    if let Some(m) = &a.membrane {
-        plan.membrane = serde_json::from_value(json!(m))
-            .map_err(|_| anyhow::anyhow!("--membrane `{m}` is not one of triangles, edges"))?;
     }
     eprintln!(
         "bench stability: {} cases, {} vertices",

@@ -5,7 +5,7 @@ use super::*;
 impl Cloth {
     /// Builds the simulation state of `g` (fabric density kg/m²).
     pub fn new(g: &Garment, density: f32, settings: SolverSettings) -> Cloth {
-        let (settings, mut clamped) = settings.sanitized();
+        let (settings, clamped) = settings.sanitized();
         let density = if density.is_finite() && density > 0.0 {
             density
         } else {
@@ -108,21 +108,17 @@ impl Cloth {
         } else {
             lens.iter().sum::<f32>() / lens.len() as f32
         };
-        let self_col = settings.self_collision.then(|| {
-            self_collision::SelfCollision::new(n, &tris, settings.self_radius * mean_edge)
-        });
+        let self_col = settings
+            .self_collision
+            .then(|| self_collision::SelfCollision::new(n, &tris, SELF_RADIUS * mean_edge));
         // Only where the garment is well over the coarse level's size.
-        let want_coarse =
-            settings.coarse_vertices > 0 && 2 * n > 3 * settings.coarse_vertices as usize;
+        let want_coarse = n > COARSE_ABOVE;
         let coarse = want_coarse
             .then(|| {
                 let stretch = COARSE_STRETCH * settings.strain_limit[1];
-                coarse::CoarseLevel::new(g, settings.coarse_vertices as usize, stretch)
+                coarse::CoarseLevel::new(g, COARSE_VERTICES, stretch)
             })
             .and_then(|r| r.map_err(|e| eprintln!("coarse level not built: {e}")).ok());
-        if want_coarse && coarse.is_none() {
-            clamped.push("coarse_vertices");
-        }
         let ntri = tris.len();
         let mut vert_tri_start = vec![0u32; n + 1];
         for t in &tris {
@@ -152,17 +148,14 @@ impl Cloth {
             .collect();
         let edges: Vec<[u32; 2]> = edge_order.iter().map(|&k| edge_list[k]).collect();
         let edge_rest: Vec<f32> = edge_order.iter().map(|&k| lens[k]).collect();
-        let (edge_batches, hinge_batches) =
-            if settings.batched_sweeps && settings.membrane == Membrane::Edges {
-                let pairs: Vec<[u32; 2]> = hinges.iter().map(|h| [h.d, h.c]).collect();
-                let rest: Vec<f32> = hinges.iter().map(|h| h.rest).collect();
-                (
-                    distance::Batches::new(&edges, &edge_rest, n),
-                    distance::Batches::new(&pairs, &rest, n),
-                )
-            } else {
-                Default::default()
-            };
+        let (edge_batches, hinge_batches) = {
+            let pairs: Vec<[u32; 2]> = hinges.iter().map(|h| [h.d, h.c]).collect();
+            let rest: Vec<f32> = hinges.iter().map(|h| h.rest).collect();
+            (
+                distance::Batches::new(&edges, &edge_rest, n),
+                distance::Batches::new(&pairs, &rest, n),
+            )
+        };
         let long_edges = edge_list
             .iter()
             .zip(&lens)
@@ -176,18 +169,13 @@ impl Cloth {
             tris,
             tri_source: order,
             rest,
-            hinges,
-            edges,
-            edge_rest,
             edge_batches,
             hinge_batches,
             padded: distance::Padded::default(),
-            padded_w: Vec::new(),
             long_edges,
             eta: vec![[1.0, 1.0]; ntri],
             settings,
             timers: StageTimers::default(),
-            stages_ran: [false; 8],
             nan_rollbacks: 0,
             clamped_settings: clamped,
             bad_collider_frames: 0,
@@ -204,24 +192,17 @@ impl Cloth {
             caps0: Vec::new(),
             caps1: Vec::new(),
             near: vec![0; n],
-            grid: MeshGrid::default(),
-            mesh_p0: Vec::new(),
-            mesh_p1: Vec::new(),
-            mesh_n: Vec::new(),
-            mesh_near: vec![u32::MAX; n],
+            body: body::BodySurface::default(),
+            contact_tri: vec![body::NONE; n],
+            contact_side: vec![1.0; n],
             mesh_plane: vec![NO_PLANE; n],
-            walk_from: vec![Vec3::ZERO; n],
-            walk_margin: vec![0.0; n],
-            mesh_adj_start: Vec::new(),
-            mesh_adj: Vec::new(),
-            mesh_tri_count: usize::MAX,
+            plane_disp: vec![Vec3::ZERO; n],
             grid_search: true,
             mesh_only: false,
             nsub: 1,
             limit_left: 0,
             rigid_jumps: 0,
             global: limit::GlobalLimit::default(),
-            mesh_cell: 0.03,
             counts: CollisionCounts::default(),
             mean_edge,
             w_solve: vec![0.0; n],

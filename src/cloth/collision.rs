@@ -168,6 +168,8 @@ pub struct CollisionCounts {
     pub pierced_edges: u64,
     /// Self-collision pair corrections.
     pub self_contacts: u64,
+    /// Winding-number queries: new contacts found behind their body triangle.
+    pub winding_queries: u64,
 }
 
 /// Pushes vertex `x` out of capsule `c1` (current) using `c0` (start of substep) and the
@@ -299,44 +301,6 @@ pub fn vertex_adjacency(n: usize, tris: &[[u32; 3]], start: &mut Vec<u32>, adj: 
     }
     adj.clear();
     adj.extend(pairs.iter().map(|&(_, b)| b));
-}
-
-/// Greedy walk over the mesh from vertex `from` toward the vertex nearest `q` (a few
-/// steps when `from` was the nearest a substep ago; the grid search finds it otherwise),
-/// and the margin by which its result won: how much nearer `q` it is than any of its
-/// neighbours (m; 0 when the walk ran out of steps). A query moved by less than half the
-/// margin walks to the same vertex at once (triangle inequality).
-pub fn walk_nearest_margin(
-    p: &[Vec3],
-    start: &[u32],
-    adj: &[u32],
-    from: u32,
-    q: Vec3,
-) -> (u32, f32) {
-    let mut cur = from as usize;
-    let mut best = p[cur].distance_squared(q);
-    for _ in 0..16 {
-        let mut next = cur;
-        let mut runner_up = f32::MAX;
-        for &j in &adj[start[cur] as usize..start[cur + 1] as usize] {
-            let d = p[j as usize].distance_squared(q);
-            if d < best {
-                best = d;
-                next = j as usize;
-            }
-            runner_up = runner_up.min(d);
-        }
-        if next == cur {
-            let margin = if runner_up < f32::MAX {
-                runner_up.sqrt() - best.sqrt()
-            } else {
-                f32::MAX
-            };
-            return (cur as u32, margin.max(0.0));
-        }
-        cur = next;
-    }
-    (cur as u32, 0.0)
 }
 
 /// Closest points between segments p0-p1 and q0-q1: (s, t) parameters.
@@ -523,56 +487,6 @@ mod tests {
             }
         }
         assert!(found > 1000, "{found}");
-    }
-
-    #[test]
-    fn a_walk_asked_again_from_less_than_half_its_margin_away_ends_where_it_did() {
-        // A bumpy 30 x 30 sheet, walks from scattered starts to scattered queries.
-        let n = 30;
-        let p: Vec<Vec3> = (0..n * n)
-            .map(|k| {
-                let (i, j) = ((k % n) as f32, (k / n) as f32);
-                Vec3::new(i * 0.02, 0.01 * (i * 0.7).sin() * (j * 0.9).cos(), j * 0.02)
-            })
-            .collect();
-        let mut tris = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let v = (j * n + i) as u32;
-                let n = n as u32;
-                tris.push([v, v + 1, v + n + 1]);
-                tris.push([v, v + n + 1, v + n]);
-            }
-        }
-        let (mut start, mut adj) = (Vec::new(), Vec::new());
-        vertex_adjacency(p.len(), &tris, &mut start, &mut adj);
-        let frac = |x: f32| x - x.floor();
-        let (mut with_margin, mut checked) = (0, 0);
-        for k in 0..500 {
-            let kf = k as f32;
-            let q = Vec3::new(frac(kf * 0.618_034), 0.0, frac(kf * 0.754_877)) * 0.58
-                + Vec3::Y * (0.03 * frac(kf * 0.569_840) - 0.015);
-            let from = (k * 37 % p.len()) as u32;
-            let (j, m) = walk_nearest_margin(&p, &start, &adj, from, q);
-            if m <= 0.0 {
-                continue;
-            }
-            with_margin += 1;
-            for s in 0..8 {
-                let a = (k * 8 + s) as f32;
-                let dir = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin()).normalize();
-                let moved = q + dir * (crate::cloth::WALK_SKIP * m * frac(a * 0.381_966));
-                assert_eq!(
-                    walk_nearest_margin(&p, &start, &adj, j, moved).0,
-                    j,
-                    "{q} + {dir}"
-                );
-                checked += 1;
-            }
-        }
-        // Walks from far off run out of steps (margin 0) about half the time.
-        assert!(with_margin > 200, "{with_margin} of 500 walks had a margin");
-        assert!(checked > 1600, "{checked}");
     }
 
     #[test]

@@ -4,88 +4,36 @@
 use super::*;
 
 impl Cloth {
-    /// Stage 3: Gauss-Seidel sweeps: membrane + strain limit, bending, body contact.
+    /// Stage 3: Gauss-Seidel sweeps, four constraints at a time ([`distance`]): the
+    /// edges toward their material rest lengths (membrane), the coarse level where there
+    /// is one, the hinges (bending), then body contact; the last sweep first re-limits
+    /// strain on the violating triangles and their neighbours.
     pub fn project_constraints(&mut self, s1: f32) {
-        let lim = self.settings.strain_limit;
-        let lo = 1.0 + lim[0];
-        let hi = 1.0 + lim[1];
-        let k_mem = self.settings.membrane_stiffness;
-        let k_bend = self.settings.bending_stiffness;
-        let batched = !self.edge_batches.is_empty();
-        let bend_on_contact = self.settings.contact_weighted_bending;
-        if batched && k_bend > 0.0 && !bend_on_contact {
-            distance::padded_weights(&self.w, &mut self.padded_w);
-        }
+        let k_bend = self.settings.bending;
         for it in 0..self.settings.iterations {
-            if batched {
-                // Contact changed w_solve since the last sweep: the contact weights travel
-                // with the positions.
-                self.padded.load_weighted(&self.x, &self.w_solve);
-                distance::project_lane_weights(&mut self.padded, &self.edge_batches, k_mem);
-            } else {
-                match self.settings.membrane {
-                    Membrane::Triangles => project_triangles(
-                        &mut self.x,
-                        &self.w_solve,
-                        &self.tris,
-                        &self.rest,
-                        lo,
-                        hi,
-                        k_mem,
-                    ),
-                    Membrane::Edges => project_edges(
-                        &mut self.x,
-                        &self.w_solve,
-                        &self.edges,
-                        &self.edge_rest,
-                        k_mem,
-                    ),
-                }
-            }
+            // Contact changed w_solve since the last sweep: the contact weights travel
+            // with the positions.
+            self.padded.load_weighted(&self.x, &self.w_solve);
+            distance::project_lane_weights(&mut self.padded, &self.edge_batches, 1.0);
             if let Some(c) = &mut self.coarse {
-                if batched {
-                    self.padded.store(&mut self.x);
-                }
+                self.padded.store(&mut self.x);
                 // Its own stage, inside project_constraints' timer: taken off there so
                 // that the shares add up.
                 let t = Instant::now();
                 c.correct(&mut self.x, &self.w);
-                let dt = t.elapsed().as_secs_f64();
-                self.timers.seconds[6] += dt;
-                self.timers.seconds[2] -= dt;
-                self.timers.calls[6] += 1;
-                self.stages_ran[6] = true;
-                if batched {
-                    self.padded.load_weighted(&self.x, &self.w_solve);
-                }
+                self.timers
+                    .move_time(Stage::ProjectConstraints, Stage::CoarseLevel, t.elapsed());
+                self.padded.load_weighted(&self.x, &self.w_solve);
             }
             if k_bend > 0.0 {
-                if batched && bend_on_contact {
-                    distance::project_lane_weights(&mut self.padded, &self.hinge_batches, k_bend);
-                } else if batched {
-                    distance::project(
-                        &mut self.padded,
-                        &self.padded_w,
-                        &self.hinge_batches,
-                        k_bend,
-                    );
-                } else {
-                    let w = if bend_on_contact {
-                        &self.w_solve
-                    } else {
-                        &self.w
-                    };
-                    project_hinges(&mut self.x, w, &self.hinges, k_bend);
-                }
+                distance::project_lane_weights(&mut self.padded, &self.hinge_batches, k_bend);
             }
-            if batched {
-                self.padded.store(&mut self.x);
-            }
+            self.padded.store(&mut self.x);
             // Contact last in each sweep, so the sweep ends collision-free; the last
             // sweep first re-limits strain on the violating triangles and their
             // neighbours until none is left (bounded), so both hold at the end.
             if it + 1 == self.settings.iterations {
-                self.limit_strain_active(self.settings.limit_rounds);
+                self.limit_strain_active(LIMIT_ROUNDS);
             }
             self.collide_body(s1, false);
         }
@@ -227,7 +175,6 @@ impl Cloth {
             hi - 0.002 * lim[1].min(0.5),
         );
         let tol = 1e-4;
-        let shock = self.settings.shock;
         for _ in 0..rounds {
             if self.active.is_empty() {
                 break;
@@ -235,15 +182,13 @@ impl Cloth {
             self.active.sort_unstable(); // solver order: top to bottom
             for &k in &self.active {
                 let k = k as usize;
-                project_one_biased(
+                project_triangle(
                     &mut self.x,
                     &self.w_solve,
                     &self.tris[k],
                     &self.rest[k],
                     lo_t,
                     hi_t,
-                    0.0,
-                    shock,
                 );
             }
             self.stamp_gen = self.stamp_gen.wrapping_add(1);

@@ -14,8 +14,7 @@ impl Cloth {
         };
         let mut contacts = 0u64;
         let mut saves = 0u64;
-        // Only `substep_friction` reads the contacts' record.
-        let record = self.settings.substep_friction;
+        let record = true;
         for i in 0..self.x.len() {
             let mut bits = self.near[i];
             if bits == 0 || self.w[i] == 0.0 {
@@ -48,118 +47,105 @@ impl Cloth {
             }
             self.x[i] = x;
             if touched {
-                self.w_solve[i] = self.w[i] * self.settings.contact_weight;
+                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
             }
         }
-        // The nearest body vertex is searched once per substep (the first call, with
+        // The nearest body triangle is found once per substep (the first call, with
         // friction); the sweeps' passes reuse its plane.
-        if !friction && !self.mesh_p1.is_empty() {
+        if !friction && !self.body.is_empty() {
             contacts += self.push_out_planes();
-        } else if !self.mesh_p1.is_empty() {
+        } else if !self.body.is_empty() {
+            let s0 = s1 - 1.0 / self.nsub.max(1) as f32;
+            let mut windings = 0u32;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
                 }
                 let x = self.x[i];
-                if let Some(j) = self.nearest_body_vertex(i, x) {
-                    let j = j as usize;
-                    let (p, n) = (self.mesh_p0[j].lerp(self.mesh_p1[j], s1), self.mesh_n[j]);
-                    self.mesh_plane[i] = (p, n);
-                    let sd = (x - p).dot(n);
-                    if sd < th {
-                        let depth = th - sd;
-                        // Pre-stabilisation: the part of the push that was already
-                        // penetration at the substep's start (by this surface) moves the
-                        // start too, so it does not turn into velocity (a 4 cm untangling
-                        // push in a 2 ms substep would fling the vertex at 20 m/s).
-                        let s0 = s1 - 1.0 / self.nsub.max(1) as f32;
-                        let p0 = self.mesh_p0[j].lerp(self.mesh_p1[j], s0);
-                        let pre = (th - (self.x0[i] - p0).dot(n)).clamp(0.0, depth);
-                        self.x0[i] += n * pre;
-                        let mut nx = x + n * depth;
-                        if mu > 0.0 || record {
-                            let disp = self.mesh_p1[j] - self.mesh_p0[j];
-                            let disp = disp / self.nsub.max(1) as f32;
-                            if mu > 0.0 {
-                                collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
-                            }
-                            if record {
-                                let c = &mut self.contact[i];
-                                *c = (c.0 + depth, n, disp);
-                            }
-                        }
-                        self.x[i] = nx;
-                        self.w_solve[i] = self.w[i] * self.settings.contact_weight;
-                        contacts += 1;
+                let Some((t, c)) = self.nearest_body_triangle(i, x, s1, &mut windings) else {
+                    continue;
+                };
+                let n = c.normal * self.contact_side[i];
+                let p0 = self.body.point(t, c.bary, s0);
+                let disp = c.point - p0;
+                self.mesh_plane[i] = (c.point, n);
+                self.plane_disp[i] = disp;
+                let sd = (x - c.point).dot(n);
+                if sd < th {
+                    let depth = th - sd;
+                    // Pre-stabilisation: the part of the push that was already
+                    // penetration at the substep's start (by this surface) moves the
+                    // start too, so it does not turn into velocity (a 4 cm untangling
+                    // push in a 2 ms substep would fling the vertex at 20 m/s).
+                    let pre = (th - (self.x0[i] - p0).dot(n)).clamp(0.0, depth);
+                    self.x0[i] += n * pre;
+                    let mut nx = x + n * depth;
+                    if mu > 0.0 {
+                        collision::apply_friction(&mut nx, self.x0[i], n, disp, depth, mu);
                     }
+                    if record {
+                        let c = &mut self.contact[i];
+                        *c = (c.0 + depth, n, disp);
+                    }
+                    self.x[i] = nx;
+                    self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                    contacts += 1;
                 }
             }
+            self.counts.winding_queries += windings as u64;
         }
         self.counts.vertex_contacts += contacts;
         self.counts.history_saves += saves;
     }
 
-    /// The body-mesh vertex nearest cloth vertex `i` at `q`, for the substep's first
-    /// contact pass: on the grid at a frame's first substep (or without a previous one),
-    /// else by a walk from the previous one; within [`DEEP_REACH`]; the previous one kept
-    /// where [`SolverSettings::keep_contact_side`] says so. Records it, and clears the
-    /// vertex's plane when there is none.
-    pub(super) fn nearest_body_vertex(&mut self, i: usize, q: Vec3) -> Option<u32> {
-        let th = self.settings.thickness;
-        let old = self.mesh_near[i];
-        // The grid only looks one cell around: a vertex pushed deeper than that (by the
-        // frame-end strain limit, or a fast body part) keeps the surface it had by walking
-        // from it, instead of losing contact and falling through the body.
-        let found = if self.grid_search || old == u32::MAX {
-            self.grid.nearest(&self.mesh_p1, q)
+    /// The body triangle nearest cloth vertex `i` at `q` and substep fraction `s`, with
+    /// its closest point: searched afresh at a frame's first substep, walked to from the
+    /// last one after that; `None` (and no plane) farther than [`DEEP_REACH`].
+    ///
+    /// Which side of it the vertex belongs on is decided when the search finds it: the
+    /// outside of the triangle, unless the vertex is behind the triangle by more than the
+    /// cloth's thickness. Then the body's winding number decides (orientation-based
+    /// untangling, paper §5): inside the body, it is pushed out through that triangle;
+    /// outside (a crease where the nearest surface faces away), it is kept on the side it
+    /// is on. A vertex that stays near the triangle it had keeps its side without asking.
+    pub(super) fn nearest_body_triangle(
+        &mut self,
+        i: usize,
+        q: Vec3,
+        s: f32,
+        windings: &mut u32,
+    ) -> Option<(u32, body::Closest)> {
+        let old = self.contact_tri[i];
+        let found = if self.grid_search || old == body::NONE {
+            let t = self.body.nearest(q);
+            (t != body::NONE).then(|| self.body.walk(t, q, s))
         } else {
-            None
+            Some(self.body.walk(old, q, s))
         };
-        // Within a frame (same body positions) a walk from `old` that won by a margin
-        // returns `old` again while the query has moved less than half of it: skipped,
-        // with the same result.
-        let (from, margin) = (self.walk_from[i], self.walk_margin[i]);
-        let mut walked = None;
-        let j = match found {
-            Some(j) => Some(j),
-            None if old == u32::MAX => None,
-            None if !self.grid_search
-                && (q - from).length_squared() < (WALK_SKIP * margin).powi(2) =>
-            {
-                walked = Some((old, margin));
-                Some(old)
-            }
-            None => {
-                let (j, m) = collision::walk_nearest_margin(
-                    &self.mesh_p1,
-                    &self.mesh_adj_start,
-                    &self.mesh_adj,
-                    old,
-                    q,
-                );
-                self.walk_from[i] = q;
-                walked = Some((j, m));
-                Some(j)
-            }
-        }
-        .filter(|&j| self.mesh_p1[j as usize].distance_squared(q) < DEEP_REACH * DEEP_REACH);
-        let j = match j {
-            Some(jn) if self.settings.keep_contact_side && old != u32::MAX => {
-                let (pn, nn) = (self.mesh_p1[jn as usize], self.mesh_n[jn as usize]);
-                let turned = nn.dot(self.mesh_n[old as usize]) < 0.0;
-                (turned && (q - pn).dot(nn) < th).then_some(old).or(j)
-            }
-            _ => j,
-        };
-        self.mesh_near[i] = j.unwrap_or(u32::MAX);
-        self.walk_margin[i] = match walked {
-            Some((w, m)) if j == Some(w) => m,
-            _ => 0.0,
-        };
-        if j.is_none() {
+        let found = found.filter(|(_, c)| c.d2 < DEEP_REACH * DEEP_REACH);
+        let Some((t, c)) = found else {
+            self.contact_tri[i] = body::NONE;
             self.mesh_plane[i] = NO_PLANE;
+            return None;
+        };
+        if t != old && !self.body.are_neighbours(t, old) {
+            // A new contact (or a jump to another part of the body): which side?
+            let behind = (q - c.point).dot(c.normal) < -self.settings.thickness;
+            self.contact_side[i] = if !behind {
+                1.0
+            } else if *windings < WINDING_BUDGET {
+                *windings += 1;
+                if self.body.winding_number(q, s) > 0.5 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            } else {
+                1.0
+            };
         }
-        j
+        self.contact_tri[i] = t;
+        Some((t, c))
     }
 
     /// The sweeps' contact pass against the mesh body: every vertex pushed out to the
@@ -168,9 +154,6 @@ impl Cloth {
     /// Returns the contacts.
     pub(super) fn push_out_planes(&mut self) -> u64 {
         let th = self.settings.thickness;
-        // `substep_friction` reads every push of the substep, these included.
-        let record = self.settings.substep_friction;
-        let nsub = self.nsub.max(1) as f32;
         let mut contacts = 0u64;
         for i in 0..self.x.len() {
             let (p, n) = self.mesh_plane[i];
@@ -180,21 +163,19 @@ impl Cloth {
             let touched = depth > 0.0;
             contacts += touched as u64;
             if touched {
-                self.w_solve[i] = self.w[i] * self.settings.contact_weight;
-                if record {
-                    // A plane was set from this nearest vertex in the substep's first pass.
-                    let j = self.mesh_near[i] as usize;
-                    let disp = (self.mesh_p1[j] - self.mesh_p0[j]) / nsub;
-                    let c = &mut self.contact[i];
-                    *c = (c.0 + depth, n, disp);
-                }
+                self.w_solve[i] = self.w[i] * CONTACT_WEIGHT;
+                let c = &mut self.contact[i];
+                *c = (c.0 + depth, n, self.plane_disp[i]);
             }
         }
         contacts
     }
 
-    /// Friction against the substep's whole contact push (see
-    /// [`SolverSettings::substep_friction`]), on resting contacts only: a vertex pushed
+    /// Friction against the substep's whole contact push (all sweeps), on resting
+    /// contacts only. Without it, the sweeps' contact passes (no friction of their own)
+    /// undo what the membrane pulls a stretched band into the body, and the band creeps
+    /// along the skin: pants and skirts slid off the walking avatar (60 frames: waist
+    /// from 1.03 m to 0.6 m), and held with it (1.02 to 1.03). On resting contacts only: a vertex pushed
     /// a cloth thickness or more in one substep is being untangled or pinched, and held
     /// there it was dragged along by the pinching limb (MakeHuman gym pose: max stretch
     /// 2.0 so, 0.16 without those vertices).

@@ -94,6 +94,16 @@ impl Batches {
     }
 
     /// Number of batches.
+    /// Every constraint with its rest length, in batch order.
+    pub fn pairs_rest(&self) -> impl Iterator<Item = ([u32; 2], f32)> + '_ {
+        self.a
+            .iter()
+            .zip(&self.b)
+            .zip(&self.rest)
+            .flat_map(|((a, b), r)| (0..LANES).map(move |k| ([a[k], b[k]], r[k])))
+            .filter(|([i, j], _)| i != j)
+    }
+
     pub fn len(&self) -> usize {
         self.a.len()
     }

@@ -13,7 +13,7 @@
 //! left 2,100 of the 37K shown triangles outside the ±10% limit after it, against none
 //! flat, and the frame-end limit then cost twice as much.)
 
-use super::{Cloth, FrameReport, LastWord, SolverSettings};
+use super::{Cloth, FrameReport, SolverSettings, Stage};
 use crate::cloth::collision::{CapsuleQ, Colliders};
 use crate::garment::{resample::Embedding, Garment};
 
@@ -63,11 +63,7 @@ impl Cloth {
         let r = d.cloth.step(prev, cur, false);
         // The coarse level's stage times are this garment's.
         let t = std::mem::take(&mut d.cloth.timers);
-        for i in 0..t.seconds.len() {
-            self.timers.seconds[i] += t.seconds[i];
-            self.timers.calls[i] += t.calls[i];
-            self.stages_ran[i] |= d.cloth.stages_ran[i];
-        }
+        self.timers.merge(&t);
         self.nan_rollbacks = d.cloth.nan_rollbacks;
         self.bad_collider_frames = d.cloth.bad_collider_frames;
         self.speed_clamps = d.cloth.speed_clamps;
@@ -76,18 +72,12 @@ impl Cloth {
         self.counts = r.collisions;
         // The body the simulated level moved between (it counted a bad frame).
         let (prev, cur, _) = super::usable_colliders(prev, cur);
-        self.time(7, |c| {
+        self.time(Stage::FineLevel, |c| {
             c.pre_final.copy_from_slice(&c.x);
             d.emb.apply(&d.cloth.x, &d.tris, &mut c.x);
-            // Strain has the last word where the scene says so (the avatar scenes): a few
-            // shown vertices then end inside (20K walk: 1-3 of 18.6K). A second contact
-            // pass and limit took that to 1 for 11 ms more; contact last left a shown
-            // triangle at 2.4 stretch.
+            // Contact, then the strain limit (the frame ends on it, as the simulated level's).
             c.fine_contact(prev, cur);
             c.limit_left = c.limit_strain_final();
-            if c.settings.last_word == LastWord::Contact {
-                c.fine_contact(prev, cur);
-            }
             let inv = 1.0 / c.settings.dt;
             for ((v, x), x0) in c.v.iter_mut().zip(&c.x).zip(&c.pre_final) {
                 *v = (*x - *x0) * inv;
@@ -95,7 +85,7 @@ impl Cloth {
         });
         self.driver = Some(d);
         let fit = if measure {
-            self.time(5, |c| c.measure_strain())
+            self.time(Stage::MeasureStrain, |c| c.measure_strain())
         } else {
             Default::default()
         };
@@ -111,20 +101,18 @@ impl Cloth {
         if cur.mesh.is_some() {
             self.prepare_mesh(prev, cur);
             self.mesh_only = true;
-            // A walk from last frame's nearest body vertex (the grid where there is none):
-            // the shown vertex moved with the simulation, a few cm at most. The same
-            // figures as a grid search per frame on the 20K walk, at about 1 ms less.
+            // A walk from last frame's nearest body triangle (a search where there is
+            // none): the shown vertex moved with the simulation, a few cm at most.
             self.grid_search = false;
-            self.walk_margin.fill(0.0); // the body moved: no skipped walks
-
+            let mut windings = 0;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
                 }
                 let x = self.x[i];
-                if let Some(j) = self.nearest_body_vertex(i, x) {
-                    let (p, n) = (self.mesh_p1[j as usize], self.mesh_n[j as usize]);
-                    let sd = (x - p).dot(n);
+                if let Some((_, c)) = self.nearest_body_triangle(i, x, 1.0, &mut windings) {
+                    let n = c.normal * self.contact_side[i];
+                    let sd = (x - c.point).dot(n);
                     if sd < th {
                         self.x[i] = x + n * (th - sd);
                         contacts += 1;

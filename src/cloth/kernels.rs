@@ -52,99 +52,29 @@ pub(super) fn interleave(order: &[usize], pair: impl Fn(usize) -> [u32; 2]) -> V
 pub(super) const INTERLEAVE_WINDOW: usize = 32;
 pub(super) const INTERLEAVE_GAP: usize = 3;
 
-/// A walk is skipped while the query moved less than this share of its margin: half
-/// would be exact in exact arithmetic; the rest covers rounding.
-pub(crate) const WALK_SKIP: f32 = 0.45;
-
 /// A vertex without a body plane: its signed distance to it is NaN, which
 /// [`Cloth::push_out_planes`] takes as no contact.
 pub(super) const NO_PLANE: (Vec3, Vec3) = (Vec3::NAN, Vec3::ZERO);
 
-/// Stretch/shear: Gauss-Seidel distance constraints on every edge toward its material
-/// rest length (PBD with stiffness `k` per sweep; small substeps make it stiff).
-pub(super) fn project_edges(x: &mut [Vec3], w: &[f32], edges: &[[u32; 2]], rest: &[f32], k: f32) {
-    for (e, &l0) in edges.iter().zip(rest) {
-        project_pair(x, w, e[0] as usize, e[1] as usize, l0, k);
-    }
-}
-
-/// Bending as distance constraints across each hinge, one at a time (see [`distance`]
-/// for the batched sweep).
-pub(super) fn project_hinges(x: &mut [Vec3], w: &[f32], hinges: &[Hinge], k_bend: f32) {
-    for hg in hinges {
-        project_pair(x, w, hg.d as usize, hg.c as usize, hg.rest, k_bend);
-    }
-}
-
-/// One distance constraint: i and j moved toward `l0` apart by the share `k`, in
-/// proportion to their inverse masses.
+/// Strain limiting of one triangle (the paper's Eq. 7 limit as a projection): with
+/// F = U Σ Vᵀ the SVD of its deformation gradient (3×2), the singular values are clamped,
+/// F' = U clamp(Σ, lo, hi) Vᵀ, and the corners rebuilt about the mass-weighted centroid c:
+/// xᵢ' = c + F' (Xᵢ − X̄). Pinned corners (w = 0) do not move.
 #[inline(always)]
-pub(super) fn project_pair(x: &mut [Vec3], w: &[f32], i: usize, j: usize, l0: f32, k: f32) {
-    let ws = w[i] + w[j];
-    if ws <= 0.0 {
-        return;
-    }
-    let d = x[j] - x[i];
-    let l = d.length();
-    if l < 1e-9 {
-        return;
-    }
-    let corr = d * (k * (l - l0) / (l * ws));
-    x[i] += corr * w[i];
-    x[j] -= corr * w[j];
-}
-
-/// The membrane + strain-limit kernel (Gauss-Seidel over triangles).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn project_triangles(
-    x: &mut [Vec3],
-    w: &[f32],
-    tris: &[[u32; 3]],
-    rest: &[TriRest],
-    lo: f32,
-    hi: f32,
-    k_mem: f32,
-) {
-    for (t, r) in tris.iter().zip(rest) {
-        project_one(x, w, t, r, lo, hi, k_mem);
-    }
-}
-
-/// One triangle: F' = U clamp(Σ) Vᵀ pulled toward the rotation by `k_mem`, positions
-/// rebuilt about the mass-weighted centroid. Pinned corners (w = 0) do not move.
-#[inline(always)]
-pub(super) fn project_one(
+pub(super) fn project_triangle(
     x: &mut [Vec3],
     w: &[f32],
     t: &[u32; 3],
     r: &TriRest,
     lo: f32,
     hi: f32,
-    k_mem: f32,
-) {
-    project_one_biased(x, w, t, r, lo, hi, k_mem, 0.0)
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(super) fn project_one_biased(
-    x: &mut [Vec3],
-    w: &[f32],
-    t: &[u32; 3],
-    r: &TriRest,
-    lo: f32,
-    hi: f32,
-    k_mem: f32,
-    shock: f32,
 ) {
     let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);
     let (p0, p1, p2) = (x[i0], x[i1], x[i2]);
     let (f0, f1) = r.deformation(p1 - p0, p2 - p0);
     let (s1, s2, v1) = strain::svd32(f0, f1);
-    let c1 = s1.clamp(lo, hi);
-    let c2 = s2.clamp(lo, hi);
-    let t1 = c1 + k_mem * (1.0 - c1);
-    let t2 = c2 + k_mem * (1.0 - c2);
+    let t1 = s1.clamp(lo, hi);
+    let t2 = s2.clamp(lo, hi);
     if (t1 - s1).abs() < 1e-6 && (t2 - s2).abs() < 1e-6 {
         return;
     }
@@ -175,36 +105,14 @@ pub(super) fn project_one_biased(
     let c = (p0 * m0 + p1 * m1 + p2 * m2) * mt;
     let xb = (r.x1 * m1 + r.x2 * m2) * mt;
     let (g0, g1, g2) = (c + fp(-xb), c + fp(r.x1 - xb), c + fp(r.x2 - xb));
-    // Shock propagation along gravity: shift the goal shape (a rigid translation, so the
-    // shape is unchanged) toward keeping the highest corner in place, so a top-down sweep
-    // carries a hanging garment's support to the hem instead of halving it per row.
-    let shift = if shock > 0.0 && r.quality > 0.25 {
-        let (gt, xt) = if p0.y >= p1.y && p0.y >= p2.y {
-            (g0, p0)
-        } else if p1.y >= p2.y {
-            (g1, p1)
-        } else {
-            (g2, p2)
-        };
-        // Only where the support is pulled down by the hanging cloth (a stretched
-        // triangle whose top corner would be dragged downward).
-        let d = gt - xt;
-        if s1 > hi && d.y < 0.0 {
-            d * shock
-        } else {
-            Vec3::ZERO
-        }
-    } else {
-        Vec3::ZERO
-    };
     if w0 > 0.0 {
-        x[i0] = g0 - shift;
+        x[i0] = g0;
     }
     if w1 > 0.0 {
-        x[i1] = g1 - shift;
+        x[i1] = g1;
     }
     if w2 > 0.0 {
-        x[i2] = g2 - shift;
+        x[i2] = g2;
     }
 }
 

@@ -33,6 +33,7 @@
 //! centroid (an active set: violators and their neighbours). Bending: distance constraints across each interior
 //! edge toward the flat (material) opposite-vertex distance.
 
+pub mod body;
 mod build;
 pub mod coarse;
 pub mod collision;
@@ -44,14 +45,16 @@ mod kernels;
 pub mod limit;
 pub mod self_collision;
 mod settings;
+pub mod stage;
 mod step;
 pub mod strain;
 
 use kernels::*;
-pub use settings::{LastWord, Membrane, SolverSettings};
+pub use settings::{SolverPreset, SolverSettings};
+pub use stage::{Stage, StageTimers};
 
 use crate::garment::Garment;
-use collision::{CapsuleQ, Colliders, CollisionCounts, MeshGrid};
+use collision::{CapsuleQ, Colliders, CollisionCounts};
 use glam::{Vec2, Vec3};
 use std::time::Instant;
 use strain::{violates, FitStats, TriRest};
@@ -85,6 +88,19 @@ pub const RIGID_JUMP: f32 = 0.25;
 /// Inverse-mass factor of a vertex in body contact during the constraint sweeps (the
 /// default of [`SolverSettings::contact_weight`]).
 pub const CONTACT_WEIGHT: f32 = 0.1;
+/// Active-set strain-limit rounds per substep (twice that in a frame's last substep).
+const LIMIT_ROUNDS: u32 = 4;
+/// Speed cap (m/s): a safety net against blow-ups; clamped vertices are counted.
+const MAX_SPEED: f32 = 50.0;
+/// Self-collision proximity radius as a share of the mean rest edge length.
+const SELF_RADIUS: f32 = 0.5;
+/// Adaptive substeps go up to this many times the settings' substeps.
+const MAX_SUBSTEP_FACTOR: u32 = 4;
+/// A garment over this many vertices gets a coarse level of [`COARSE_VERTICES`]
+/// ([`coarse::CoarseLevel`]): its sweeps alone let it sag (20K shirt: 40% of the area
+/// over the limit without one).
+const COARSE_ABOVE: usize = 6000;
+const COARSE_VERTICES: usize = 2000;
 /// The coarse level's stretch cap as a share of the upper strain limit. Walking 20K
 /// shirt, 24 frames: at 1 (+10%) a third of the area ended over the limit, at 0.5 up to
 /// 10% on some frames; at 0.25 and 0.1 most frames ended within it, a few at 0.1-0.6%.
@@ -92,29 +108,13 @@ const COARSE_STRETCH: f32 = 0.25;
 /// Rest triangles with 2·area / (longest edge)² below this are slivers, left out of the
 /// solver (an equilateral triangle is 0.87; the procedural garments' worst is 0.05).
 pub const MIN_QUALITY: f32 = 1e-3;
-/// Farthest a garment vertex may be from its nearest body vertex and still be tested
+/// Farthest a garment vertex may be from its nearest body triangle and still be tested
 /// against it (m): deep enough for any penetration a frame can make, near enough that a
 /// vertex hanging free is not tested against a far surface's tangent plane.
 const DEEP_REACH: f32 = 0.1;
-
-/// The pipeline stages, in order; `stages_ran` reports which ones executed.
-pub const STAGES: [&str; 8] = [
-    "predict",
-    "collide_body",
-    "project_constraints",
-    "collide_self",
-    "update_velocities",
-    "measure_strain",
-    "coarse_level",
-    "fine_level",
-];
-
-/// Accumulated time per stage (seconds) and call counts.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct StageTimers {
-    pub seconds: [f64; 8],
-    pub calls: [u64; 8],
-}
+/// Winding-number queries allowed per frame (each sums over every body triangle); a
+/// vertex past the budget is taken to be inside, as almost all of them are.
+const WINDING_BUDGET: u32 = 64;
 
 /// A bending constraint between the two vertices opposite an interior edge.
 #[derive(Clone, Copy, Debug)]
@@ -144,27 +144,20 @@ pub struct Cloth {
     pub tris: Vec<[u32; 3]>,
     pub tri_source: Vec<u32>,
     pub rest: Vec<TriRest>,
-    hinges: Vec<Hinge>,
-    /// Every mesh edge with its material rest length (top-down order): the stretch/shear
-    /// distance constraints.
-    edges: Vec<[u32; 2]>,
-    edge_rest: Vec<f32>,
-    /// The same edges and the hinges (as pairs d, c) in batches of four, for
-    /// `batched_sweeps` (empty otherwise).
+    /// Every mesh edge toward its material rest length (the stretch/shear distance
+    /// constraints) and the hinges (bending, as pairs d, c), top-down, in batches of
+    /// four ([`distance`]).
     edge_batches: distance::Batches,
     hinge_batches: distance::Batches,
     /// Positions, with the contact weights (w_solve) in the fourth lane, in the batched
-    /// layout during the sweeps; `padded_w`: the true masses, for hinges that do not see
-    /// contact.
+    /// layout during the sweeps.
     padded: distance::Padded,
-    padded_w: Vec<f32>,
     /// Edges whose length can let a thin capsule pass between their ends.
     long_edges: Vec<[u32; 2]>,
     /// (η1, η2) per triangle from the last `measure_strain`.
     pub eta: Vec<[f32; 2]>,
     pub settings: SolverSettings,
     pub timers: StageTimers,
-    pub stages_ran: [bool; 8],
     /// Total counts since the start.
     pub nan_rollbacks: u64,
     pub clamped_settings: Vec<&'static str>,
@@ -190,27 +183,22 @@ pub struct Cloth {
     caps1: Vec<CapsuleQ>,
     /// Per vertex: bit k set when capsule k is near this frame (broad phase).
     near: Vec<u32>,
-    grid: MeshGrid,
-    mesh_p0: Vec<Vec3>,
-    mesh_p1: Vec<Vec3>,
-    mesh_n: Vec<Vec3>,
-    /// Per cloth vertex: nearest body-mesh vertex (MAX: none), searched on the grid at
-    /// a frame's first substep and followed by a greedy walk over `mesh_adj` after that.
-    mesh_near: Vec<u32>,
+    /// The body mesh along its path over the frame ([`body::BodySurface`]).
+    body: body::BodySurface,
+    /// Per cloth vertex: its nearest body triangle ([`body::NONE`]: none), found at a
+    /// frame's first substep and followed by walking across edges after that.
+    contact_tri: Vec<u32>,
+    /// Per cloth vertex: +1 where it belongs on the outside of its triangle (the normal's
+    /// side), −1 where it is outside the body behind a triangle that faces away (a crease
+    /// between body parts), as the winding number said when the contact began.
+    contact_side: Vec<f32>,
     /// Per vertex: the body point and normal its substep's first contact pass used
-    /// ([`NO_PLANE`]: none); the sweeps' passes (same body, same substep fraction) read
-    /// them here, in vertex order and without branches ([`Cloth::push_out_planes`]).
+    /// ([`NO_PLANE`]: none), and the body's motion there over the substep; the sweeps'
+    /// passes (same body, same substep fraction) read them here, in vertex order and
+    /// without branches ([`Cloth::push_out_planes`]).
     mesh_plane: Vec<(Vec3, Vec3)>,
-    /// Per vertex: where its last walk to the nearest body vertex was asked from, and
-    /// by how much that walk's result won ([`collision::walk_nearest_margin`]; 0: walk
-    /// again). Valid within a frame.
-    walk_from: Vec<Vec3>,
-    walk_margin: Vec<f32>,
-    /// Body-mesh vertex adjacency (CSR), rebuilt when the body mesh's topology changes.
-    mesh_adj_start: Vec<u32>,
-    mesh_adj: Vec<u32>,
-    mesh_tri_count: usize,
-    /// True in a frame's first substep: the nearest body vertex is searched on the grid.
+    plane_disp: Vec<Vec3>,
+    /// True in a frame's first substep: the nearest body triangle is searched afresh.
     grid_search: bool,
     /// True when the body has a mesh: the mesh is the collider and the capsules only set
     /// the substeps (capsules fitted to the bones poke out of the real surface at the
@@ -224,7 +212,6 @@ pub struct Cloth {
     pub rigid_jumps: u64,
     /// Strain-limit violators left at the end of the last frame (0 = limits hold).
     pub limit_left: usize,
-    mesh_cell: f32,
     counts: CollisionCounts,
     mean_edge: f32,
     /// Inverse masses used by the constraint sweeps: a vertex touching the body counts
@@ -251,21 +238,15 @@ impl Cloth {
     }
 
     /// Names of the stages that ran at least once.
+    /// The names of the stages that ran, in pipeline order.
     pub fn stage_names(&self) -> Vec<&'static str> {
-        STAGES
-            .iter()
-            .zip(self.stages_ran)
-            .filter(|(_, r)| *r)
-            .map(|(s, _)| *s)
-            .collect()
+        self.timers.ran().map(|(s, _)| s.name()).collect()
     }
 
-    fn time<R>(&mut self, stage: usize, f: impl FnOnce(&mut Self) -> R) -> R {
+    fn time<R>(&mut self, stage: Stage, f: impl FnOnce(&mut Self) -> R) -> R {
         let t = Instant::now();
         let r = f(self);
-        self.timers.seconds[stage] += t.elapsed().as_secs_f64();
-        self.timers.calls[stage] += 1;
-        self.stages_ran[stage] = true;
+        self.timers.add(stage, t.elapsed());
         r
     }
 
@@ -295,8 +276,9 @@ mod tests {
     fn the_hinge_of_a_flat_square_has_the_diagonal_as_rest_length() {
         let g = crate::garment::procedural::sheet(2, 1.0, Vec3::ZERO);
         let c = Cloth::new(&g, 0.2, SolverSettings::default());
-        assert_eq!(c.hinges.len(), 1);
-        assert!((c.hinges[0].rest - 2f32.sqrt()).abs() < 1e-5);
+        let hinges: Vec<_> = c.hinge_batches.pairs_rest().collect();
+        assert_eq!(hinges.len(), 1);
+        assert!((hinges[0].1 - 2f32.sqrt()).abs() < 1e-5);
     }
 
     #[test]
@@ -320,12 +302,7 @@ mod tests {
         let s = SolverSettings::default();
         let made = Cloth::new(&g, 0.15, s);
         let moved = Cloth::new(&g.moved_to(folded.clone()), 0.15, s);
-        let rests = |c: &Cloth| {
-            c.hinges
-                .iter()
-                .map(|h| (h.c, h.d, h.rest))
-                .collect::<Vec<_>>()
-        };
+        let rests = |c: &Cloth| c.hinge_batches.pairs_rest().collect::<Vec<_>>();
         assert_eq!(rests(&moved), rests(&made));
         assert_eq!(moved.tri_source, made.tri_source);
         assert_eq!(moved.x, folded);
@@ -350,14 +327,17 @@ mod tests {
         for t in &s.triangles {
             for k in 0..3 {
                 let (a, b) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
-                assert!(plain.edges.iter().any(|e| e[0] == a && e[1] == b));
+                assert!(plain
+                    .edge_batches
+                    .pairs()
+                    .any(|e| e[0].min(e[1]) == a && e[0].max(e[1]) == b));
             }
         }
         assert!(plain.w.iter().all(|w| w.is_finite() && *w > 0.0));
     }
 
     #[test]
-    fn a_shirts_edges_and_hinges_go_into_nearly_full_batches_of_four_where_asked() {
+    fn a_shirts_edges_and_hinges_go_into_nearly_full_batches_of_four() {
         use crate::garment::procedural::{build, GarmentKind};
         use crate::garment::Grade;
         use crate::measurements::{Measurements, Preset};
@@ -366,7 +346,12 @@ mod tests {
         let c = Cloth::new(&g, 0.15, SolverSettings::on_avatar());
         let edges = c.edge_batches.pairs().count();
         let hinges = c.hinge_batches.pairs().count();
-        assert_eq!((edges, hinges), (c.edges.len(), c.hinges.len()));
+        // Every interior edge has a hinge: about as many hinges as edges, fewer by the
+        // border's edges.
+        assert!(
+            edges > 3 * g.positions.len() - 200 && hinges < edges,
+            "{edges} {hinges}"
+        );
         let full = |b: usize, n: usize| b * 4 < n * 102 / 100;
         assert!(
             full(c.edge_batches.len(), edges),
@@ -378,12 +363,6 @@ mod tests {
             "{} for {hinges}",
             c.hinge_batches.len()
         );
-        let plain = SolverSettings {
-            batched_sweeps: false,
-            ..SolverSettings::on_avatar()
-        };
-        let c = Cloth::new(&g, 0.15, plain);
-        assert!(c.edge_batches.is_empty() && c.hinge_batches.is_empty());
     }
 
     #[test]
@@ -391,13 +370,13 @@ mod tests {
         let s = SolverSettings {
             dt: f32::NAN,
             iterations: 0,
-            coarse_vertices: 10,
+            bending: 7.0,
             ..Default::default()
         };
         let (s, c) = s.sanitized();
         assert_eq!(s.dt, 1.0 / 30.0);
-        assert_eq!(s.coarse_vertices, 0);
-        assert!(c.contains(&"dt") && c.contains(&"iterations") && c.contains(&"coarse_vertices"));
+        assert_eq!(s.bending, SolverSettings::default().bending);
+        assert!(c.contains(&"dt") && c.contains(&"iterations") && c.contains(&"bending"));
     }
 
     #[test]
@@ -431,11 +410,7 @@ mod tests {
         };
         let g = crate::garment::procedural::sheet(20, 0.3, Vec3::Y * (r - 0.01));
         let cloth = || {
-            let s = SolverSettings {
-                substep_friction: true,
-                ..SolverSettings::on_avatar()
-            };
-            let mut c = Cloth::new(&g, 0.2, s);
+            let mut c = Cloth::new(&g, 0.2, SolverSettings::on_avatar());
             c.step(&body, &body, false);
             // Into the body again, and an empty record: what the sweeps' pass meets.
             for (k, x) in c.x.iter_mut().enumerate() {
@@ -451,8 +426,7 @@ mod tests {
         let th = plain.settings.thickness;
         let mut expected = 0;
         for i in 0..plain.x.len() {
-            let j = plain.mesh_near[i];
-            if j == u32::MAX || plain.w[i] == 0.0 {
+            if plain.contact_tri[i] == body::NONE || plain.w[i] == 0.0 {
                 continue;
             }
             let (p, n) = plain.mesh_plane[i];
@@ -460,10 +434,8 @@ mod tests {
             if sd < th {
                 let depth = th - sd;
                 plain.x[i] += n * depth;
-                plain.w_solve[i] = plain.w[i] * plain.settings.contact_weight;
-                let j = j as usize;
-                let disp = (plain.mesh_p1[j] - plain.mesh_p0[j]) / plain.nsub as f32;
-                plain.contact[i] = (depth, n, disp);
+                plain.w_solve[i] = plain.w[i] * CONTACT_WEIGHT;
+                plain.contact[i] = (depth, n, plain.plane_disp[i]);
                 expected += 1;
             }
         }
@@ -479,18 +451,16 @@ mod tests {
 
     #[test]
     fn a_coarse_level_is_built_only_for_a_garment_well_over_its_size() {
-        let g = crate::garment::procedural::sheet(30, 1.0, Vec3::ZERO);
-        let with = |coarse_vertices| {
-            let s = SolverSettings {
-                coarse_vertices,
-                ..Default::default()
-            };
-            Cloth::new(&g, 0.2, s)
-        };
-        // 900 vertices: a 600-vertex level is not worth it, a 300-vertex one is.
-        let (big, small) = (with(600), with(300));
-        assert!(big.coarse.is_none() && big.clamped_settings.is_empty());
-        assert!(small.coarse.as_ref().is_some_and(|c| c.vertices <= 300));
+        let small = crate::garment::procedural::sheet(30, 1.0, Vec3::ZERO);
+        let big = crate::garment::procedural::sheet(90, 1.0, Vec3::ZERO);
+        assert!(Cloth::new(&small, 0.2, SolverSettings::default())
+            .coarse
+            .is_none());
+        let c = Cloth::new(&big, 0.2, SolverSettings::default());
+        assert!(c
+            .coarse
+            .as_ref()
+            .is_some_and(|c| c.vertices <= COARSE_VERTICES));
     }
 }
 
@@ -513,7 +483,7 @@ mod kernel_tests {
                 Vec3::new(rnd(), rnd(), rnd()) * 0.05,
             ];
             let w = [1.0, 2.0, 0.5];
-            project_one(&mut x, &w, &[0, 1, 2], &r, 0.9, 1.1, 0.0);
+            project_triangle(&mut x, &w, &[0, 1, 2], &r, 0.9, 1.1);
             let (s1, s2) = strain::principal_stretches(&r, x[0], x[1], x[2]);
             assert!(s1 <= 1.1 + 1e-3 && s2 >= 0.9 - 1e-3, "{s1} {s2}");
         }

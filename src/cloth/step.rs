@@ -60,7 +60,7 @@ impl Cloth {
         } else {
             0
         };
-        let nsub = s.substeps.max(need).min(s.max_substeps.max(s.substeps));
+        let nsub = s.substeps.max(need).min(MAX_SUBSTEP_FACTOR * s.substeps);
         let h = s.dt / nsub as f32;
         self.nsub = nsub;
         let mut rollbacks = 0;
@@ -81,48 +81,41 @@ impl Cloth {
             }
             self.last_substep = k + 1 == nsub;
             self.grid_search = k == 0;
-            self.time(0, |c| c.predict(h));
-            self.time(1, |c| c.collide_body(s1, true));
-            self.time(2, |c| c.project_constraints(s1));
+            self.time(Stage::Predict, |c| c.predict(h));
+            self.time(Stage::CollideBody, |c| c.collide_body(s1, true));
+            self.time(Stage::ProjectConstraints, |c| c.project_constraints(s1));
             if self.self_col.is_some() {
-                self.time(3, |c| c.collide_self());
+                self.time(Stage::CollideSelf, |c| c.collide_self());
             }
-            if s.substep_friction && s.friction > 0.0 {
-                self.time(1, |c| c.substep_friction());
+            if s.friction > 0.0 {
+                self.time(Stage::CollideBody, |c| c.substep_friction());
             }
-            if !self.time(4, |c| c.update_velocities(h)) {
+            if !self.time(Stage::UpdateVelocities, |c| c.update_velocities(h)) {
                 rollbacks += 1;
             }
         }
-        // Edges piercing a thin capsule: pushed out after the frame-end limit when contact
-        // has the last word, before it when strain has (their push moves whole edges and
-        // after the limit undid it: capsule body, 2K shirt standing still, max stretch
-        // 0.75 and 3% of the area over the limit every frame).
-        if !self.mesh_only && s.last_word == LastWord::Strain {
-            self.time(1, |c| c.collide_edges());
+        // Edges piercing a thin capsule: pushed out before the frame-end limit (their
+        // push moves whole edges and after the limit undid it: capsule body, 2K shirt
+        // standing still, max stretch 0.75 and 3% of the area over the limit every frame).
+        if !self.mesh_only {
+            self.time(Stage::CollideBody, |c| c.collide_edges());
         }
-        // The frame's last word. Its correction is not turned into velocity (a large one
-        // would launch the cloth next frame), but the velocity it opposes is removed:
-        // where the limit alone carries the cloth (few sweeps per frame), that velocity
-        // would otherwise grow by g·dt every frame until the garment falls off the body.
-        // Where contact has the last word, only a velocity along gravity (a fall) is
-        // removed: a sheet lifted by a fast sphere lost its push and the sphere went
-        // through. Where strain has (the avatar scenes), all of it: measured on the quick
-        // stability cases, 9 of 13 pass so and 8 with falls only.
+        // The frame ends on the strain limit (a contact pass after it, on the walking
+        // avatar: max stretch 0.98 against 0.1001 over 90 frames of the 2K shirt; strain
+        // limiting with the contacts in the same solve: 1.36, and the skirt slower by
+        // 10×). Its correction is not turned into velocity (a large one would launch the
+        // cloth next frame), but the velocity it opposes is removed: where the limit
+        // alone carries the cloth (few sweeps per frame), that velocity would otherwise
+        // grow by g·dt every frame until the garment falls off the body.
         self.pre_final.copy_from_slice(&self.x);
-        self.limit_left = self.time(2, |c| c.limit_strain_final());
+        self.limit_left = self.time(Stage::LimitStrain, |c| c.limit_strain_final());
         let before = std::mem::take(&mut self.pre_final);
-        let only_falls = s.last_word == LastWord::Contact;
-        self.time(4, |c| c.filter_velocities(&before, only_falls));
+        self.time(Stage::UpdateVelocities, |c| {
+            c.filter_velocities(&before, false)
+        });
         self.pre_final = before;
-        if s.last_word == LastWord::Contact {
-            self.time(1, |c| c.collide_body(1.0, false));
-            if !self.mesh_only {
-                self.time(1, |c| c.collide_edges());
-            }
-        }
         let fit = if measure {
-            self.time(5, |c| c.measure_strain())
+            self.time(Stage::MeasureStrain, |c| c.measure_strain())
         } else {
             FitStats::default()
         };
@@ -209,41 +202,15 @@ impl Cloth {
         Some(out)
     }
 
+    /// The body surface of this frame: the mesh from `prev` to `cur` (held still where
+    /// `prev` has no mesh of the same size).
     pub(super) fn prepare_mesh(&mut self, prev: &Colliders, cur: &Colliders) {
-        self.mesh_p0.clear();
-        self.mesh_p1.clear();
-        self.mesh_n.clear();
-        if let Some((m, n)) = &cur.mesh {
-            self.mesh_p1.extend_from_slice(&m.positions);
-            self.mesh_n.extend_from_slice(n);
-            match &prev.mesh {
-                Some((pm, _)) if pm.positions.len() == m.positions.len() => {
-                    self.mesh_p0.extend_from_slice(&pm.positions)
-                }
-                _ => self.mesh_p0.extend_from_slice(&m.positions),
+        match (&prev.mesh, &cur.mesh) {
+            (Some((pm, pn)), Some((m, n))) if pm.positions.len() == m.positions.len() => {
+                self.body.set_path(&[(pm, pn), (m, n)])
             }
-            // Search radius: a few body edges, plus the cloth edge, plus the thickness.
-            let mut e = 0.0;
-            let mut cnt = 0;
-            for t in m.triangles.iter().take(2000) {
-                e += m.positions[t[0] as usize].distance(m.positions[t[1] as usize]);
-                cnt += 1;
-            }
-            let body_edge = if cnt > 0 { e / cnt as f32 } else { 0.02 };
-            self.mesh_cell = (2.0 * body_edge)
-                .max(self.settings.thickness * 4.0)
-                .max(0.01);
-            self.grid.rebuild(&self.mesh_p1, self.mesh_cell);
-            if self.mesh_tri_count != m.triangles.len() {
-                self.mesh_tri_count = m.triangles.len();
-                collision::vertex_adjacency(
-                    m.positions.len(),
-                    &m.triangles,
-                    &mut self.mesh_adj_start,
-                    &mut self.mesh_adj,
-                );
-                self.mesh_near.fill(u32::MAX);
-            }
+            (_, Some((m, n))) => self.body.set_path(&[(m, n)]),
+            (_, None) => self.body.set_path(&[]),
         }
     }
 
@@ -281,9 +248,7 @@ impl Cloth {
         let g = Vec3::from(self.settings.gravity) * h;
         let damp = (-self.settings.damping * h).exp();
         self.x0.copy_from_slice(&self.x);
-        if self.settings.substep_friction {
-            self.contact.fill((0.0, Vec3::ZERO, Vec3::ZERO));
-        }
+        self.contact.fill((0.0, Vec3::ZERO, Vec3::ZERO));
         for i in 0..self.x.len() {
             if self.w[i] == 0.0 {
                 continue;
@@ -297,7 +262,7 @@ impl Cloth {
     /// Stage 5: velocities from positions; rolls back a non-finite substep.
     pub fn update_velocities(&mut self, h: f32) -> bool {
         let inv = 1.0 / h;
-        let vmax = self.settings.max_speed;
+        let vmax = MAX_SPEED;
         let mut ok = true;
         let mut clamped = 0u64;
         for i in 0..self.x.len() {

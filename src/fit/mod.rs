@@ -140,46 +140,9 @@ pub struct FitOptions {
 impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {
-            settings: SolverSettings {
-                // Measured through the pipeline (standard → slim, T-shirt M 1386
-                // vertices): the edge membrane (the solver's choice on an avatar mesh)
-                // at 24 substeps x 6 sweeps kept 99.97% of the triangles within the
-                // limits and the area within +0.3% in 3.6 s; the triangle membrane
-                // 79.5% and +2.5%. 4 x 2 let a hanging shirt sag 15 cm (+10% area).
-                membrane: crate::cloth::Membrane::Edges,
-                substeps: 24,
-                max_substeps: 24,
-                iterations: 6,
-                // Skin holds a jersey (μ ≈ 0.8): with 0.4 the shirt crept down the slim
-                // body.
-                friction: 0.8,
-                // Frames end on the strain limit, as in the built-in scenes: ending on
-                // contact let it re-stretch sleeves squeezed by raised arms (gym pose:
-                // 98.8% of the triangles within the limits, 99.7% so); what is left
-                // inside the skin goes out after the drape.
-                last_word: crate::cloth::LastWord::Strain,
-                // Without it the shirt crept on a static body (the sweeps move contact
-                // vertices along the skin unopposed): fitting a fitted shirt again onto
-                // the same body moved it 12 mm RMS, with it 2.9 mm (clustered collision
-                // mesh, damping 0.8/s). With the body's own mesh and the damping below
-                // both are about 0.02 mm, but without it the loop case came back 7.4 mm
-                // off (median of 9 sizes) against 5.9 (with friction in the restore).
-                substep_friction: true,
-                // The true masses in the sweeps, not 10x heavier contact: the loop case
-                // came back 8.4 and 9.0 mm off (medians over two sets of 9 shirt and
-                // body sizes) against 10.6 and 11.0, the child's hem stays on the body,
-                // and every other case still fits.
-                contact_weight: 1.0,
-                // A fit is quasi-static: velocity halves every frame (the scenes' 0.8/s
-                // take 26 frames). The drape then depends less on where the garment
-                // started: the garment as made, moved 3 mm along x, y or z before the fit,
-                // ended 4.8, 4.0, 6.5 mm RMS from the unmoved fit (8.8, 9.2, 8.3 at 0.8/s),
-                // and the loop case came back 5.9 and 5.7 mm off (medians over two sets
-                // of 9 shirt and body sizes, with the body's own mesh) against 8.4 and 9.0
-                // (before the frictionless restore below).
-                damping: 20.0,
-                ..SolverSettings::default()
-            },
+            // The fit's preset: 24 substeps of six sweeps, quasi-static damping (see
+            // `Preset::Fit` and docs/fitting.md for what was measured).
+            settings: SolverSettings::preset(crate::cloth::SolverPreset::Fit),
             density: 0.15,
             restore_steps: None,
             // Measured on the MakeHuman gym pose (arms overhead, 59 steps): one frame

@@ -89,13 +89,11 @@ impl Fabric {
         })
     }
 
-    /// Writes the fabric's stiffness into solver settings.
+    /// Writes the fabric's bending stiffness into solver settings (its stretch stiffness
+    /// is reported but not used: the membrane is stiff up to the strain limits).
     pub fn apply(&self, s: &mut SolverSettings) {
-        if let Some(k) = self.membrane_stiffness {
-            s.membrane_stiffness = k;
-        }
         if let Some(b) = self.bending_stiffness {
-            s.bending_stiffness = b;
+            s.bending = b;
         }
     }
 }

@@ -102,7 +102,6 @@ pub fn cases(plan: &StabilityPlan) -> crate::bench::Result<Vec<Case>> {
     // The scenes' settings on either body: with the bare defaults (4 substeps, contact
     // last) the T-shirt slid off the standing capsule body (544 of 544 vertices).
     let s0 = SolverSettings {
-        membrane: plan.membrane,
         ..SolverSettings::on_avatar()
     };
     let dt = 1.0 / RATE_HZ;
@@ -177,10 +176,7 @@ pub fn cases(plan: &StabilityPlan) -> crate::bench::Result<Vec<Case>> {
     push(
         CASES[2],
         "very stiff bending (bending stiffness 1.0 per sweep), walking",
-        SolverSettings {
-            bending_stiffness: 1.0,
-            ..s0
-        },
+        SolverSettings { bending: 1.0, ..s0 },
         g0.clone(),
         (st, we),
         &walk_traj,
@@ -191,7 +187,6 @@ pub fn cases(plan: &StabilityPlan) -> crate::bench::Result<Vec<Case>> {
         "one substep per 1/30 s frame (adaptive substeps off), the frame's sweeps in it, walking",
         SolverSettings {
             substeps: 1,
-            max_substeps: 1,
             iterations: one_substep_sweeps(g0.vertex_count()),
             ..s0
         },

@@ -159,8 +159,6 @@ pub struct StabilityPlan {
     pub walk: usize,
     /// Frames of a pose transition (crossed arms, squat, arms overhead).
     pub transition: usize,
-    /// Membrane model for every case.
-    pub membrane: crate::cloth::Membrane,
     /// The skinned avatar instead of the capsule stand-in; both run the built-in scenes'
     /// settings (`SolverSettings::on_avatar`).
     pub avatar: bool,
@@ -183,7 +181,6 @@ impl StabilityPlan {
             settle: 15,
             walk: 20,
             transition: 15,
-            membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
             only: Vec::new(),
             pictures: None,
@@ -195,7 +192,6 @@ impl StabilityPlan {
             settle: 30,
             walk: 60,
             transition: 30,
-            membrane: SolverSettings::on_avatar().membrane,
             avatar: true,
             only: Vec::new(),
             pictures: None,
@@ -342,16 +338,15 @@ pub fn strain_ok_fraction(cloth: &Cloth) -> f32 {
 
 /// Stage names with their milliseconds per frame and share of the solver time.
 pub fn stage_report(cloth: &Cloth, frames: usize) -> Value {
-    let total: f64 = cloth.timers.seconds.iter().sum();
-    let v: Vec<Value> = crate::cloth::STAGES
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| cloth.stages_ran[*i])
-        .map(|(i, s)| {
+    let total = cloth.timers.total();
+    let v: Vec<Value> = cloth
+        .timers
+        .ran()
+        .map(|(s, secs)| {
             json!({
-                "stage": s,
-                "ms_per_frame": cloth.timers.seconds[i] * 1e3 / frames.max(1) as f64,
-                "share": if total > 0.0 { cloth.timers.seconds[i] / total } else { 0.0 },
+                "stage": s.name(),
+                "ms_per_frame": secs * 1e3 / frames.max(1) as f64,
+                "share": if total > 0.0 { secs / total } else { 0.0 },
             })
         })
         .collect();
@@ -646,7 +641,6 @@ pub fn run(plan: &StabilityPlan) -> super::Result<Value> {
     Ok(json!({
         "bench": "stability",
         "vertices": plan.vertices,
-        "membrane": plan.membrane,
         "body": if plan.avatar { "skinned avatar (mesh collider), SolverSettings::on_avatar" } else { "capsule stand-in, SolverSettings::on_avatar" },
         "rate_hz": RATE_HZ,
         "cases_passed": passed,
