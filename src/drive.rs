@@ -443,21 +443,33 @@ pub fn settle_on_body(cloth: &mut Cloth, prev: &mut Colliders, cur: &Colliders, 
     cloth.settle_on(cur, frames);
 }
 
-/// The one step loop of every run: the body moves from `cur` (now the frame's start,
-/// `prev`) to what `body` fills in, and the cloth follows over `dt` (clamped by
-/// [`crate::process::sim::clamp_dt`]).
+/// The one step loop of every run: the body moves from `cur` (now the step's start,
+/// `prev`) through `poses` poses that `body` fills in (`body(i, out)` for i = 1..=poses,
+/// the last into `cur`; the ones between into `mids`), and the cloth follows over `dt`
+/// (clamped by [`crate::process::sim::clamp_dt`]) along that path: a step that covers
+/// skipped poses moves the body through them within its substeps.
 pub fn step_on_body(
     cloth: &mut Cloth,
     prev: &mut Colliders,
     cur: &mut Colliders,
+    mids: &mut Vec<Colliders>,
     dt: f32,
+    poses: usize,
     measure: bool,
-    body: impl FnOnce(&mut Colliders),
+    mut body: impl FnMut(usize, &mut Colliders),
 ) -> crate::cloth::FrameReport {
+    let poses = poses.max(1);
     std::mem::swap(prev, cur);
-    body(cur);
-    cloth.settings.dt = crate::process::sim::clamp_dt(dt);
-    cloth.step(prev, cur, measure)
+    mids.resize_with(poses - 1, Colliders::default);
+    for (i, m) in mids.iter_mut().enumerate() {
+        body(i + 1, m);
+    }
+    body(poses, cur);
+    let mut path: Vec<&Colliders> = Vec::with_capacity(poses + 1);
+    path.push(prev);
+    path.extend(mids.iter());
+    path.push(cur);
+    cloth.advance(&path, crate::process::sim::clamp_dt(dt), measure)
 }
 
 /// The sim process's stages for a scene: the avatar driven by the received poses and the
@@ -468,6 +480,8 @@ pub struct SceneSim {
     pub garment_name: String,
     prev: Colliders,
     cur: Colliders,
+    /// The body at the poses within a step of several.
+    mids: Vec<Colliders>,
     strain: Vec<Vec2>,
     measure: bool,
     /// The strain limit (η − 1) the stress map is drawn against.
@@ -501,6 +515,7 @@ impl SceneSim {
             garment_name: garment.name.clone(),
             prev: Colliders::default(),
             cur: Colliders::default(),
+            mids: Vec::new(),
             strain: Vec::new(),
             measure: scene.features.strain_map,
             sequence: 0,
@@ -569,9 +584,11 @@ impl SceneSim {
             &mut self.cloth,
             &mut self.prev,
             &mut self.cur,
+            &mut self.mids,
             dt,
+            1,
             self.measure,
-            |c| driver.colliders_into(c),
+            |_, c| driver.colliders_into(c),
         );
         self.driver.timers.cloth_step.add(t);
         let t = Instant::now();
@@ -597,19 +614,52 @@ impl SimStages for SceneSim {
     }
 
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
+        self.step_poses(std::slice::from_ref(pose), dt)
+    }
+
+    /// The body driven through each pose in turn (the ones a busy sim skipped, oldest
+    /// first, then the newest), `dt` seconds in all at equal intervals; the cloth follows
+    /// it along that path within its substeps.
+    fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
+        let Some(last) = poses.last() else {
+            return StepOutput {
+                body: self.driver.body_payload(0),
+                positions: &self.cloth.x,
+                strain: &self.strain,
+            };
+        };
+        let k = poses.len();
+        let each = dt.max(0.0) as f64 / k as f64;
         let t = Instant::now();
-        // The sim's dt is the stream's own clock; the blend-in runs on it too.
-        if self.sequence > 0 {
-            self.clock_s += dt.max(0.0) as f64;
+        let (driver, clock, sequence) = (&mut self.driver, &mut self.clock_s, &mut self.sequence);
+        step_on_body(
+            &mut self.cloth,
+            &mut self.prev,
+            &mut self.cur,
+            &mut self.mids,
+            dt,
+            k,
+            self.measure,
+            |i, c| {
+                // The sim's dt is the stream's own clock; the blend-in runs on it too.
+                if *sequence > 0 {
+                    *clock += each;
+                }
+                let time_ns = (*clock * 1e9) as u64;
+                let frame = pose_frame_from_payload(&poses[i - 1], *sequence, time_ns);
+                *sequence += 1;
+                driver.drive(frame);
+                driver.colliders_into(c);
+            },
+        );
+        self.driver.timers.cloth_step.add(t);
+        let t = Instant::now();
+        if self.measure {
+            self.copy_strain();
         }
-        let time_ns = (self.clock_s * 1e9) as u64;
-        let frame = pose_frame_from_payload(pose, self.sequence, time_ns);
-        self.driver.timers.receive.add(t);
-        self.sequence += 1;
-        self.driver.drive(frame);
-        self.step_cloth(dt);
+        self.driver.timers.strain.add(t);
         StepOutput {
-            body: self.driver.body_payload(pose.body_id),
+            body: self.driver.body_payload(last.body_id),
             positions: &self.cloth.x,
             strain: &self.strain,
         }

@@ -169,16 +169,20 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
     }
 
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
+        self.step_poses(std::slice::from_ref(pose), dt)
+    }
+
+    fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
         if self.seq > 0 {
             self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
         }
         let (time_ns, seq) = (self.clock_ns, self.seq);
         self.seq += 1;
-        let out = self.inner.step(pose, dt);
+        let out = self.inner.step_poses(poses, dt);
         self.writer.push(Step {
             time_ns,
             seq,
-            pose: *pose,
+            pose: poses.last().copied().unwrap_or_default(),
             body: out.body,
             positions: out.positions.to_vec(),
             strain: out.strain.to_vec(),

@@ -105,6 +105,8 @@ pub struct Prepared {
     pub strain_map: bool,
     /// The motion's frame period (s): the scene's `dt`.
     pub frame_dt: f32,
+    /// The body at the poses within a step of several.
+    mids: Vec<Colliders>,
 }
 
 impl Prepared {
@@ -177,6 +179,7 @@ impl Prepared {
             frame: 0,
             strain_map,
             frame_dt,
+            mids: Vec::new(),
         }
     }
 
@@ -205,16 +208,18 @@ impl Prepared {
         if self.frame == 0 {
             self.motion.colliders_at(0.0, &mut self.cur);
         }
-        let t = (self.frame + k) as f32 * frame_dt;
+        let t0 = self.frame as f32 * frame_dt;
         self.frame += k;
         let motion = &mut self.motion;
         step_on_body(
             &mut self.cloth,
             &mut self.prev,
             &mut self.cur,
+            &mut self.mids,
             dt,
+            k,
             self.strain_map,
-            |c| motion.colliders_at(t, c),
+            |i, c| motion.colliders_at(t0 + i as f32 * frame_dt, c),
         )
     }
 }

@@ -17,22 +17,61 @@ impl Cloth {
         }
     }
 
-    /// Advances one frame while the body moves from `prev` to `cur`.
+    /// Advances one frame (`settings.dt`) while the body moves from `prev` to `cur`.
     /// `measure` = run the strain stage (a headless benchmark may skip it).
     pub fn step(&mut self, prev: &Colliders, cur: &Colliders, measure: bool) -> FrameReport {
+        self.advance(&[prev, cur], self.settings.dt, measure)
+    }
+
+    /// Advances `dt` seconds while the body moves along `path`: its poses at equal
+    /// intervals over the step (`path[0]` where it was, the last where it is now; a sim
+    /// that skipped poses passes the skipped ones between). The substeps keep their
+    /// length (`settings.dt / settings.substeps`), so a longer step takes more of them,
+    /// and each sees the body where it was at that instant: the result does not depend on
+    /// how many poses one step covers.
+    pub fn advance(&mut self, path: &[&Colliders], dt: f32, measure: bool) -> FrameReport {
+        let (Some(&first), Some(&last)) = (path.first(), path.last()) else {
+            return FrameReport::default();
+        };
         if self.driver.is_some() {
-            return self.step_embedded(prev, cur, measure);
+            return self.step_embedded(first, last, measure);
         }
         let s = self.settings;
+        let dt = if dt.is_finite() && dt > 0.0 { dt } else { s.dt };
         self.counts = CollisionCounts::default();
-        let (prev, cur, bad) = usable_colliders(prev, cur);
+        // A pose of the path that is not usable (non-finite, another capsule count) is
+        // replaced by the last good one before it.
+        let mut good: Vec<&Colliders> = Vec::with_capacity(path.len());
+        let mut bad = false;
+        for (k, &c) in path.iter().enumerate() {
+            let ok = c.is_valid()
+                && good
+                    .last()
+                    .is_none_or(|p: &&Colliders| p.capsules.len() == c.capsules.len());
+            match (ok, good.last().copied()) {
+                (true, _) => good.push(c),
+                (false, Some(p)) => {
+                    good.push(p);
+                    bad = true;
+                }
+                (false, None) => {
+                    // The first pose is bad: start from the first good one after it.
+                    let next = path[k..].iter().copied().find(|c| c.is_valid());
+                    good.push(next.unwrap_or(c));
+                    bad = true;
+                }
+            }
+        }
         self.bad_collider_frames += bad as u64;
         // Tracking lost and regained, or a body teleported: the garment follows the body's
         // rigid motion at once; the substeps then only see what is left of the motion.
-        let moved = self.follow_rigid_jump(prev, cur);
-        let prev = moved.as_ref().unwrap_or(prev);
+        let moved = self.follow_rigid_jump(good[0], good[good.len() - 1]);
+        if let Some(m) = &moved {
+            good[0] = m;
+        }
+        let (prev, cur) = (good[0], good[good.len() - 1]);
         let ncap = cur.capsules.len().min(32);
-        self.prepare_mesh(prev, cur);
+        self.prepare_path(&good);
         self.mesh_only = cur.mesh.is_some();
         // Capsules that can touch the cloth this frame (all of them with a mesh, which they
         // stand in for in the substep count).
@@ -40,19 +79,25 @@ impl Cloth {
             self.near.fill(0);
             u32::MAX
         } else {
-            self.broad_phase(prev, cur, ncap, s.dt);
+            self.broad_phase(prev, cur, ncap, dt);
             self.near.iter().fold(0, |a, &b| a | b)
         };
         // Adaptive substeps: the body surface the cloth can touch moves < half its thinnest
         // radius per substep (a swinging leg that never reaches a shirt sets nothing).
         let mut max_move = 0.0f32;
         let mut min_r = f32::MAX;
-        let pairs = prev.capsules.iter().zip(&cur.capsules).take(ncap);
-        for (k, (p, c)) in pairs.enumerate() {
+        for k in 0..ncap {
             if reach & (1 << k) == 0 {
                 continue;
             }
-            max_move = max_move.max(p.a.distance(c.a)).max(p.b.distance(c.b));
+            // Along the path: the sum of its legs' moves.
+            let (mut ma, mut mb) = (0.0f32, 0.0f32);
+            for w in good.windows(2) {
+                ma += w[0].capsules[k].a.distance(w[1].capsules[k].a);
+                mb += w[0].capsules[k].b.distance(w[1].capsules[k].b);
+            }
+            let c = &cur.capsules[k];
+            max_move = max_move.max(ma).max(mb);
             min_r = min_r.min(c.ra.min(c.rb).max(0.01));
         }
         let need = if min_r < f32::MAX {
@@ -60,8 +105,18 @@ impl Cloth {
         } else {
             0
         };
-        let nsub = s.substeps.max(need).min(MAX_SUBSTEP_FACTOR * s.substeps);
-        let h = s.dt / nsub as f32;
+        // A step of several frames' time runs as that many frames, each of substeps of the
+        // settings' length (more where a capsule moves fast) and each ending on the strain
+        // limit: the same as stepping pose by pose. (A step a rounding error longer than a
+        // frame takes no extra substep.)
+        let frames = ((dt / s.dt).round() as u32).max(1);
+        let frame_dt = dt / frames as f32;
+        let base = ((s.substeps as f32 * frame_dt / s.dt - 1e-3).ceil() as u32).max(1);
+        let per_frame = base
+            .max(need.div_ceil(frames))
+            .min(MAX_SUBSTEP_FACTOR * base);
+        let nsub = per_frame * frames;
+        let h = dt / nsub as f32;
         self.nsub = nsub;
         let mut rollbacks = 0;
         for k in 0..nsub {
@@ -69,18 +124,15 @@ impl Cloth {
             let s1 = (k + 1) as f32 / nsub as f32;
             self.caps0.clear();
             self.caps1.clear();
-            for (p, c) in prev.capsules.iter().zip(&cur.capsules).take(ncap) {
-                self.caps0.push(CapsuleQ::new(
-                    &collision::lerp_capsule(p, c, s0),
-                    s.thickness,
-                ));
-                self.caps1.push(CapsuleQ::new(
-                    &collision::lerp_capsule(p, c, s1),
-                    s.thickness,
-                ));
+            for k in 0..ncap {
+                self.caps0
+                    .push(CapsuleQ::new(&capsule_on_path(&good, k, s0), s.thickness));
+                self.caps1
+                    .push(CapsuleQ::new(&capsule_on_path(&good, k, s1), s.thickness));
             }
-            self.last_substep = k + 1 == nsub;
-            self.grid_search = k == 0;
+            let frame_end = (k + 1) % per_frame == 0;
+            self.last_substep = frame_end;
+            self.grid_search = k % per_frame == 0;
             self.time(Stage::Predict, |c| c.predict(h));
             self.time(Stage::CollideBody, |c| c.collide_body(s1, true));
             self.time(Stage::ProjectConstraints, |c| c.project_constraints(s1));
@@ -93,7 +145,25 @@ impl Cloth {
             if !self.time(Stage::UpdateVelocities, |c| c.update_velocities(h)) {
                 rollbacks += 1;
             }
+            if frame_end {
+                self.end_frame();
+            }
         }
+        let fit = if measure {
+            self.time(Stage::MeasureStrain, |c| c.measure_strain())
+        } else {
+            FitStats::default()
+        };
+        FrameReport {
+            substeps: nsub,
+            fit,
+            collisions: self.counts,
+            nan_rollbacks: rollbacks,
+        }
+    }
+
+    /// A frame's end: edges over thin capsules, then the strain limit.
+    fn end_frame(&mut self) {
         // Edges piercing a thin capsule: pushed out before the frame-end limit (their
         // push moves whole edges and after the limit undid it: capsule body, 2K shirt
         // standing still, max stretch 0.75 and 3% of the area over the limit every frame).
@@ -114,17 +184,6 @@ impl Cloth {
             c.filter_velocities(&before, false)
         });
         self.pre_final = before;
-        let fit = if measure {
-            self.time(Stage::MeasureStrain, |c| c.measure_strain())
-        } else {
-            FitStats::default()
-        };
-        FrameReport {
-            substeps: nsub,
-            fit,
-            collisions: self.counts,
-            nan_rollbacks: rollbacks,
-        }
     }
 
     /// When the body's rigid motion over one frame exceeds [`RIGID_JUMP`] (no body moves
@@ -205,13 +264,23 @@ impl Cloth {
     /// The body surface of this frame: the mesh from `prev` to `cur` (held still where
     /// `prev` has no mesh of the same size).
     pub(super) fn prepare_mesh(&mut self, prev: &Colliders, cur: &Colliders) {
-        match (&prev.mesh, &cur.mesh) {
-            (Some((pm, pn)), Some((m, n))) if pm.positions.len() == m.positions.len() => {
-                self.body.set_path(&[(pm, pn), (m, n)])
-            }
-            (_, Some((m, n))) => self.body.set_path(&[(m, n)]),
-            (_, None) => self.body.set_path(&[]),
-        }
+        self.prepare_path(&[prev, cur]);
+    }
+
+    /// The body surface along `path` (poses whose mesh is missing or of another size are
+    /// left out; none with a mesh: no surface).
+    pub(super) fn prepare_path(&mut self, path: &[&Colliders]) {
+        let Some((m, _)) = path.last().and_then(|c| c.mesh.as_ref()) else {
+            self.body.set_path(&[]);
+            return;
+        };
+        let poses: Vec<(&crate::geometry::TriMesh, &[Vec3])> = path
+            .iter()
+            .filter_map(|c| c.mesh.as_ref())
+            .filter(|(pm, _)| pm.positions.len() == m.positions.len())
+            .map(|(pm, pn)| (pm, pn.as_slice()))
+            .collect();
+        self.body.set_path(&poses);
     }
 
     /// Marks, per vertex, the capsules within reach this frame (bitmask).
@@ -311,4 +380,15 @@ impl Cloth {
             }
         }
     }
+}
+
+/// Capsule `k` at fraction `s` of a step along `path` (piecewise linear between poses).
+fn capsule_on_path(path: &[&Colliders], k: usize, s: f32) -> crate::geometry::Capsule {
+    let n = path.len();
+    if n == 1 {
+        return path[0].capsules[k];
+    }
+    let f = s.clamp(0.0, 1.0) * (n - 1) as f32;
+    let i = (f as usize).min(n - 2);
+    collision::lerp_capsule(&path[i].capsules[k], &path[i + 1].capsules[k], f - i as f32)
 }

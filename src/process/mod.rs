@@ -132,6 +132,18 @@ pub trait SimStages {
     /// Advances the simulation by `dt` seconds towards `pose` (already checked: finite,
     /// unit quaternions). Never fails: a stage guards its inputs and counts what it clamped.
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_>;
+    /// Like [`SimStages::step`] over several poses at once (`dt` in all): the ones a busy
+    /// sim could not step (oldest first), then the newest. The default steps the newest
+    /// alone; the scene's stages move the body through all of them.
+    fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
+        match poses.last() {
+            Some(p) => {
+                let p = *p;
+                self.step(&p, dt)
+            }
+            None => self.step(&PosePayload::default(), dt),
+        }
+    }
     /// Mean milliseconds per step of each stage that ran, in pipeline order (the sim's
     /// report lists them, so a slow frame can be traced to its stage).
     fn stage_ms(&self) -> Vec<(String, f64)> {

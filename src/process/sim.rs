@@ -50,6 +50,8 @@ pub struct SimOptions {
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct SimReport {
     pub poses_received: u64,
+    /// Poses taken into a step together with a newer one (the sim was behind): the body
+    /// moved through them within that step's substeps.
     pub poses_drained_unread: u64,
     pub gaps: SequenceGaps,
     pub rejected: Rejections,
@@ -128,38 +130,46 @@ pub fn run_sim<T: Transport>(
             h.stamps.sim_received_ns = monotonic_ns();
             validate_pose(&h, b).map(|()| (h, primary_body(b).copied()))
         };
+        // Every pose waiting (one at a time in every_pose mode), checked: the sim steps
+        // the newest, and moves the body through the older ones on the way.
         let got = if opts.every_pose {
-            poses.receive_next(take)?.map(|v| (v, 0))
+            poses.receive_next(take)?.into_iter().collect()
         } else {
-            poses.receive_latest(take)?.map(|l| (l.value, l.drained))
+            poses.receive_all(take)?
         };
-        let fresh = match got {
-            None => None,
-            Some((Err(e), _)) => {
-                report.rejected.reject("sim", &e);
-                None
-            }
-            Some((Ok((h, body)), drained)) => {
-                poller.arrived();
-                report.poses_received += 1;
-                report.poses_drained_unread += drained as u64;
-                report.gaps.see(h.sequence);
-                if h.is_end_of_stream() {
-                    report.end_of_stream = true;
-                    let eos = FrameHeader {
-                        flags: FLAG_END_OF_STREAM,
-                        ..h
-                    };
-                    body_pub.send(&eos, &[])?;
-                    garment_pub.send(&eos, &[])?;
-                    break;
+        let mut batch: Vec<(FrameHeader, PosePayload)> = Vec::with_capacity(got.len());
+        let mut ended = None;
+        for g in got {
+            match g {
+                Err(e) => report.rejected.reject("sim", &e),
+                Ok((h, body)) => {
+                    poller.arrived();
+                    report.poses_received += 1;
+                    report.gaps.see(h.sequence);
+                    if h.is_end_of_stream() {
+                        ended = Some(h);
+                        break;
+                    }
+                    if let Some(b) = body {
+                        batch.push((h, b));
+                    }
                 }
-                body.map(|b| (h, b))
             }
-        };
+        }
+        if let Some(h) = ended {
+            report.end_of_stream = true;
+            let eos = FrameHeader {
+                flags: FLAG_END_OF_STREAM,
+                ..h
+            };
+            body_pub.send(&eos, &[])?;
+            garment_pub.send(&eos, &[])?;
+            break;
+        }
+        report.poses_drained_unread += batch.len().saturating_sub(1) as u64;
 
-        // Decide what to step: the fresh pose, or (fixed rate) an interpolated one.
-        let (header, pose, dt) = match (opts.rate_hz, fresh) {
+        // Decide what to step: the fresh poses, or (fixed rate) an interpolated one.
+        let (header, step_poses, dt) = match (opts.rate_hz, batch.last().copied()) {
             (None, None) => {
                 if poses.publisher_count() == 0 && !waiting_said {
                     eprintln!("sim: waiting for capture (session {})", transport.session());
@@ -170,17 +180,19 @@ pub fn run_sim<T: Transport>(
                 });
                 continue;
             }
-            (None, Some((h, pose))) => {
+            (None, Some((h, _))) => {
+                // The time since the last pose stepped, however many came since.
                 let dt = match last_capture_ns {
                     Some(prev) => clamp_dt(h.capture_time_ns.saturating_sub(prev) as f32 * 1e-9),
                     None => FIRST_DT,
                 };
                 last_capture_ns = Some(h.capture_time_ns);
-                (h, pose, dt)
+                let all: Vec<PosePayload> = batch.iter().map(|(_, p)| *p).collect();
+                (h, all, dt)
             }
-            (Some(hz), fresh) => {
-                if let Some((h, pose)) = fresh {
-                    interp.push(h, pose);
+            (Some(hz), _) => {
+                for (h, pose) in &batch {
+                    interp.push(*h, *pose);
                 }
                 let period = Duration::from_secs_f64(1.0 / hz.max(1.0));
                 let now = Instant::now();
@@ -194,14 +206,14 @@ pub fn run_sim<T: Transport>(
                 let Some((h, pose)) = interp.sample(now) else {
                     continue;
                 };
-                (h, pose, period.as_secs_f32())
+                (h, vec![pose], period.as_secs_f32())
             }
         };
 
         started_pub.send(&header, &[])?;
         let fifo = opts.fifo_steps && crate::process::realtime::fifo();
         let t0 = Instant::now();
-        let out = stages.step(&pose, dt);
+        let out = stages.step_poses(&step_poses, dt);
         let step_s = t0.elapsed().as_secs_f64();
         step_total += step_s;
         report.step_ms_max = report.step_ms_max.max(step_s * 1e3);

@@ -69,7 +69,7 @@ pub const STEP_STARTED: Topic<u32> = Topic::new("sim-step-started", 0, QUEUE_DEP
 
 /// Messages a subscriber queues before the oldest is overwritten. Small on purpose: every
 /// consumer wants the newest frame, a deep queue would only hold stale ones.
-pub const QUEUE_DEPTH: usize = 4;
+pub const QUEUE_DEPTH: usize = 8;
 /// Subscribers per topic (render, recorder, a restarted one while the dead one is cleaned).
 pub const MAX_SUBSCRIBERS: usize = 4;
 /// Publishers per topic (a restarted sim while the dead one is cleaned).
@@ -146,6 +146,15 @@ pub trait Subscribe<E: Element> {
     ) -> Result<Option<Latest<R>>>;
     /// Takes the oldest waiting message (for consumers that must see every message).
     fn receive_next<R>(&mut self, f: impl FnOnce(&FrameHeader, &[E]) -> R) -> Result<Option<R>>;
+    /// Takes every waiting message, oldest first, handing each to `f` (a sim that fell
+    /// behind moves the body through the poses it could not step one by one).
+    fn receive_all<R>(&mut self, mut f: impl FnMut(&FrameHeader, &[E]) -> R) -> Result<Vec<R>> {
+        let mut out = Vec::new();
+        while let Some(r) = self.receive_next(&mut f)? {
+            out.push(r);
+        }
+        Ok(out)
+    }
     /// Publishers currently connected.
     fn publisher_count(&self) -> usize;
     /// Blocks until a publisher signals a new message or `timeout` passes; `true` when
