@@ -429,6 +429,10 @@ impl BodyMotion for AvatarMotion {
         self.driver.set_pose(&p);
         self.driver.colliders_into(out);
     }
+
+    fn joint_pose(&self) -> Option<JointPose> {
+        Some(self.driver.pose)
+    }
 }
 
 /// Frames of cloth simulated on the rest pose before the first pose: the procedural

@@ -103,6 +103,11 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::bench::stability,
     ),
     (
+        "bench garments",
+        "every garment on real and synthetic motion: stays on, strain, penetration, speed",
+        tryon::cli::bench::garments,
+    ),
+    (
         "bench all",
         "every benchmark into one folder",
         tryon::cli::bench::all,

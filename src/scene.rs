@@ -7,10 +7,11 @@
 //! [`crate::drive`], and the offline run frame by frame [`crate::simulate`].
 
 use crate::cloth::{Cloth, SolverSettings};
+use crate::garment::frame::Axis;
 use crate::garment::procedural::GarmentKind;
-use crate::garment::{fabric::Fabric, Garment, Grade};
+use crate::garment::{fabric::Fabric, FileKind, Garment, Grade, LoadOptions};
 use crate::measurements::{Measurements, Preset, RestPose};
-use crate::skeleton::Joint;
+use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -38,9 +39,24 @@ pub enum SceneError {
     },
     #[error(transparent)]
     Garment(#[from] crate::garment::GarmentError),
+    #[error(transparent)]
+    Avatar(#[from] crate::avatar::AvatarError),
 }
 
 pub type Result<T> = std::result::Result<T, SceneError>;
+
+/// Which avatar a scene's motion drives.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AvatarKind {
+    /// The parametric body of `preset` or `measurements`.
+    #[default]
+    Parametric,
+    /// The MakeHuman body (`bodies/makehuman` of the assets folder) with its MPFB2
+    /// `cmu_mb` rig, retargeted onto its own skeleton. Offline runs only (`tryon simulate`,
+    /// `tryon bench garments`); the live sim drives the parametric body.
+    MakeHuman,
+}
 
 /// `[body]` of a scene.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -49,9 +65,14 @@ pub struct BodySpec {
     pub preset: Preset,
     /// Overrides the preset.
     pub measurements: Option<Measurements>,
-    /// "walk" (the parametric avatar moved by the checked-in walk recording),
-    /// "walk-capsules" (the analytic capsule walk) or "static".
+    /// A built-in motion on the avatar (`walk`, `turn`, `arm-swing`, `squat`,
+    /// `cross-arms`, `t-pose`: their checked-in recordings), `walk-capsules` (the analytic
+    /// capsule walk), `static`, or a recording file by extension: `.mcap`, `.bvh`, `.csv`
+    /// (Kinect v2 CSV), `.txt` (KERAAL), the last three imported on load
+    /// ([`crate::motion::source`]).
     pub motion: String,
+    /// The avatar the motion drives: `parametric` (default) or `makehuman`.
+    pub avatar: AvatarKind,
     /// Leg capsules; default: only when the garment covers the legs.
     pub legs: Option<bool>,
     /// A body mesh (OBJ; MakeHuman `base.obj` is read in decimetres) used as a static
@@ -65,6 +86,7 @@ impl Default for BodySpec {
             preset: Preset::Standard,
             measurements: None,
             motion: "walk".into(),
+            avatar: AvatarKind::Parametric,
             legs: None,
             file: None,
         }
@@ -92,6 +114,18 @@ pub struct GarmentSpec {
     /// it ends each frame outside the body and within the limits at its own resolution.
     /// Folds finer than the simulated mesh are left out.
     pub refine: u32,
+    /// A garment file's up axis (`x`, `y`, `z`, `-y`, ...; default: its kind's convention,
+    /// `z` for Berkeley files, `y` otherwise).
+    pub up: Option<String>,
+    /// The axis a garment file's front faces (default: `-y` for Berkeley, `+z` otherwise).
+    pub facing: Option<String>,
+    /// A garment file's unit: `m`, `dm`, `cm` or `mm` (default: metres, or from a plain
+    /// OBJ's size: a MakeHuman garment OBJ is in decimetres).
+    pub units: Option<String>,
+    /// Where a garment file is worn: `torso` (hung from the shoulders, measured in the
+    /// SpineMid frame) or `legs` (from the waist, SpineBase); default: `legs` for a file
+    /// named like pants, shorts, skirts or trousers, else `torso`.
+    pub worn_on: Option<String>,
 }
 
 impl Default for GarmentSpec {
@@ -103,6 +137,10 @@ impl Default for GarmentSpec {
             file: None,
             fabric: "default".into(),
             refine: 1,
+            up: None,
+            facing: None,
+            units: None,
+            worn_on: None,
         }
     }
 }
@@ -260,6 +298,15 @@ impl Scene {
                 };
             }
         }
+        if let Ok(crate::motion::source::MotionSpec::File { path: p, .. }) =
+            crate::motion::source::MotionSpec::parse(&s.body.motion)
+        {
+            if p.is_relative() && !p.exists() {
+                let found = crate::assets::resolve_relative(&p, Some(base));
+                let p = if found.exists() { found } else { base.join(&p) };
+                s.body.motion = p.to_string_lossy().into_owned();
+            }
+        }
         if s.garment.fabric != "default" && Path::new(&s.garment.fabric).is_relative() {
             let cand = crate::assets::resolve_relative(Path::new(&s.garment.fabric), Some(base));
             if cand.exists() {
@@ -302,16 +349,117 @@ impl Scene {
         Ok(m)
     }
 
-    /// Builds or loads the garment.
+    /// The motion `[body] motion` names.
+    pub fn motion(&self) -> Result<crate::motion::source::MotionSpec> {
+        crate::motion::source::MotionSpec::parse(&self.body.motion)
+            .map_err(|e| self.field_error("body.motion", e.to_string()))
+    }
+
+    /// How `[garment] file` is read: its `up`, `facing` and `units`, and the MakeHuman body
+    /// a `.mhclo` is bound to (`body.file` where given).
+    pub fn load_options(&self) -> Result<LoadOptions> {
+        let axis = |field: &'static str, v: &Option<String>| -> Result<Option<Axis>> {
+            v.as_deref()
+                .filter(|s| *s != "auto")
+                .map(|s| {
+                    Axis::parse(s).ok_or_else(|| {
+                        self.field_error(field, format!("`{s}` is not one of x, -x, y, -y, z, -z"))
+                    })
+                })
+                .transpose()
+        };
+        let units = self
+            .garment
+            .units
+            .as_deref()
+            .filter(|s| *s != "auto")
+            .map(|s| {
+                crate::garment::frame::parse_units(s).ok_or_else(|| {
+                    self.field_error(
+                        "garment.units",
+                        format!("`{s}` is not one of m, dm, cm, mm"),
+                    )
+                })
+            })
+            .transpose()?;
+        Ok(LoadOptions {
+            body: self.body.file.clone(),
+            up: axis("garment.up", &self.garment.up)?,
+            front: axis("garment.facing", &self.garment.facing)?,
+            metres_per_unit: units,
+        })
+    }
+
+    /// Whether the garment is worn on the legs (pants, shorts, a skirt): hung from the
+    /// waist and measured in the SpineBase frame, rather than from the shoulders (tops and
+    /// dresses, SpineMid).
+    pub fn legwear(&self) -> Result<bool> {
+        match self.garment.worn_on.as_deref() {
+            Some("legs") => return Ok(true),
+            Some("torso") => return Ok(false),
+            None | Some("auto") => {}
+            Some(other) => {
+                return Err(self.field_error(
+                    "garment.worn_on",
+                    format!("`{other}` is not one of torso, legs"),
+                ))
+            }
+        }
+        Ok(match &self.garment.file {
+            Some(f) => legwear_by_name(f),
+            None => matches!(
+                GarmentKind::parse(&self.garment.kind),
+                Some(GarmentKind::Pants | GarmentKind::Skirt)
+            ),
+        })
+    }
+
+    /// `garment_source` in reports: procedural, berkeley, makehuman or file.
+    pub fn garment_source(&self) -> &'static str {
+        match &self.garment.file {
+            None => "procedural",
+            Some(f) => {
+                let s = f.to_string_lossy().to_ascii_lowercase();
+                if s.ends_with(".mhclo") {
+                    "makehuman"
+                } else if s.contains("berkeley") {
+                    "berkeley"
+                } else {
+                    "file"
+                }
+            }
+        }
+    }
+
+    /// Builds or loads the garment, on the parametric body of the scene's measurements.
     pub fn garment(&self) -> Result<Garment> {
+        let rest = self.measurements()?.rest_joints(RestPose::A);
+        self.garment_on(&rest, None, AvatarKind::Parametric)
+    }
+
+    /// Builds or loads the garment and puts it on a body of rest skeleton `rest` and rest
+    /// mesh `mesh` (`avatar`: which body that is). A procedural garment is cut for the scene's
+    /// measurements (on another body, moved with its anchor joint); a garment file is read
+    /// in its frame ([`Scene::load_options`]), downsampled to `garment.vertices`, and hung
+    /// on the body ([`place_on_body`]), except a garment fitted by tryon, a `.mhclo` on
+    /// the MakeHuman body it is bound to, or any garment on a `body.file` mesh.
+    pub fn garment_on(
+        &self,
+        rest: &[Vec3; JOINT_COUNT],
+        mesh: Option<&crate::geometry::TriMesh>,
+        avatar: AvatarKind,
+    ) -> Result<Garment> {
         let m = self.measurements()?;
+        let legwear = self.legwear()?;
         if let Some(f) = &self.garment.file {
-            let mut g = crate::garment::load(f, self.body.file.as_deref())?;
+            let loaded = crate::garment::load_with(f, &self.load_options()?)?;
+            let mut g = loaded.garment;
             if g.vertex_count() > self.garment.vertices {
                 g = crate::garment::downsample::downsample(&g, self.garment.vertices)?;
             }
-            if self.body.file.is_none() && !crate::garment::obj::is_tryon_obj(f) {
-                place_on_body(&mut g, &m);
+            let bound = loaded.kind == FileKind::Mhclo && avatar == AvatarKind::MakeHuman;
+            if self.body.file.is_none() && loaded.kind.needs_placing() && !bound {
+                place_on_body(&mut g, rest, mesh, legwear);
             }
             return Ok(g);
         }
@@ -330,12 +478,36 @@ impl Scene {
                 format!("`{}` is not one of S, M, L, XL", self.garment.grade),
             )
         })?;
-        Ok(crate::garment::procedural::build(
-            kind,
-            grade,
-            &m,
-            self.garment.vertices,
-        )?)
+        let mut g = crate::garment::procedural::build(kind, grade, &m, self.garment.vertices)?;
+        let cut_for = m.rest_joints(RestPose::A);
+        let a = crate::bench::body_measure::anchor_joint(legwear).index();
+        let shift = rest[a] - cut_for[a];
+        if shift != Vec3::ZERO {
+            for p in g.positions.iter_mut().chain(g.built.iter_mut()) {
+                *p += shift;
+            }
+        }
+        Ok(g)
+    }
+
+    /// The avatar of `[body] avatar` and the rest skeleton its motion is retargeted onto.
+    pub fn avatar(&self, vertices: usize) -> Result<(crate::avatar::Avatar, [Vec3; JOINT_COUNT])> {
+        Ok(match self.body.avatar {
+            AvatarKind::Parametric => {
+                let m = self.measurements()?;
+                let a = crate::avatar::body::build_parametric(&m, RestPose::A, vertices)?;
+                (a, m.rest_joints(RestPose::A))
+            }
+            AvatarKind::MakeHuman => {
+                let dir = crate::avatar::makehuman::default_dir()?;
+                let a = crate::avatar::makehuman::load(
+                    &dir,
+                    crate::avatar::makehuman::MakeHumanRig::CmuMb,
+                )?;
+                let rest = a.rig.kinect_rest_joints();
+                (a, rest)
+            }
+        })
     }
 
     pub fn fabric(&self) -> Result<Fabric> {
@@ -403,34 +575,89 @@ impl Scene {
     }
 }
 
-/// Places a loaded garment (from a body we do not have) on the capsule body: centred on
-/// x = z = 0 and, by its bounding box, hung with its top 4 cm above the shoulders (a
-/// garment reaching below the hips) or its top at the waist (pants, skirts).
-pub fn place_on_body(g: &mut Garment, m: &Measurements) {
-    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-    for p in &g.positions {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
+/// Whether a garment file's name says it is worn on the legs: pants, shorts, skirts,
+/// trousers, jeans, leggings.
+pub fn legwear_by_name(path: &Path) -> bool {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    ["pant", "short", "skirt", "trouser", "jean", "legging"]
+        .iter()
+        .any(|k| name.contains(k))
+}
+
+/// Hangs a loaded garment (made on a body we do not have) on a body of rest skeleton
+/// `rest` (and rest mesh `mesh`, where there is one), rigidly: a translation (the file's
+/// frame was turned into tryon's on load).
+/// - Vertically: its top 4 cm above the shoulder joints (a top or a dress) or 2 cm above
+///   the waist ([`waist_height`], `legwear`).
+/// - Across and in depth: the middle of its bounds around the chest (15-30 cm below its
+///   top) or the hips (its top 20 cm) onto the torso's there. The torso's middle is the
+///   body mesh's (its vertices within 12 cm of the spine, so not the arms) or, without a
+///   mesh, the spine's x and 2 cm in front of it (the parametric body's torso is centred
+///   2 cm in front of its spine joints, at every preset). The bounds of that band only: a
+///   flared hem or a long skirt does not pull the garment off the body.
+pub fn place_on_body(
+    g: &mut Garment,
+    rest: &[Vec3; JOINT_COUNT],
+    mesh: Option<&crate::geometry::TriMesh>,
+    legwear: bool,
+) {
+    let top = g.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+    if !top.is_finite() {
+        return;
     }
-    let l = m.landmarks();
-    let j = m.rest_joints(RestPose::A);
-    let top = if hi.y - lo.y > 0.8 * (l.waist_y - 0.05) && g.name.contains("pant")
-        || g.name.contains("skirt")
-        || g.name.contains("short")
-    {
-        l.waist_y + 0.02
+    let j = |k: Joint| rest[k.index()];
+    let (target_top, band, spine) = if legwear {
+        (waist_height(rest) + 0.02, (0.0, 0.20), j(Joint::SpineBase))
     } else {
-        j[Joint::ShoulderLeft.index()].y + 0.04
+        let shoulders = j(Joint::ShoulderLeft).y.max(j(Joint::ShoulderRight).y);
+        (shoulders + 0.04, (0.15, 0.30), j(Joint::SpineMid))
     };
-    let shift = Vec3::new(
-        -(lo.x + hi.x) * 0.5,
-        top - hi.y,
-        -(lo.z + hi.z) * 0.5 - 0.015,
-    );
-    for p in &mut g.positions {
+    let bounds = |pts: &mut dyn Iterator<Item = Vec3>| {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in pts {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        (lo.x <= hi.x).then(|| 0.5 * (lo + hi))
+    };
+    let in_band = |y: f32, top: f32| (band.0..=band.1).contains(&(top - y));
+    let Some(mid) = bounds(&mut g.positions.iter().copied().filter(|p| in_band(p.y, top)))
+        .or_else(|| bounds(&mut g.positions.iter().copied()))
+    else {
+        return;
+    };
+    let centre = mesh
+        .and_then(|m| {
+            bounds(
+                &mut m
+                    .positions
+                    .iter()
+                    .copied()
+                    .filter(|p| in_band(p.y, target_top) && (p.x - spine.x).abs() < 0.12),
+            )
+        })
+        .unwrap_or(Vec3::new(spine.x, 0.0, spine.z + 0.02));
+    let shift = Vec3::new(centre.x - mid.x, target_top - top, centre.z - mid.z);
+    for p in g.positions.iter_mut().chain(g.built.iter_mut()) {
         *p += shift;
     }
 }
+
+/// The waist's height on a rest skeleton: between the pelvis (SpineBase) and SpineMid.
+pub fn waist_height(rest: &[Vec3; JOINT_COUNT]) -> f32 {
+    let (b, m) = (
+        rest[Joint::SpineBase.index()].y,
+        rest[Joint::SpineMid.index()].y,
+    );
+    b + WAIST_ABOVE_PELVIS * (m - b)
+}
+
+/// Where the waist sits between SpineBase (0) and SpineMid (1): 0.69 on the parametric
+/// bodies (standard, strong and slim alike).
+pub const WAIST_ABOVE_PELVIS: f32 = 0.69;
 
 #[cfg(test)]
 mod tests {

@@ -4,15 +4,18 @@
 //! Output of a run into a folder: `garment.bin` ([`GarmentBin`]), `first.obj` and
 //! `last.obj` (the garment at the start and after the last frame) and `summary.json`.
 
+use crate::bench::body_measure::{RunMeter, RunMetrics};
 use crate::cloth::collision::Colliders;
 use crate::cloth::Cloth;
 use crate::cloth::STAGES;
 use crate::drive::{settle_on_body, step_on_body};
 use crate::garment::{fabric::Fabric, Garment};
 use crate::measurements::{Measurements, Preset};
+use crate::motion::source::MotionSpec;
 use crate::motion::{BodyMotion, StaticMesh, WalkingCapsules};
 use crate::render::{FrameSource, RenderError, RenderFrame, Renderer};
 use crate::scene::{Scene, SceneError};
+use crate::skeleton::Joint;
 use glam::Vec3;
 use serde_json::json;
 use std::io::Write;
@@ -106,44 +109,58 @@ pub struct Prepared {
     pub strain_map: bool,
     /// The motion's frame period (s): the scene's `dt`.
     pub frame_dt: f32,
+    /// The joint the garment hangs from, whose frame `stayed_on` is measured in.
+    pub anchor: Joint,
 }
 
 impl Prepared {
-    /// Everything a run of `scene` needs, built once.
+    /// Everything a run of `scene` needs, built once: its garment on its body, moved by
+    /// its motion (a built-in name or a recording file, [`crate::motion::source`]).
     pub fn new(scene: &Scene) -> crate::scene::Result<Prepared> {
-        let g = scene.garment()?;
         let fabric = scene.fabric()?;
+        let spec = scene.motion()?;
+        let legwear = scene.legwear()?;
         let motion: Box<dyn BodyMotion> = if let Some(f) = &scene.body.file {
             let mesh = crate::garment::obj::read_body_mesh(f)?;
             let normals = mesh.vertex_normals();
             Box::new(StaticMesh { mesh, normals })
-        } else {
-            let walk = match scene.body.motion.as_str() {
-                // The parametric avatar retargeted from the checked-in walk recording.
-                "walk" => {
-                    let m = crate::drive::AvatarMotion::walking(
-                        &scene.measurements()?,
-                        scene.needs_legs(),
-                    )
-                    .map_err(|e| scene.field_error("body.motion", e.to_string()))?;
-                    return Self::with_motion(scene, g, &fabric, Box::new(m));
-                }
-                "walk-capsules" => true,
-                "static" => false,
-                other => {
-                    return Err(scene.field_error(
-                        "body.motion",
-                        format!("`{other}` is not one of walk, walk-capsules, static"),
-                    ))
-                }
-            };
+        } else if !spec.on_avatar() {
             Box::new(WalkingCapsules::new(
                 scene.measurements()?,
                 scene.needs_legs(),
-                walk,
+                spec == MotionSpec::WalkCapsules,
             ))
+        } else {
+            // The avatar retargeted from the motion's recording.
+            let options = crate::drive::DriverOptions::default();
+            let (avatar, rest) = scene.avatar(options.body_vertices)?;
+            let g = scene.garment_on(&rest, Some(&avatar.mesh), scene.body.avatar)?;
+            let parts = crate::drive::parts_for(scene.needs_legs());
+            let mut driver = crate::drive::AvatarDriver::from_avatar(
+                avatar,
+                scene.measurements()?,
+                &parts,
+                options,
+            )
+            .map_err(|e| scene.field_error("body.avatar", e.to_string()))?;
+            // The track is retargeted onto the avatar's own skeleton (the MakeHuman rig's
+            // differs from the measurements' one).
+            driver.rest = rest;
+            driver.set_pose(&crate::avatar::lbs::JointPose::rest(&rest));
+            let field = |e: String| scene.field_error("body.motion", e);
+            let m = spec
+                .with_recording(|path| crate::drive::AvatarMotion::new(driver, path))
+                .map_err(|e| field(e.to_string()))?
+                .ok_or_else(|| field("no recording".into()))?
+                .map_err(|e| field(e.to_string()))?;
+            let mut p = Self::with_motion(scene, g, &fabric, Box::new(m))?;
+            p.anchor = crate::bench::body_measure::anchor_joint(legwear);
+            return Ok(p);
         };
-        Self::with_motion(scene, g, &fabric, motion)
+        let g = scene.garment()?;
+        let mut p = Self::with_motion(scene, g, &fabric, motion)?;
+        p.anchor = crate::bench::body_measure::anchor_joint(legwear);
+        Ok(p)
     }
 
     fn with_motion(
@@ -178,6 +195,7 @@ impl Prepared {
             frame: 0,
             strain_map,
             frame_dt,
+            anchor: Joint::SpineMid,
         }
     }
 
@@ -190,6 +208,35 @@ impl Prepared {
         self.motion.colliders_at(0.0, &mut self.cur);
         settle_on_body(&mut self.cloth, &mut self.prev, &self.cur, frames);
         self.cloth.timers = Default::default();
+    }
+
+    /// Starts measuring the run from here (after [`Prepared::settle`]: the settled first
+    /// frame), [`crate::bench::body_measure::RunMeter`].
+    pub fn start_meter(&self) -> RunMeter {
+        let pose = self.motion.joint_pose();
+        RunMeter::start(self.anchor, &self.cloth.x, &self.cur, pose.as_ref())
+    }
+
+    /// Measures the frame just stepped (it took `ms`); strains are measured here where the
+    /// step did not (`strain_map` off).
+    pub fn meter_frame(&mut self, meter: &mut RunMeter, ms: f64) {
+        if !self.strain_map {
+            self.cloth.measure_strain();
+        }
+        let pose = self.motion.joint_pose();
+        meter.frame(
+            &self.cloth.x,
+            &self.cloth.eta,
+            self.cloth.settings.strain_limit,
+            &self.cur,
+            pose.as_ref(),
+            ms,
+        );
+    }
+
+    /// The run's metrics, with the penetration of the last frame.
+    pub fn finish_meter(&self, meter: RunMeter) -> RunMetrics {
+        meter.finish(&self.cloth.x, &self.cur, self.cloth.settings.thickness)
     }
 
     /// Steps one frame (the body moves to time (frame + 1)·dt).
@@ -235,6 +282,8 @@ pub fn write_obj(path: &Path, x: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
 /// Result of running a scene.
 pub struct RunResult {
     pub summary: serde_json::Value,
+    /// What `tryon bench garments` reports per run (also in `summary`).
+    pub metrics: RunMetrics,
     pub frame_ms: Vec<f64>,
     pub max_strain: f32,
     pub min_strain: f32,
@@ -269,11 +318,13 @@ pub fn run_scene(
     let mut counts = crate::cloth::collision::CollisionCounts::default();
     let mut nan_detected = false;
     let bar = crate::progress::Progress::new(frames as u64, &format!("simulate {}", scene.name));
+    let mut meter = p.start_meter();
     for f in 0..frames {
         let t = Instant::now();
         let r = p.step();
         let ms = t.elapsed().as_secs_f64() * 1e3;
         frame_ms.push(ms);
+        p.meter_frame(&mut meter, ms);
         substeps.push(r.substeps);
         nan_detected |= r.nan_rollbacks > 0 || p.cloth.has_nan();
         counts.vertex_contacts += r.collisions.vertex_contacts;
@@ -314,6 +365,7 @@ pub fn run_scene(
         write_obj(&dir.join("last.obj"), &p.cloth.x, &p.cloth.tris)?;
     }
     let pen = p.cloth.penetrating_vertices(&p.cur, 0.001);
+    let metrics = p.finish_meter(meter);
     let stage_ms: serde_json::Map<String, serde_json::Value> = STAGES
         .iter()
         .enumerate()
@@ -340,10 +392,16 @@ pub fn run_scene(
         // `sorted` was sorted by the median: the frames a real-time loop must also fit in.
         "p95_ms_per_frame": crate::stats::quantile(&sorted, 0.95),
         "max_ms_per_frame": crate::stats::quantile(&sorted, 1.0),
-        "max_strain": max_s,
+        "max_strain": metrics.max_strain,
         "min_strain": min_s,
         "strain_limit": p.cloth.settings.strain_limit,
+        // Behind the nearest body vertex's plane (the solver's own test); the winding
+        // number's count is `penetrating_vertices_last`.
         "penetrating_vertices_last_frame": pen,
+        "garment_source": scene.garment_source(),
+        "motion": scene.motion().map(|m| m.name()).unwrap_or_default(),
+        "motion_source": scene.motion().map(|m| m.source()).unwrap_or_default(),
+        "run": &metrics,
         "nan_detected": nan_detected,
         "nan_rollbacks": p.cloth.nan_rollbacks,
         "stages": p.cloth.stage_names(),
@@ -361,8 +419,19 @@ pub fn run_scene(
         "speed_clamps": p.cloth.speed_clamps,
         "per_frame": per_frame,
     });
+    let mut summary = summary;
+    // The fields `tryon bench garments` reports per run, at the top level too.
+    for k in [
+        "stayed_on",
+        "within_limits_fraction",
+        "penetrating_vertices_last",
+        "pinched_vertices_last",
+    ] {
+        summary[k] = summary["run"][k].clone();
+    }
     Ok(RunResult {
         summary,
+        metrics,
         frame_ms,
         max_strain: max_s,
         min_strain: min_s,
@@ -371,9 +440,9 @@ pub fn run_scene(
 }
 
 /// Frame `k` of a scene (built-in name or TOML file): its garment simulated for `k`
-/// frames (after settling on the rest pose) on the avatar moved by the scene's motion
-/// (`walk`: the checked-in walk recording through retargeting and skinning; `static`:
-/// the rest pose), drawn with its stress map.
+/// frames (after settling on the rest pose) on the parametric avatar moved by the scene's
+/// motion (a built-in motion's recording or a recording file through retargeting and
+/// skinning; `static`, `walk-capsules`: the rest pose), drawn with its stress map.
 pub fn scene_frame(scene: &str, body: Option<Preset>, k: usize) -> Result<RenderFrame> {
     use crate::drive::{DriverOptions, PoseTrack, SceneSim};
     let sc = Scene::resolve(scene)?;
@@ -382,16 +451,12 @@ pub fn scene_frame(scene: &str, body: Option<Preset>, k: usize) -> Result<Render
         body.map(Measurements::preset),
         DriverOptions::default(),
     )?;
-    let walk = sc.body.motion == "walk";
-    let track = if walk {
-        Some(PoseTrack::load(
-            &crate::recording::default_recording(),
-            sim.driver.rest,
-            sim.driver.options.blend_in_s,
-        )?)
-    } else {
-        None
-    };
+    let (rest, blend) = (sim.driver.rest, sim.driver.options.blend_in_s);
+    let track = sc
+        .motion()?
+        .with_recording(|path| PoseTrack::load(path, rest, blend))
+        .map_err(|e| sc.field_error("body.motion", e.to_string()))?
+        .transpose()?;
     let dt = sim.cloth.settings.dt;
     for i in 0..k {
         if let Some(t) = &track {

@@ -8,6 +8,8 @@ pub mod accuracy;
 pub mod all;
 pub mod avatar;
 pub mod body;
+pub mod body_measure;
+pub mod garments;
 pub mod ipc;
 pub mod latency;
 pub mod peer;

@@ -55,6 +55,77 @@ struct StabilityArgs {
 }
 
 #[derive(Parser, Debug)]
+#[command(
+    about = "Every garment the project can load, on synthetic and real motion, on the parametric and MakeHuman bodies: stays on, strain, penetration, speed"
+)]
+struct GarmentsArgs {
+    /// A subset (every garment and every motion source once; under 3 minutes here).
+    #[arg(long)]
+    quick: bool,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write garments.json and the contact sheets (contact-sheet-NN.png) here.
+    #[arg(long, default_value = "bench-out/garments")]
+    out: PathBuf,
+    /// Motion frames per run (default: 20 quick, 90 full; the frame-rate runs use the
+    /// next multiple of 12).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Run only the runs whose label (`garment@vertices / motion / body`) contains this
+    /// (repeatable); `--list` prints the labels.
+    #[arg(long = "only")]
+    only: Vec<String>,
+    /// Print the run labels of the plan, one per line, and exit.
+    #[arg(long)]
+    list: bool,
+    /// No contact sheets.
+    #[arg(long)]
+    no_pictures: bool,
+}
+
+/// `tryon bench garments`
+pub fn garments(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: GarmentsArgs = super::parse(argv)?;
+    crate::progress::set_quiet(a.json);
+    if let Some(f) = a.frames {
+        anyhow::ensure!(
+            (1..=10_000).contains(&f),
+            "--frames {f} is outside 1..10000"
+        );
+    }
+    let mut plan = crate::bench::garments::GarmentsPlan::new(a.quick, a.frames);
+    if !a.only.is_empty() {
+        plan.runs
+            .retain(|r| a.only.iter().any(|o| r.label().contains(o.as_str())));
+        anyhow::ensure!(
+            !plan.runs.is_empty(),
+            "--only {:?} matches no run (see --list)",
+            a.only
+        );
+    }
+    if a.list {
+        plan.runs.iter().for_each(|r| println!("{}", r.label()));
+        return Ok(());
+    }
+    plan.pictures = (!a.no_pictures).then(|| a.out.clone());
+    crate::progress::log(format!(
+        "bench garments: {} runs{}",
+        plan.runs.len(),
+        if a.quick { " (quick)" } else { "" }
+    ));
+    let mut r = crate::bench::garments::run(&plan)?;
+    r["machine"] = bench::machine();
+    crate::bench::report::write(&a.out, "garments.json", &serde_json::to_string_pretty(&r)?)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        print!("{}", crate::bench::garments::table(&r));
+    }
+    Ok(())
+}
+
+#[derive(Parser, Debug)]
 #[command(about = "Every benchmark (sim, latency, accuracy, stability) into one folder")]
 struct AllArgs {
     #[arg(long)]

@@ -26,8 +26,10 @@ struct FitArgs {
     /// Grade of a procedural garment.
     #[arg(long, default_value = "M")]
     grade: String,
-    #[arg(long, default_value = "standard")]
-    reference_body: String,
+    /// The body the garment was made for (default: standard; makehuman for a `.mhclo`
+    /// garment, which is bound to that body).
+    #[arg(long)]
+    reference_body: Option<String>,
     #[arg(long, default_value = "rest")]
     reference_pose: String,
     #[arg(long)]
@@ -119,7 +121,12 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
         .out
         .clone()
         .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
-    let r_spec = BodySpec::parse(&a.reference_body)?;
+    let is_mhclo = garment.to_ascii_lowercase().ends_with(".mhclo");
+    let reference = a
+        .reference_body
+        .clone()
+        .unwrap_or_else(|| if is_mhclo { "makehuman" } else { "standard" }.to_string());
+    let r_spec = BodySpec::parse(&reference)?;
     let t_spec = BodySpec::parse(target)?;
     eprintln!(
         "fit: building bodies {} and {}",
@@ -151,12 +158,30 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
         crate::garment::procedural::build(kind, grade, m, a.garment_vertices)?
     } else {
         let path = PathBuf::from(garment);
-        let mut g = crate::garment::load(&path, None)?;
-        // A garment fitted by tryon is already on a tryon body; others are hung on it.
-        if let (BodySpec::Parametric(m), false) =
-            (&r_spec, crate::garment::obj::is_tryon_obj(&path))
-        {
-            crate::scene::place_on_body(&mut g, m);
+        // A .mhclo is bound to the MakeHuman body: on the reference MakeHuman body it is
+        // worn as bound; anything else (and a .mhclo on another body) is hung on the
+        // reference body's rest skeleton. A garment fitted by tryon is on its body already.
+        let body = match &r_spec {
+            BodySpec::MakeHuman(dir) => Some(dir.join("base.obj")),
+            _ => None,
+        };
+        let loaded = crate::garment::load_with(
+            &path,
+            &crate::garment::LoadOptions {
+                body,
+                ..Default::default()
+            },
+        )?;
+        let mut g = loaded.garment;
+        let bound = loaded.kind == crate::garment::FileKind::Mhclo
+            && matches!(r_spec, BodySpec::MakeHuman(_));
+        if loaded.kind.needs_placing() && !bound {
+            crate::scene::place_on_body(
+                &mut g,
+                &r.rest,
+                Some(&r.avatar.mesh),
+                crate::scene::legwear_by_name(&path),
+            );
         }
         ack = crate::render::acknowledgment_for(&path);
         g

@@ -10,6 +10,12 @@
 //!   space), break the mesh's manifoldness, or change the material area of the removed
 //!   vertex's star by more than [`STAR_AREA_TOLERANCE`] (an outline's curve cut short).
 //!
+//! - A garment whose rest state is its own 3D shape (a MakeHuman garment, a plain OBJ:
+//!   [`super::Garment::from_rest_shape`]) gets the rest state of its coarse shape: each
+//!   coarse triangle laid flat. Unfolding a curved star into one chart does not keep its
+//!   edge lengths, so the coarse garment started strained where the fine one was at rest.
+//!   Garments with a pattern (Berkeley, procedural) keep their material coordinates.
+//!
 //! [`super::resample::Embedding`] then shows the fine mesh on the coarse one.
 
 use super::{Garment, GarmentError, Result};
@@ -233,6 +239,7 @@ pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
     if n <= target {
         return Ok(g.clone());
     }
+    let rest_shape = is_rest_shape(g);
     let mut vt = vec![Vec::new(); n];
     for (t, tri) in g.triangles.iter().enumerate() {
         for &v in tri {
@@ -320,6 +327,28 @@ pub fn downsample(g: &Garment, target: usize) -> Result<Garment> {
         out.tri_uv.push(m.uv[t]);
         out.tri_panel.push(m.panel[t]);
     }
+    if rest_shape {
+        let shape = out.built_shape().to_vec();
+        out.tri_uv = out
+            .triangles
+            .iter()
+            .map(|t| super::flatten_triangle(t.map(|i| shape[i as usize])))
+            .collect();
+    }
     out.validate()?;
     Ok(out)
+}
+
+/// Whether `g`'s rest state is its own built shape: every triangle's material edge
+/// lengths are its 3D edge lengths (within 0.1%).
+pub fn is_rest_shape(g: &Garment) -> bool {
+    let x = g.built_shape();
+    g.triangles.iter().zip(&g.tri_uv).all(|(t, uv)| {
+        (0..3).all(|k| {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let l3 = x[a].distance(x[b]);
+            let l2 = uv[k].distance(uv[(k + 1) % 3]);
+            (l3 - l2).abs() <= 1e-3 * l3.max(1e-6)
+        })
+    })
 }

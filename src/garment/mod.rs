@@ -13,14 +13,16 @@
 
 pub mod downsample;
 pub mod fabric;
+pub mod frame;
 pub mod mhclo;
 pub mod obj;
 pub mod procedural;
 pub mod resample;
 
 use crate::geometry::TriMesh;
+use frame::{Axis, FileFrame};
 use glam::{Vec2, Vec3};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Why a garment (or fabric) could not be read or built.
 #[derive(Debug, thiserror::Error)]
@@ -261,35 +263,155 @@ impl Garment {
     }
 }
 
-/// Loads a garment file by its kind: `.mhclo` (needs `body`: the MakeHuman `base.obj`),
-/// a fitted garment written by tryon (material coordinates kept),
-/// Berkeley `-m.obj` (with its `-w.obj`), an OBJ with `vt` on every corner (Berkeley
-/// combined: `vt` are material coordinates, Z up), otherwise a plain OBJ (Y up, metres).
-pub fn load(path: &std::path::Path, body: Option<&std::path::Path>) -> Result<Garment> {
+/// What kind of garment file was read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// MakeHuman `.mhclo`, bound to `base.obj`.
+    Mhclo,
+    /// A garment written by tryon (`tryon fit`): on a tryon body already.
+    Tryon,
+    /// Berkeley `-m.obj` + `-w.obj`.
+    BerkeleyPair,
+    /// An OBJ whose per-corner `vt` are material coordinates (Berkeley's `NAME.obj`).
+    BerkeleyCombined,
+    /// Any other OBJ: its rest state is its own shape.
+    Plain,
+}
+
+impl FileKind {
+    /// `garment_source` in reports: makehuman, berkeley or file.
+    pub fn source(self) -> &'static str {
+        match self {
+            FileKind::Mhclo => "makehuman",
+            FileKind::BerkeleyPair | FileKind::BerkeleyCombined => "berkeley",
+            FileKind::Tryon | FileKind::Plain => "file",
+        }
+    }
+
+    /// Whether the garment still has to be put on the body (not bound to it or fitted).
+    pub fn needs_placing(self) -> bool {
+        !matches!(self, FileKind::Tryon)
+    }
+}
+
+/// How to read a garment file; `None`: the file kind's convention (or, for the unit of a
+/// plain OBJ, its size: [`frame::detect_units`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    /// The MakeHuman `base.obj` a `.mhclo` is bound to (default: `bodies/makehuman/base.obj`
+    /// under the assets folder).
+    pub body: Option<PathBuf>,
+    pub up: Option<Axis>,
+    pub front: Option<Axis>,
+    pub metres_per_unit: Option<f32>,
+}
+
+/// A garment read from a file, in tryon's frame, with what was read.
+#[derive(Clone, Debug)]
+pub struct LoadedGarment {
+    pub garment: Garment,
+    pub kind: FileKind,
+    /// The file's frame as used (stated or by convention).
+    pub frame: FileFrame,
+}
+
+/// Loads a garment file by its kind ([`load_with`], every convention by default).
+pub fn load(path: &Path, body: Option<&Path>) -> Result<Garment> {
+    let o = LoadOptions {
+        body: body.map(Path::to_path_buf),
+        ..Default::default()
+    };
+    Ok(load_with(path, &o)?.garment)
+}
+
+/// Loads a garment file by its kind and turns it into tryon's frame (metres, Y up, front
+/// +Z):
+/// - `.mhclo` (bound to the MakeHuman `base.obj`, decimetres → metres);
+/// - a garment OBJ written by tryon (material coordinates kept, already in tryon's frame);
+/// - Berkeley `-m.obj` with its `-w.obj`;
+/// - an OBJ whose per-corner `vt` are material coordinates in metres (Berkeley combined:
+///   the median triangle's `vt` area within a factor 2 of its world area, and the `vt`
+///   not a unit texture square, or a path in the Berkeley library);
+/// - otherwise a plain OBJ (Y up, front +Z; its unit from its size).
+///
+/// Berkeley files are Z up with the front facing −Y ([`FileFrame::BERKELEY`]). `o` states
+/// the up axis, front and unit where a file differs from its kind's convention.
+pub fn load_with(path: &Path, o: &LoadOptions) -> Result<LoadedGarment> {
     let s = path.to_string_lossy();
-    if s.ends_with(".mhclo") {
-        let body = body.ok_or_else(|| GarmentError::Invalid {
-            path: path.into(),
-            what: "a .mhclo garment needs the MakeHuman base.obj as the scene's body.file".into(),
-        })?;
-        let d = obj::read_obj(body)?;
-        return mhclo::load(path, &d.positions);
-    }
-    if let Some(stem) = s.strip_suffix("-m.obj") {
+    let lower = s.to_ascii_lowercase();
+    let (mut g, kind, mut fr) = if lower.ends_with(".mhclo") {
+        let body = match &o.body {
+            Some(b) => b.clone(),
+            None => crate::assets::find("bodies/makehuman/base.obj").ok_or_else(|| {
+                GarmentError::Invalid {
+                    path: path.into(),
+                    what: "a .mhclo garment is bound to the MakeHuman body: give its base.obj \
+                           (a scene's body.file) or an assets folder with \
+                           bodies/makehuman/base.obj (--assets DIR or TRYON_ASSETS)"
+                        .into(),
+                }
+            })?,
+        };
+        let d = obj::read_obj(&body)?;
+        (
+            mhclo::load(path, &d.positions)?,
+            FileKind::Mhclo,
+            FileFrame::TRYON,
+        )
+    } else if let Some(stem) = s.strip_suffix("-m.obj") {
         let w = PathBuf::from(format!("{stem}-w.obj"));
-        return obj::load_berkeley_pair(path, &w);
+        (
+            obj::berkeley_pair_raw(path, &w)?,
+            FileKind::BerkeleyPair,
+            FileFrame::BERKELEY,
+        )
+    } else if obj::is_tryon_obj(path) {
+        (obj::load_tryon(path)?, FileKind::Tryon, FileFrame::TRYON)
+    } else {
+        let d = obj::read_obj(path)?;
+        if obj::has_material_uv(&d) || (lower.contains("berkeley") && obj::has_full_uv(&d)) {
+            (
+                obj::berkeley_combined_raw(path, &d)?,
+                FileKind::BerkeleyCombined,
+                FileFrame::BERKELEY,
+            )
+        } else {
+            let g = obj::plain_raw(path, d)?;
+            let fr = FileFrame {
+                metres_per_unit: frame::detect_units(&g.positions),
+                ..FileFrame::TRYON
+            };
+            (g, FileKind::Plain, fr)
+        }
+    };
+    fr.up = o.up.unwrap_or(fr.up);
+    fr.front = o.front.unwrap_or(fr.front);
+    fr.metres_per_unit = o.metres_per_unit.unwrap_or(fr.metres_per_unit);
+    if !(fr.metres_per_unit.is_finite() && fr.metres_per_unit > 0.0) {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "{} metres per unit is not a positive number",
+                fr.metres_per_unit
+            ),
+        });
     }
-    if obj::is_tryon_obj(path) {
-        return obj::load_tryon(path);
+    if !fr.apply(&mut g) {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "up {} and facing {} are not perpendicular",
+                fr.up.name(),
+                fr.front.name()
+            ),
+        });
     }
-    let d = obj::read_obj(path)?;
-    if !d.uvs.is_empty()
-        && d.faces.iter().all(|f| f.iter().all(|c| c.1 != u32::MAX))
-        && s.contains("berkeley")
-    {
-        return obj::load_berkeley_combined(path);
-    }
-    obj::load_plain(path)
+    g.validate()?;
+    Ok(LoadedGarment {
+        garment: g,
+        kind,
+        frame: fr,
+    })
 }
 
 /// Lays a 3D triangle flat: a at the origin, b on +u; keeps all edge lengths.

@@ -127,24 +127,72 @@ pub fn read_obj(path: &Path) -> Result<ObjData> {
     Ok(d)
 }
 
-fn z_up_to_y_up(p: Vec3) -> Vec3 {
-    Vec3::new(p.x, p.z, -p.y)
-}
-
 fn stem(path: &Path) -> String {
     path.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default()
 }
 
-/// A plain OBJ garment (Y up, metres): rest state = its own shape.
+/// A plain OBJ garment (Y up, front +Z, its unit from its size): rest state = its own
+/// shape.
 pub fn load_plain(path: &Path) -> Result<Garment> {
-    let d = read_obj(path)?;
+    let mut g = plain_raw(path, read_obj(path)?)?;
+    let frame = super::frame::FileFrame {
+        metres_per_unit: super::frame::detect_units(&g.positions),
+        ..super::frame::FileFrame::TRYON
+    };
+    frame.apply(&mut g);
+    Ok(g)
+}
+
+/// A plain OBJ in its file's own coordinates.
+pub(super) fn plain_raw(path: &Path, d: ObjData) -> Result<Garment> {
     let tris = d.faces.iter().map(|f| f.map(|c| c.0)).collect();
     let mut g = Garment::from_rest_shape(&stem(path), d.positions, tris);
     g.drop_degenerate();
+    g.drop_unused_vertices();
     g.validate()?;
     Ok(g)
+}
+
+/// Whether every face corner has a `vt`.
+pub fn has_full_uv(d: &ObjData) -> bool {
+    !d.uvs.is_empty() && d.faces.iter().all(|f| f.iter().all(|c| c.1 != u32::MAX))
+}
+
+/// Whether the `vt` of an OBJ are material (pattern) coordinates in the positions' unit
+/// rather than texture coordinates: every corner has one, the median triangle's `vt` area
+/// is within a factor 2 of its 3D area (texture atlases: 0.003-0.005 on the MakeHuman
+/// clothes in decimetres; Berkeley: 0.72-1.0), and the `vt` reach outside the unit square
+/// a texture lives in.
+pub fn has_material_uv(d: &ObjData) -> bool {
+    if !has_full_uv(d) {
+        return false;
+    }
+    let outside = d
+        .uvs
+        .iter()
+        .any(|t| t.x < -0.01 || t.y < -0.01 || t.x > 1.01 || t.y > 1.01);
+    if !outside {
+        return false;
+    }
+    let mut ratio: Vec<f32> = d
+        .faces
+        .iter()
+        .filter_map(|f| {
+            let [a, b, c] = f.map(|k| d.positions[k.0 as usize]);
+            let [p, q, r] = f.map(|k| d.uvs[k.1 as usize]);
+            let world = 0.5 * (b - a).cross(c - a).length();
+            let uv = 0.5 * (q - p).perp_dot(r - p).abs();
+            (world > 0.0).then_some(uv / world)
+        })
+        .collect();
+    if ratio.is_empty() {
+        return false;
+    }
+    let mid = ratio.len() / 2;
+    let (_, m, _) = ratio.select_nth_unstable_by(mid, f32::total_cmp);
+    (0.5..=2.0).contains(m)
 }
 
 /// First line of a garment OBJ written by tryon (`tryon fit`): positions in metres, Y up,
@@ -189,13 +237,20 @@ pub fn load_tryon(path: &Path) -> Result<Garment> {
     Ok(g)
 }
 
-/// A Berkeley combined OBJ: world positions (Z up) + per-corner material `vt`.
+/// A Berkeley combined OBJ: world positions (Z up, turned to Y up) + per-corner material
+/// `vt`.
 pub fn load_berkeley_combined(path: &Path) -> Result<Garment> {
-    let d = read_obj(path)?;
-    let tri_uv = corner_material(&d, path)?;
+    let mut g = berkeley_combined_raw(path, &read_obj(path)?)?;
+    super::frame::FileFrame::BERKELEY.apply(&mut g);
+    Ok(g)
+}
+
+/// A combined OBJ in its file's own coordinates.
+pub(super) fn berkeley_combined_raw(path: &Path, d: &ObjData) -> Result<Garment> {
+    let tri_uv = corner_material(d, path)?;
     let g = Garment {
         name: stem(path),
-        positions: d.positions.iter().map(|&p| z_up_to_y_up(p)).collect(),
+        positions: d.positions.clone(),
         triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
         tri_panel: vec![0; tri_uv.len()],
         tri_uv,
@@ -227,8 +282,15 @@ fn corner_material(d: &ObjData, path: &Path) -> Result<Vec<[Vec2; 3]>> {
 }
 
 /// A Berkeley `-m.obj` / `-w.obj` pair: same corner charts; world vertices that coincide
-/// (seams) are welded.
+/// (seams) are welded; Z up turned to Y up.
 pub fn load_berkeley_pair(material: &Path, world: &Path) -> Result<Garment> {
+    let mut g = berkeley_pair_raw(material, world)?;
+    super::frame::FileFrame::BERKELEY.apply(&mut g);
+    Ok(g)
+}
+
+/// A pair in the world file's own coordinates.
+pub(super) fn berkeley_pair_raw(material: &Path, world: &Path) -> Result<Garment> {
     let m = read_obj(material)?;
     let w = read_obj(world)?;
     if m.positions.len() != w.positions.len() || m.faces.len() != w.faces.len() {
@@ -244,7 +306,7 @@ pub fn load_berkeley_pair(material: &Path, world: &Path) -> Result<Garment> {
             ),
         });
     }
-    let wp: Vec<Vec3> = w.positions.iter().map(|&p| z_up_to_y_up(p)).collect();
+    let wp: Vec<Vec3> = w.positions.clone();
     // Weld by position: sort by a coarse key, compare neighbours within 1e-5 m.
     let mut order: Vec<u32> = (0..wp.len() as u32).collect();
     order.sort_by(|&a, &b| wp[a as usize].x.total_cmp(&wp[b as usize].x));
@@ -283,8 +345,58 @@ fn finish_berkeley(mut g: Garment) -> Result<Garment> {
             g.tri_uv[t] = [a, b, c].map(|p| Vec2::new(-p.x, p.y));
         }
     }
+    chart_panels(&mut g);
     g.validate()?;
     Ok(g)
+}
+
+/// One panel per pattern piece: triangles joined across an edge whose two ends have the
+/// same material coordinates on both sides (one chart) are one panel; an edge where the
+/// charts differ is a seam, which downsampling keeps ([`super::downsample`]).
+fn chart_panels(g: &mut Garment) {
+    let n = g.triangles.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let mut edges: Vec<(u32, u32, usize)> = Vec::with_capacity(3 * n);
+    for (t, tri) in g.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            edges.push((a.min(b), a.max(b), t));
+        }
+    }
+    edges.sort_unstable();
+    let uv_of = |t: usize, v: u32| {
+        let c = g.triangles[t].iter().position(|&i| i == v).unwrap_or(0);
+        g.tri_uv[t][c]
+    };
+    let same = |p: Vec2, q: Vec2| p.distance(q) < 1e-5;
+    for w in edges.windows(2) {
+        let ((a, b, s), (a2, b2, t)) = (w[0], w[1]);
+        if (a, b) != (a2, b2) {
+            continue;
+        }
+        if same(uv_of(s, a), uv_of(t, a)) && same(uv_of(s, b), uv_of(t, b)) {
+            let (rs, rt) = (root(&mut parent, s), root(&mut parent, t));
+            parent[rs] = rt;
+        }
+    }
+    let mut label = vec![u16::MAX; n];
+    let mut count = 0u16;
+    for t in 0..n {
+        let r = root(&mut parent, t);
+        if label[r] == u16::MAX {
+            label[r] = count;
+            count = count.saturating_add(1);
+        }
+        g.tri_panel[t] = label[r];
+    }
+    g.panels = (0..count).map(|k| format!("panel-{k}")).collect();
 }
 
 /// A body mesh for collision: MakeHuman `base.obj` (group `body` only, decimetres → metres)

@@ -154,6 +154,12 @@ pub fn seamless_walk() -> PathBuf {
     recording("walk-10s.mcap")
 }
 
+/// The checked-in recording of a built-in synthetic motion (`walk`, `turn`, `arm-swing`,
+/// `squat`, `cross-arms`, `t-pose`): `recordings/NAME.mcap` (`recordings/regenerate.sh`).
+pub fn builtin_recording(name: &str) -> PathBuf {
+    recording(&format!("{name}.mcap"))
+}
+
 /// `recordings/NAME` from the working directory, else from the crate root.
 fn recording(name: &str) -> PathBuf {
     let here = Path::new("recordings").join(name);

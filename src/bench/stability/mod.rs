@@ -27,7 +27,6 @@ use crate::cloth::collision::{CapsuleQ, Colliders};
 use crate::cloth::{Cloth, SolverSettings};
 use crate::garment::procedural::{build, GarmentKind};
 use crate::garment::{Garment, Grade};
-use crate::geometry::TriMesh;
 use crate::measurements::{Measurements, Preset, RestPose};
 use crate::motion::WalkingCapsules;
 use crate::progress::Progress;
@@ -48,106 +47,7 @@ pub const RECOVERY_FRAMES: usize = 30;
 /// A garment vertex farther than this from the body is off it (m).
 pub const OFF_BODY: f32 = 0.15;
 
-/// How close a body surface facing the one under a garment vertex must come for the
-/// vertex to count as pinched in a crevice (m): a gap of up to about twice this.
-pub const PINCH_REACH: f32 = 0.02;
-
-/// The body mesh of one frame, ready for the pinch test.
-pub struct PinchTest {
-    /// The collision mesh with its boundary loops capped (inside/outside defined).
-    closed: TriMesh,
-    /// Unit normal of each triangle of the body itself (the caps come after them).
-    normals: Vec<Vec3>,
-}
-
-impl PinchTest {
-    /// None when the body has no mesh (capsules cannot intersect themselves here).
-    pub fn new(body: &Colliders) -> Option<Self> {
-        let (m, _) = body.mesh.as_ref()?;
-        let normals = m
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| m.positions[i as usize]);
-                (b - a).cross(c - a).normalize_or_zero()
-            })
-            .collect();
-        Some(PinchTest {
-            closed: m.capped(),
-            normals,
-        })
-    }
-
-    /// True when `x` (a garment vertex inside the body) is pinched by the body, where no
-    /// solver could keep cloth of thickness `th` outside it:
-    /// - `x` lies where the body overlaps itself (winding number 2: a forearm sunk into
-    ///   the chest);
-    /// - or the body surface nearest `x` is buried in another part, or covered by one
-    ///   within `th` (cloth on the chest under that forearm);
-    /// - or another surface faces that one within [`PINCH_REACH`] of it: `x` is in a
-    ///   crevice the body closes (the forearm resting on the chest).
-    ///
-    /// Brute force over the triangles: a measure.
-    pub fn pinched(&self, x: Vec3, th: f32) -> bool {
-        self.pinched_at(x, self.closed.winding_number(x), th)
-    }
-
-    /// [`PinchTest::pinched`] with the body's winding number `w` at `x` already known.
-    fn pinched_at(&self, x: Vec3, w: f32, th: f32) -> bool {
-        if w >= 1.5 {
-            return true;
-        }
-        let p = &self.closed.positions;
-        let near: Vec<(f32, Vec3, Vec3)> = self.closed.triangles[..self.normals.len()]
-            .iter()
-            .zip(&self.normals)
-            .map(|(t, &n)| {
-                let [a, b, c] = t.map(|i| p[i as usize]);
-                let s = crate::fit::measure::closest_on_triangle(x, a, b, c);
-                (s.distance(x), s, n)
-            })
-            .collect();
-        let Some(&(_, s1, n1)) = near.iter().min_by(|a, b| a.0.total_cmp(&b.0)) else {
-            return false;
-        };
-        if self.closed.winding_number(s1 + n1 * th) >= 0.5 {
-            return true;
-        }
-        near.iter().any(|&(_, s, n)| {
-            s.distance(s1) < PINCH_REACH
-                && n.dot(n1) < -0.3
-                && (s - s1).dot(n1) > -th
-                && (s1 - s).dot(n) > -th
-        })
-    }
-
-    /// How many of `x` are deeper than `tol` inside `body`, and how many of those are
-    /// pinched (see [`PinchTest::pinched`]).
-    pub fn count(body: &Colliders, x: &[Vec3], tol: f32, th: f32) -> (usize, usize) {
-        let candidates: Vec<Vec3> = x
-            .iter()
-            .copied()
-            .filter(|&q| body.depth_inside(q) > tol)
-            .collect();
-        let Some(t) = (!candidates.is_empty())
-            .then(|| PinchTest::new(body))
-            .flatten()
-        else {
-            return (candidates.len(), 0);
-        };
-        // The nearest-vertex plane can place a point in a concave fold (where a forearm
-        // meets the chest) inside when it is not: keep only those inside the closed body.
-        let (mut inside, mut pinched) = (0, 0);
-        for q in candidates {
-            let w = t.closed.winding_number(q);
-            if w >= 0.5 {
-                inside += 1;
-                pinched += t.pinched_at(q, w, th) as usize;
-            }
-        }
-        (inside, pinched)
-    }
-}
+pub use super::body_measure::{strain_ok_fraction, PinchTest, PINCH_REACH};
 
 /// Sizes of a stability run.
 #[derive(Clone, Debug)]
@@ -327,17 +227,6 @@ fn body_speed(prev: &Colliders, cur: &Colliders, dt: f32) -> f32 {
         .zip(&cur.capsules)
         .map(|(p, c)| p.a.distance(c.a).max(p.b.distance(c.b)) / dt)
         .fold(0.0, f32::max)
-}
-
-/// Share of triangles whose (η1, η2) are inside the limits (1e-3 tolerance).
-pub fn strain_ok_fraction(cloth: &Cloth) -> f32 {
-    let [lo, hi] = cloth.settings.strain_limit;
-    let ok = cloth
-        .eta
-        .iter()
-        .filter(|e| e[0] - 1.0 <= hi + 1e-3 && e[1] - 1.0 >= lo - 1e-3)
-        .count();
-    ok as f32 / cloth.eta.len().max(1) as f32
 }
 
 /// Stage names with their milliseconds per frame and share of the solver time.
@@ -661,49 +550,4 @@ pub fn run(plan: &StabilityPlan) -> super::Result<Value> {
         },
         "cases": out,
     }))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::TriMesh;
-
-    /// Two spheres of radius 0.1 on the x axis (the second's centre at `dx`) as one body
-    /// mesh, as the avatar's collision body gives it.
-    fn two_spheres(dx: f32) -> Colliders {
-        let mut m = TriMesh::uv_sphere(Vec3::ZERO, 0.1, 24, 32);
-        m.append(&TriMesh::uv_sphere(Vec3::X * dx, 0.1, 24, 32));
-        let normals = m.vertex_normals();
-        Colliders {
-            mesh: Some((m, normals)),
-            ..Colliders::default()
-        }
-    }
-
-    #[test]
-    fn cloth_where_two_body_parts_overlap_or_close_a_crevice_is_pinched_and_inside_one_part_alone_is_not(
-    ) {
-        let th = 0.004;
-        // 1 cm overlap: the midpoint is inside both.
-        let body = two_spheres(0.19);
-        let t = PinchTest::new(&body).expect("a mesh");
-        let between = Vec3::X * 0.095;
-        assert!(body.depth_inside(between) > 0.001);
-        assert!(t.pinched(between, th));
-        let alone = Vec3::X * -0.095;
-        assert!(body.depth_inside(alone) > 0.001);
-        assert!(!t.pinched(alone, th));
-        // 3 mm inside the first, facing the second across a 1.5 cm crevice: pinched; across
-        // a 6 cm gap, not.
-        let inside = Vec3::X * 0.097;
-        for (dx, want) in [(0.215, true), (0.26, false)] {
-            let body = two_spheres(dx);
-            assert!(body.depth_inside(inside) > 0.002);
-            let t = PinchTest::new(&body).expect("a mesh");
-            assert_eq!(t.pinched(inside, th), want, "gap {:.3} m", dx - 0.2);
-        }
-        // Counted: the two inside, one of them pinched; the one outside, not at all.
-        let x = [between, alone, Vec3::X * -0.15];
-        assert_eq!(PinchTest::count(&body, &x, 0.001, th), (2, 1));
-    }
 }

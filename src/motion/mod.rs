@@ -3,7 +3,11 @@
 //! joints follow an analytic 1 Hz walk from the A rest pose), [`StaticMesh`] (a body mesh
 //! held still) and [`MovingCapsule`] (drape and tunnelling tests). The skinned avatar
 //! moved by a recording plugs in through the same trait ([`crate::drive::AvatarMotion`]).
+//! A scene names its motion in [`source`]: a built-in name or a recording file.
 
+pub mod source;
+
+use crate::avatar::lbs::JointPose;
 use crate::cloth::collision::Colliders;
 use crate::geometry::{Capsule, TriMesh};
 use crate::measurements::{Measurements, RestPose};
@@ -14,6 +18,14 @@ use glam::{Quat, Vec3};
 pub trait BodyMotion {
     /// Fills `out` with the collision body at time `t` (seconds).
     fn colliders_at(&mut self, t: f32, out: &mut Colliders);
+
+    /// The joints of the body at the last `colliders_at` (world positions, and rotations
+    /// rest → posed), where the motion has a skeleton: what a garment's anchor joint
+    /// frame is read from ([`crate::bench::body_measure`]). `None`: no skeleton (a static
+    /// mesh), measured in the world frame.
+    fn joint_pose(&self) -> Option<JointPose> {
+        None
+    }
 }
 
 /// A capsule body from measurements following an analytic walk (or standing still).
@@ -24,13 +36,17 @@ pub struct WalkingCapsules {
     pub walk: bool,
     /// Steps per second (one leg cycle per second by default).
     pub frequency: f32,
+    /// The joints of the last `colliders_at`.
+    last: [Vec3; JOINT_COUNT],
 }
 
 impl WalkingCapsules {
     pub fn new(m: Measurements, legs: bool, walk: bool) -> WalkingCapsules {
+        let rest = m.rest_joints(RestPose::A);
         WalkingCapsules {
             m,
-            rest: m.rest_joints(RestPose::A),
+            rest,
+            last: rest,
             legs,
             walk,
             frequency: 1.0,
@@ -190,6 +206,16 @@ impl BodyMotion for WalkingCapsules {
         let j = self.joints_at(t);
         capsules_from_joints(&self.m, &j, self.legs, &mut out.capsules);
         out.mesh = None;
+        self.last = j;
+    }
+
+    /// The joints as they moved; the torso does not turn in this walk, so every rotation
+    /// is the identity.
+    fn joint_pose(&self) -> Option<JointPose> {
+        Some(JointPose {
+            world_positions: self.last,
+            world_rotations: [Quat::IDENTITY; JOINT_COUNT],
+        })
     }
 }
 
