@@ -108,7 +108,25 @@ fn to_json<T: serde::Serialize>(v: &T) -> serde_json::Value {
 /// or key=value list): the avatar driven by the received poses and the scene's garment,
 /// settled on the rest pose.
 pub fn build_scene_sim(scene: &str, measurements: Option<&str>) -> Result<SceneSim> {
-    let sc = Scene::resolve(scene)?;
+    build_scene_sim_with(scene, measurements, None)
+}
+
+/// [`build_scene_sim`] with the scene's garment replaced by a garment file (`--garment`:
+/// Berkeley OBJ, `.mhclo`, any OBJ; a relative path not found from here is looked up
+/// under the assets folder).
+pub fn build_scene_sim_with(
+    scene: &str,
+    measurements: Option<&str>,
+    garment: Option<&Path>,
+) -> Result<SceneSim> {
+    let mut sc = Scene::resolve(scene)?;
+    if let Some(g) = garment {
+        sc.garment.file = Some(if g.exists() {
+            g.to_path_buf()
+        } else {
+            crate::assets::resolve_relative(g, None)
+        });
+    }
     let m = measurements.map(Measurements::parse).transpose()?;
     let sim =
         SceneSim::new(&sc, m, DriverOptions::default()).map_err(|source| PipelineError::Sim {
@@ -189,7 +207,11 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
 
 /// The sim stages of `spec`: the scene's, recording when asked.
 fn sim_stages(spec: &SimSpec) -> Result<Box<dyn SimStages + Send>> {
-    let sim = build_scene_sim(&spec.scene, spec.measurements.as_deref())?;
+    let sim = build_scene_sim_with(
+        &spec.scene,
+        spec.measurements.as_deref(),
+        spec.garment.as_deref(),
+    )?;
     Ok(match &spec.record_out {
         Some(f) => Box::new(RecordingStages::create(sim, f)?),
         None => Box::new(sim),

@@ -43,6 +43,10 @@ struct Inputs {
 struct DemoArgs {
     #[command(flatten)]
     inputs: Inputs,
+    /// A garment file instead of the scene's garment: Berkeley OBJ (combined or `-m.obj`),
+    /// MakeHuman `.mhclo`, any OBJ (its unit detected); see docs/garments.md.
+    #[arg(long)]
+    garment: Option<PathBuf>,
     /// Output folder (frames/, report.json).
     #[arg(long, default_value = "demo-out")]
     out: PathBuf,
@@ -91,6 +95,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
     spec.recording = a.inputs.recording;
     spec.scene = a.inputs.scene;
     spec.measurements = a.inputs.measurements;
+    spec.garment = a.garment;
     spec.frames = a.frames;
     spec.every_pose = a.every_pose;
     spec.realtime = a.realtime;

@@ -137,6 +137,10 @@ pub struct SimSpec {
     /// Body measurements (a preset name or key=value list).
     #[arg(long)]
     pub measurements: Option<String>,
+    /// A garment file instead of the scene's garment (Berkeley OBJ or `-m.obj`,
+    /// MakeHuman `.mhclo`, any OBJ).
+    #[arg(long)]
+    pub garment: Option<PathBuf>,
     /// Step every pose in order (deterministic replay) instead of always the newest.
     #[arg(long)]
     pub every_pose: bool,
@@ -161,6 +165,7 @@ impl Default for SimSpec {
             process: ProcessArgs::default(),
             scene: "tshirt".into(),
             measurements: None,
+            garment: None,
             every_pose: false,
             rate: None,
             no_wait_for_render: false,
@@ -178,6 +183,9 @@ impl SimSpec {
         v.extend(["--scene".into(), self.scene.clone()]);
         if let Some(m) = &self.measurements {
             v.extend(["--measurements".into(), m.clone()]);
+        }
+        if let Some(g) = &self.garment {
+            v.extend(["--garment".into(), g.display().to_string()]);
         }
         if self.every_pose {
             v.push("--every-pose".into());
@@ -299,6 +307,8 @@ pub struct PipelineSpec {
     pub scene: String,
     /// Body measurements (a preset name or key=value list) over the scene's.
     pub measurements: Option<String>,
+    /// A garment file over the scene's garment.
+    pub garment: Option<PathBuf>,
     /// Frames to run (the recording loops where it is shorter); `None`: the recording once.
     pub frames: Option<u64>,
     /// Capture as fast as possible (looping for as long as `frames` take at 30 Hz), the
@@ -323,6 +333,7 @@ impl PipelineSpec {
             recording: None,
             scene: "tshirt".into(),
             measurements: None,
+            garment: None,
             frames: None,
             fast: false,
             every_pose: false,
@@ -374,6 +385,7 @@ impl PipelineSpec {
             process: self.process("sim"),
             scene: self.scene.clone(),
             measurements: self.measurements.clone(),
+            garment: self.garment.clone(),
             every_pose: self.every_pose,
             record_out: self.record_out.clone(),
             realtime: self.realtime,
@@ -422,6 +434,7 @@ mod tests {
             p.recording = Some("a b.mcap".into());
             p.scene = "pants-walk".into();
             p.measurements = Some("height=1.8,chest=0.95".into());
+            p.garment = Some("garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj".into());
             p.frames = Some(90);
             p.fast = fast;
             p.every_pose = true;
@@ -460,6 +473,7 @@ mod tests {
             process: ProcessArgs::default(),
             scene: "a.toml".into(),
             measurements: Some("slim".into()),
+            garment: Some("my shirt.mhclo".into()),
             every_pose: true,
             rate: Some(60.0),
             no_wait_for_render: true,

@@ -36,7 +36,7 @@ pub(super) fn frame_of(p: &Prepared, case: &RunCase, m: &RunMetrics) -> RenderFr
             },
         }),
         overlay: format!(
-            "{} {}\n{} {:.0}% strain {:.2}",
+            "{} {} · {} · {:.0}% · {:.2}",
             case.garment.name,
             case.motion.name,
             if m.stayed_on { "on" } else { "OFF" },
