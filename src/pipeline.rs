@@ -334,6 +334,7 @@ pub fn sink_options(spec: &RenderSpec) -> SinkOptions {
     o.png_every = spec.png_every;
     o.stress_map = !spec.no_stress;
     o.skeleton = spec.skeleton;
+    o.acknowledgment.clone_from(&spec.acknowledgment);
     o
 }
 
@@ -372,7 +373,8 @@ pub fn render_process_window(spec: &RenderSpec, window: WindowOptions) -> Result
         mb.close();
         r
     });
-    let r = crate::render::window::run_window(window, Box::new(MailboxSource::new(mailbox)));
+    let source = MailboxSource::new(mailbox).with_acknowledgment(spec.acknowledgment.clone());
+    let r = crate::render::window::run_window(window, Box::new(source));
     stop_flag().store(true, Ordering::SeqCst);
     let t = t
         .join()

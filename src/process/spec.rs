@@ -237,6 +237,11 @@ pub struct RenderSpec {
     /// Draw the skeleton overlay.
     #[arg(long)]
     pub skeleton: bool,
+    /// A line stamped at the bottom of every frame: the acknowledgment a garment's
+    /// license asks for (`tryon demo` sets the UC Berkeley Garment Library's for its
+    /// garments; give it when running `tryon render` beside a sim with such a garment).
+    #[arg(long)]
+    pub acknowledgment: Option<String>,
 }
 
 impl Default for RenderSpec {
@@ -252,6 +257,7 @@ impl Default for RenderSpec {
             png_every: 1,
             no_stress: false,
             skeleton: false,
+            acknowledgment: None,
         }
     }
 }
@@ -284,6 +290,9 @@ impl RenderSpec {
         }
         if self.skeleton {
             v.push("--skeleton".into());
+        }
+        if let Some(a) = &self.acknowledgment {
+            v.extend(["--acknowledgment".into(), a.clone()]);
         }
         v
     }
@@ -397,8 +406,25 @@ impl PipelineSpec {
         RenderSpec {
             process: self.process("render"),
             out: self.out.join("frames"),
+            acknowledgment: self
+                .render
+                .acknowledgment
+                .clone()
+                .or_else(|| self.garment_acknowledgment()),
             ..self.render.clone()
         }
+    }
+
+    /// The acknowledgment the sim's garment asks of every image (`--garment`, else the
+    /// scene's garment file): the UC Berkeley Garment Library's, or none.
+    pub fn garment_acknowledgment(&self) -> Option<String> {
+        let file = match &self.garment {
+            Some(g) => Some(g.clone()),
+            None => crate::scene::Scene::resolve(&self.scene)
+                .ok()
+                .and_then(|s| s.garment.file),
+        };
+        file.as_deref().and_then(crate::render::acknowledgment_for)
     }
 }
 
@@ -449,6 +475,11 @@ mod tests {
             assert_eq!(Sim::parse_from(argv("sim", s.to_args())).s, s);
             let r = p.render();
             assert_eq!(Render::parse_from(argv("render", r.to_args())).s, r);
+            // A Berkeley garment's images carry the library's line.
+            assert_eq!(
+                r.acknowledgment.as_deref(),
+                Some(crate::render::BERKELEY_ACKNOWLEDGMENT)
+            );
         }
     }
 
@@ -492,6 +523,7 @@ mod tests {
             png_every: 0,
             no_stress: true,
             skeleton: true,
+            acknowledgment: Some("Clothing models from somewhere".into()),
         };
         assert_eq!(Render::parse_from(argv("render", r.to_args())).s, r);
     }

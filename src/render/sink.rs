@@ -26,6 +26,8 @@ pub struct SinkOptions {
     pub png_every: u64,
     pub stress_map: bool,
     pub skeleton: bool,
+    /// Stamped at the bottom of every frame (a garment license's acknowledgment).
+    pub acknowledgment: Option<String>,
 }
 
 impl SinkOptions {
@@ -38,6 +40,7 @@ impl SinkOptions {
             png_every: 1,
             stress_map: true,
             skeleton: false,
+            acknowledgment: None,
         }
     }
 }
@@ -263,7 +266,8 @@ fn draw_loop(
         let t0 = Instant::now();
         let fps = last_draw.map(|l| 1.0 / l.elapsed().as_secs_f64().max(1e-6));
         last_draw = Some(Instant::now());
-        let frame = build_frame(&f, &mut skinner, fps)?;
+        let mut frame = build_frame(&f, &mut skinner, fps)?;
+        frame.acknowledgment.clone_from(&opts.acknowledgment);
         r.update(&frame);
         let img = r
             .render()?
@@ -373,6 +377,7 @@ fn build_frame(
 pub struct MailboxSource {
     pub mailbox: Arc<Mailbox>,
     skinners: AvatarSkinner,
+    acknowledgment: Option<String>,
 }
 
 impl MailboxSource {
@@ -380,7 +385,14 @@ impl MailboxSource {
         MailboxSource {
             mailbox,
             skinners: AvatarSkinner::default(),
+            acknowledgment: None,
         }
+    }
+
+    /// Every frame stamped with `line` (a garment license's acknowledgment).
+    pub fn with_acknowledgment(mut self, line: Option<String>) -> Self {
+        self.acknowledgment = line;
+        self
     }
 }
 
@@ -390,8 +402,14 @@ impl super::FrameSource for MailboxSource {
             let mut g = self.mailbox.slot.lock().unwrap_or_else(|p| p.into_inner());
             g.0.take()
         };
-        f.map(|f| build_frame(&f, &mut self.skinners, None))
-            .transpose()
+        let ack = &self.acknowledgment;
+        f.map(|f| {
+            build_frame(&f, &mut self.skinners, None).map(|mut r| {
+                r.acknowledgment.clone_from(ack);
+                r
+            })
+        })
+        .transpose()
     }
 }
 
