@@ -68,7 +68,7 @@ struct GarmentsArgs {
     /// Write garments.json and the contact sheets (contact-sheet-NN.png) here.
     #[arg(long, default_value = "bench-out/garments")]
     out: PathBuf,
-    /// Motion frames per run (default: 20 quick, 90 full; the frame-rate runs use the
+    /// Motion frames per run (default: 45 quick, 90 full; the frame-rate runs use the
     /// next multiple of 12).
     #[arg(long)]
     frames: Option<usize>,

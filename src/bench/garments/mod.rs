@@ -305,14 +305,14 @@ fn skip(rel: &str, what: &str) -> String {
 
 impl GarmentsPlan {
     /// `quick`: every garment once (at 2K or its own, smaller, size), the motions taken in
-    /// turn so that every motion source is in it, 20 frames, all on the standard body but
+    /// turn so that every motion source is in it, 45 frames, all on the standard body but
     /// one on the strong and one on the MakeHuman body; full: every garment at every
     /// resolution on every motion on the standard body (90 frames or the motion's
     /// length), and every garment on the walk on the strong and MakeHuman bodies. Both run
     /// the default scene at 1, 2, 4 and 6 poses per step (48 frames quick, 96 full).
     pub fn new(quick: bool, frames: Option<usize>) -> GarmentsPlan {
         let c = catalogue();
-        let frames_each = frames.unwrap_or(if quick { 20 } else { 90 });
+        let frames_each = frames.unwrap_or(if quick { 45 } else { 90 });
         let mut runs = Vec::new();
         let walk = c.motions[0].clone();
         let tshirt = c.garments[0].clone();
