@@ -50,6 +50,7 @@ fn every_run_reports_the_issues_fields_and_a_skipped_pose_run_its_distance_to_th
         runs: vec![tshirt_walk(1), tshirt_walk(2)],
         skipped: Vec::new(),
         pictures: None,
+        peer: false,
     };
     let r = tryon::bench::garments::run(&plan).unwrap();
     let runs = r["runs"].as_array().unwrap();

@@ -82,6 +82,9 @@ struct GarmentsArgs {
     /// No contact sheets.
     #[arg(long)]
     no_pictures: bool,
+    /// Skip the peer solver (rapier-cloth-core) on the default scene.
+    #[arg(long)]
+    no_peer: bool,
 }
 
 /// `tryon bench garments`
@@ -109,6 +112,7 @@ pub fn garments(argv: Vec<String>) -> anyhow::Result<()> {
         return Ok(());
     }
     plan.pictures = (!a.no_pictures).then(|| a.out.clone());
+    plan.peer = !a.no_peer;
     crate::progress::log(format!(
         "bench garments: {} runs{}",
         plan.runs.len(),

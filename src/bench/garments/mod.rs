@@ -135,6 +135,9 @@ pub struct GarmentsPlan {
     pub skipped: Vec<String>,
     /// Where the contact sheets go (None: no pictures).
     pub pictures: Option<PathBuf>,
+    /// Also run the peer solver (rapier-cloth-core) on the every-pose default scene, for
+    /// the ratio of its time to ours.
+    pub peer: bool,
 }
 
 /// Everything the matrix is made of.
@@ -383,6 +386,7 @@ impl GarmentsPlan {
             runs,
             skipped: c.skipped,
             pictures: None,
+            peer: true,
         }
     }
 }
@@ -535,11 +539,17 @@ pub fn run(plan: &GarmentsPlan) -> Result<Value> {
         .zip(pictures)
         .map(|(d, p)| run_json(d, p))
         .collect();
+    let peer = if plan.peer {
+        peer_ratio(&done).unwrap_or_else(|e| json!({ "error": e.to_string() }))
+    } else {
+        Value::Null
+    };
     Ok(json!({
         "bench": "garments",
         "quick": plan.quick,
         "seconds": t0.elapsed().as_secs_f64(),
         "summary": summary(&runs, errors.len()),
+        "peer": peer,
         "targets": {
             "stayed_on": "centroid within 10 cm of its start in the anchor joint's frame (SpineMid: tops and dresses, SpineBase: legwear); at most 1% of the vertices ever more than 15 cm farther from the body than at rest",
             "within_limits": ">= 99.9% of the triangles within [-10%, +10%] (1e-3 tolerance) on every frame",
@@ -551,6 +561,46 @@ pub fn run(plan: &GarmentsPlan) -> Result<Value> {
         "errors": errors,
         "contact_sheets": sheets,
         "runs": runs,
+    }))
+}
+
+/// The peer solver (rapier-cloth-core, 8 iterations, our substeps and contact) on the
+/// first every-pose procedural T-shirt run's scene, unsettled as in `bench sim`: its
+/// median ms per frame and the ratio to ours on that run.
+fn peer_ratio(done: &[Done]) -> Result<Value> {
+    let Some(d) = done
+        .iter()
+        .find(|d| d.case.poses_per_step == 1 && d.case.garment.source == "procedural")
+    else {
+        return Ok(Value::Null);
+    };
+    let scene = d.case.scene();
+    let p = Prepared::new(&scene)?;
+    let density = scene.fabric()?.density;
+    let s = p.cloth.settings;
+    let mut motion = p.motion;
+    let frames = d.case.motion_frames;
+    let r = crate::bench::peer::run(
+        &p.garment,
+        motion.as_mut(),
+        &s,
+        density,
+        frames,
+        s.substeps,
+        8,
+        &[],
+    )?;
+    let mut ms = r.frame_ms.clone();
+    let peer_ms = crate::stats::midpoint_median(&mut ms);
+    let ours = d.metrics.median_ms_per_frame;
+    Ok(json!({
+        "solver": "rapier-cloth-core",
+        "run": d.case.label(),
+        "frames": frames,
+        "median_ms_per_frame": peer_ms,
+        "ours_median_ms_per_frame": ours,
+        "peer_to_ours": if ours > 0.0 { peer_ms / ours } else { f64::NAN },
+        "failed_substeps": r.failed_substeps,
     }))
 }
 
