@@ -356,9 +356,9 @@ impl GarmentsPlan {
                 }
             }
             for (i, g) in garments.iter().enumerate() {
-                // The T-shirt walks in the frame-rate runs already.
-                let m = order[(i + 1) % order.len()];
-                runs.push(run(g, m, STANDARD));
+                // The T-shirt walks in the frame-rate runs already: it takes the first
+                // recording that is not synthetic.
+                runs.push(run(g, order[i % order.len()], STANDARD));
             }
             runs.push(run(&tshirt, &walk, STRONG));
             if c.bodies.contains(&MAKEHUMAN) {
