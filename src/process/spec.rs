@@ -137,6 +137,10 @@ pub struct SimSpec {
     /// Body measurements (a preset name or key=value list).
     #[arg(long)]
     pub measurements: Option<String>,
+    /// A garment file instead of the scene's garment (Berkeley OBJ or `-m.obj`,
+    /// MakeHuman `.mhclo`, any OBJ).
+    #[arg(long)]
+    pub garment: Option<PathBuf>,
     /// Step every pose in order (deterministic replay) instead of always the newest.
     #[arg(long)]
     pub every_pose: bool,
@@ -161,6 +165,7 @@ impl Default for SimSpec {
             process: ProcessArgs::default(),
             scene: "tshirt".into(),
             measurements: None,
+            garment: None,
             every_pose: false,
             rate: None,
             no_wait_for_render: false,
@@ -178,6 +183,9 @@ impl SimSpec {
         v.extend(["--scene".into(), self.scene.clone()]);
         if let Some(m) = &self.measurements {
             v.extend(["--measurements".into(), m.clone()]);
+        }
+        if let Some(g) = &self.garment {
+            v.extend(["--garment".into(), g.display().to_string()]);
         }
         if self.every_pose {
             v.push("--every-pose".into());
@@ -229,6 +237,11 @@ pub struct RenderSpec {
     /// Draw the skeleton overlay.
     #[arg(long)]
     pub skeleton: bool,
+    /// A line stamped at the bottom of every frame: the acknowledgment a garment's
+    /// license asks for (`tryon demo` sets the UC Berkeley Garment Library's for its
+    /// garments; give it when running `tryon render` beside a sim with such a garment).
+    #[arg(long)]
+    pub acknowledgment: Option<String>,
 }
 
 impl Default for RenderSpec {
@@ -244,6 +257,7 @@ impl Default for RenderSpec {
             png_every: 1,
             no_stress: false,
             skeleton: false,
+            acknowledgment: None,
         }
     }
 }
@@ -277,6 +291,9 @@ impl RenderSpec {
         if self.skeleton {
             v.push("--skeleton".into());
         }
+        if let Some(a) = &self.acknowledgment {
+            v.extend(["--acknowledgment".into(), a.clone()]);
+        }
         v
     }
 }
@@ -299,6 +316,8 @@ pub struct PipelineSpec {
     pub scene: String,
     /// Body measurements (a preset name or key=value list) over the scene's.
     pub measurements: Option<String>,
+    /// A garment file over the scene's garment.
+    pub garment: Option<PathBuf>,
     /// Frames to run (the recording loops where it is shorter); `None`: the recording once.
     pub frames: Option<u64>,
     /// Capture as fast as possible (looping for as long as `frames` take at 30 Hz), the
@@ -323,6 +342,7 @@ impl PipelineSpec {
             recording: None,
             scene: "tshirt".into(),
             measurements: None,
+            garment: None,
             frames: None,
             fast: false,
             every_pose: false,
@@ -374,6 +394,7 @@ impl PipelineSpec {
             process: self.process("sim"),
             scene: self.scene.clone(),
             measurements: self.measurements.clone(),
+            garment: self.garment.clone(),
             every_pose: self.every_pose,
             record_out: self.record_out.clone(),
             realtime: self.realtime,
@@ -385,8 +406,25 @@ impl PipelineSpec {
         RenderSpec {
             process: self.process("render"),
             out: self.out.join("frames"),
+            acknowledgment: self
+                .render
+                .acknowledgment
+                .clone()
+                .or_else(|| self.garment_acknowledgment()),
             ..self.render.clone()
         }
+    }
+
+    /// The acknowledgment the sim's garment asks of every image (`--garment`, else the
+    /// scene's garment file): the UC Berkeley Garment Library's, or none.
+    pub fn garment_acknowledgment(&self) -> Option<String> {
+        let file = match &self.garment {
+            Some(g) => Some(g.clone()),
+            None => crate::scene::Scene::resolve(&self.scene)
+                .ok()
+                .and_then(|s| s.garment.file),
+        };
+        file.as_deref().and_then(crate::render::acknowledgment_for)
     }
 }
 
@@ -422,6 +460,7 @@ mod tests {
             p.recording = Some("a b.mcap".into());
             p.scene = "pants-walk".into();
             p.measurements = Some("height=1.8,chest=0.95".into());
+            p.garment = Some("garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj".into());
             p.frames = Some(90);
             p.fast = fast;
             p.every_pose = true;
@@ -436,6 +475,11 @@ mod tests {
             assert_eq!(Sim::parse_from(argv("sim", s.to_args())).s, s);
             let r = p.render();
             assert_eq!(Render::parse_from(argv("render", r.to_args())).s, r);
+            // A Berkeley garment's images carry the library's line.
+            assert_eq!(
+                r.acknowledgment.as_deref(),
+                Some(crate::render::BERKELEY_ACKNOWLEDGMENT)
+            );
         }
     }
 
@@ -460,6 +504,7 @@ mod tests {
             process: ProcessArgs::default(),
             scene: "a.toml".into(),
             measurements: Some("slim".into()),
+            garment: Some("my shirt.mhclo".into()),
             every_pose: true,
             rate: Some(60.0),
             no_wait_for_render: true,
@@ -478,6 +523,7 @@ mod tests {
             png_every: 0,
             no_stress: true,
             skeleton: true,
+            acknowledgment: Some("Clothing models from somewhere".into()),
         };
         assert_eq!(Render::parse_from(argv("render", r.to_args())).s, r);
     }
