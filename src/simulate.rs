@@ -255,7 +255,9 @@ impl Prepared {
         if self.frame == 0 {
             self.motion.colliders_at(0.0, &mut self.cur);
         }
-        let t0 = self.frame as f32 * frame_dt;
+        // Each pose at its frame's own time, (frame + i)·dt, whatever the step: the same
+        // body as stepping pose by pose, to the last bit.
+        let f0 = self.frame;
         self.frame += k;
         let motion = &mut self.motion;
         step_on_body(
@@ -266,7 +268,32 @@ impl Prepared {
             dt,
             k,
             self.strain_map,
-            |i, c| motion.colliders_at(t0 + i as f32 * frame_dt, c),
+            |i, c| motion.colliders_at((f0 + i) as f32 * frame_dt, c),
+        )
+    }
+
+    /// Steps `k` frames of the motion in one cloth step that has only the last pose: a
+    /// sim whose stream dropped the poses in between (latest wins). The body moves
+    /// linearly from the pose before to it over the `k` frames.
+    pub fn step_latest_only(&mut self, k: usize) -> crate::cloth::FrameReport {
+        let k = k.max(1);
+        let frame_dt = self.frame_dt;
+        let dt = crate::process::sim::clamp_dt(frame_dt * k as f32);
+        if self.frame == 0 {
+            self.motion.colliders_at(0.0, &mut self.cur);
+        }
+        let t = (self.frame + k) as f32 * frame_dt;
+        self.frame += k;
+        let motion = &mut self.motion;
+        step_on_body(
+            &mut self.cloth,
+            &mut self.prev,
+            &mut self.cur,
+            &mut self.mids,
+            dt,
+            1,
+            self.strain_map,
+            |_, c| motion.colliders_at(t, c),
         )
     }
 }

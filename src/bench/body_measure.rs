@@ -5,7 +5,7 @@
 //!   number) and which of those the body pinches itself;
 //! - [`strain_ok_fraction`]: the share of triangles within the strain limits;
 //! - [`RunMeter`]: a run frame by frame, giving [`RunMetrics`]: whether the garment stayed
-//!   on (its centroid in its anchor joint's frame, and its vertices' distance to the body
+//!   on (its centroid relative to the body under it or its anchor joint, and its vertices' distance to the body
 //!   against what they had at rest), the lowest share of triangles within the limits, the
 //!   largest stretch, penetrating and pinched vertices on the last frame, and the median
 //!   time per frame.
@@ -28,7 +28,8 @@ pub const PINCH_REACH: f32 = 0.02;
 pub const PENETRATION_TOLERANCE: f32 = 0.001;
 
 /// `stayed_on` (a): the garment's centroid stays within this of where it sat on the first
-/// frame, in its anchor joint's frame (m).
+/// frame, either relative to the body points under it or in its anchor joint's frame,
+/// both turned with the anchor joint (m).
 pub const CENTROID_DRIFT: f32 = 0.10;
 
 /// `stayed_on` (b): a vertex is off the body when it is farther from it than it was at
@@ -183,6 +184,34 @@ fn in_joint_frame(p: Vec3, pose: Option<&JointPose>, j: Joint) -> Vec3 {
     }
 }
 
+/// The garment's centroid relative to the centroid of the body points under it (`under`),
+/// turned into the anchor joint's frame; without a body mesh, the centroid itself in that
+/// frame. Relative to the body under it, a squat's thighs swinging forward do not move
+/// pants that stay on them, and pants sliding down the legs do.
+fn carried_offset(
+    x: &[Vec3],
+    under: &[u32],
+    body: &Colliders,
+    pose: Option<&JointPose>,
+    anchor: Joint,
+) -> Vec3 {
+    let c = centroid(x);
+    let base = match &body.mesh {
+        Some((m, _)) if under.len() == x.len() && !under.is_empty() => {
+            let s: Vec3 = under
+                .iter()
+                .map(|&i| m.positions.get(i as usize).copied().unwrap_or(Vec3::NAN))
+                .sum();
+            s / under.len() as f32
+        }
+        _ => return in_joint_frame(c, pose, anchor),
+    };
+    match pose {
+        Some(q) => q.world_rotations[anchor.index()].inverse() * (c - base),
+        None => c - base,
+    }
+}
+
 fn centroid(x: &[Vec3]) -> Vec3 {
     x.iter().copied().sum::<Vec3>() / x.len().max(1) as f32
 }
@@ -190,13 +219,15 @@ fn centroid(x: &[Vec3]) -> Vec3 {
 /// What a run measured (see the module's description and [`RunMeter`]).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct RunMetrics {
-    /// The garment stayed on: its centroid within [`CENTROID_DRIFT`] of its start in the
-    /// anchor joint's frame on every frame, and at most [`OFF_BODY_SHARE`] of its vertices
-    /// ever farther than [`OFF_BODY_MARGIN`] beyond their distance at rest.
+    /// The garment stayed on: its centroid within [`CENTROID_DRIFT`] of its start on every
+    /// frame (relative to the body under it or to its anchor joint), and at most
+    /// [`OFF_BODY_SHARE`] of its vertices ever farther than [`OFF_BODY_MARGIN`] beyond
+    /// their distance at rest.
     pub stayed_on: bool,
     /// `SpineMid` or `SpineBase`.
     pub anchor_joint: String,
-    /// The largest distance of the centroid from its start, anchor frame (m).
+    /// The largest distance of the centroid from its start, the nearer of the two frames
+    /// (m).
     pub centroid_drift_max_m: f32,
     /// Vertices that were ever off the body, and their share.
     pub off_body_vertices: usize,
@@ -218,6 +249,11 @@ pub struct RunMetrics {
 pub struct RunMeter {
     anchor: Joint,
     start: Vec3,
+    /// The body mesh vertex nearest each garment vertex on the first frame: the body
+    /// points the garment sits on, which carry it (empty without a body mesh).
+    under: Vec<u32>,
+    /// The centroid in the anchor joint's frame on the first frame.
+    start_joint: Vec3,
     rest_distance: Vec<f32>,
     off: Vec<bool>,
     off_count: usize,
@@ -231,9 +267,24 @@ pub struct RunMeter {
 impl RunMeter {
     /// On the first frame: the garment at `x` on `body`, whose joints are `pose`.
     pub fn start(anchor: Joint, x: &[Vec3], body: &Colliders, pose: Option<&JointPose>) -> Self {
+        let under = match &body.mesh {
+            Some((m, _)) if !m.positions.is_empty() => x
+                .iter()
+                .map(|&q| {
+                    let d = |i: usize| m.positions[i].distance_squared(q);
+                    (0..m.positions.len())
+                        .min_by(|&a, &b| d(a).total_cmp(&d(b)))
+                        .unwrap() as u32
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        let start = carried_offset(x, &under, body, pose, anchor);
         RunMeter {
             anchor,
-            start: in_joint_frame(centroid(x), pose, anchor),
+            start,
+            start_joint: in_joint_frame(centroid(x), pose, anchor),
+            under,
             rest_distance: x.iter().map(|&q| body.distance_from_body(q)).collect(),
             off: vec![false; x.len()],
             off_count: 0,
@@ -257,8 +308,15 @@ impl RunMeter {
         ms: f64,
     ) {
         self.frame_ms.push(ms);
-        let c = in_joint_frame(centroid(x), pose, self.anchor);
-        let drift = c.distance(self.start);
+        // Off when neither the body under the garment nor its anchor joint explains where
+        // it went: pants on a squat move with the thighs (away from the pelvis), a sleeve
+        // hanging by the torso in the A pose rises with the arm (away from the torso
+        // points under it); pants sliding down move away from both.
+        let carried = carried_offset(x, &self.under, body, pose, self.anchor);
+        let joint = in_joint_frame(centroid(x), pose, self.anchor);
+        let drift = carried
+            .distance(self.start)
+            .min(joint.distance(self.start_joint));
         // A non-finite centroid (NaN garment) is as far as it gets.
         self.drift_max = if drift.is_finite() {
             self.drift_max.max(drift)

@@ -12,6 +12,7 @@ impl Cloth {
             0.15
         };
         let n = g.positions.len();
+        let tri_uv = sewable_rest(g, settings.strain_limit);
         // Gauss-Seidel order: top to bottom (by initial height), so one sweep carries the
         // support of a hanging garment (shoulders) down to the hem.
         // Slivers (rest quality under MIN_QUALITY) are left out of the solver: their F is
@@ -19,9 +20,7 @@ impl Cloth {
         // strain limit then flings its corners). Their edges stay, held by the triangles
         // beside them; their area, a 1e-4 share, is lost to the masses.
         let mut order: Vec<u32> = (0..g.triangles.len() as u32)
-            .filter(|&t| {
-                TriRest::new(g.tri_uv[t as usize]).is_some_and(|r| r.quality >= MIN_QUALITY)
-            })
+            .filter(|&t| TriRest::new(tri_uv[t as usize]).is_some_and(|r| r.quality >= MIN_QUALITY))
             .collect();
         let degenerate_triangles = g.triangles.len() - order.len();
         // The built shape, not where the garment happens to be: a fitted garment's order
@@ -38,8 +37,8 @@ impl Cloth {
         for &t in &order {
             let t = t as usize;
             tris.push(g.triangles[t]);
-            rest.push(TriRest::new(g.tri_uv[t]).unwrap());
-            uvs.push(g.tri_uv[t]);
+            rest.push(TriRest::new(tri_uv[t]).unwrap());
+            uvs.push(tri_uv[t]);
         }
         let mut mass = vec![0.0f32; n];
         for (t, r) in tris.iter().zip(&rest) {
@@ -55,9 +54,9 @@ impl Cloth {
         // count here: an edge only they had (on a border) stays a constraint.
         let (mut etris, mut euvs) = (tris.clone(), uvs.clone());
         for (t, tri) in g.triangles.iter().enumerate() {
-            if TriRest::new(g.tri_uv[t]).is_some_and(|r| r.quality < MIN_QUALITY) {
+            if TriRest::new(tri_uv[t]).is_some_and(|r| r.quality < MIN_QUALITY) {
                 etris.push(*tri);
-                euvs.push(g.tri_uv[t]);
+                euvs.push(tri_uv[t]);
             }
         }
         let (tris_all, uvs) = (etris, euvs);
@@ -231,5 +230,86 @@ impl Cloth {
             coarse, emb, density, c.settings,
         )));
         c
+    }
+}
+
+/// The material rest of each triangle, except where the garment as built (sewn) is already
+/// outside the strain limits: there the rest is stretched, along the built shape's own
+/// principal directions, just enough to hold it within 90% of the limits.
+///
+/// Real patterns are not sewn exactly. A Berkeley T-shirt's own drape has 2.9% of its
+/// triangles outside ±10% of its pattern (sleeve caps gathered into the armhole, down to
+/// 0.80): no shape meets those limits, and a limiter that tries spreads the violation
+/// to the neighbours frame after frame. Where the built shape is within the limits
+/// (every procedural garment), the rest is the material one unchanged.
+pub(super) fn sewable_rest(g: &Garment, limit: [f32; 2]) -> Vec<[Vec2; 3]> {
+    let built = g.built_shape();
+    let (lo, hi) = (1.0 + limit[0], 1.0 + limit[1]);
+    let (lo_t, hi_t) = (1.0 + 0.9 * limit[0], 1.0 + 0.9 * limit[1]);
+    g.triangles
+        .iter()
+        .zip(&g.tri_uv)
+        .map(|(tri, &uv)| {
+            let Some(r) = TriRest::new(uv) else {
+                return uv;
+            };
+            let [a, b, c] = tri.map(|i| built[i as usize]);
+            let (f0, f1) = r.deformation(b - a, c - a);
+            let (s1, s2, v1) = strain::svd32(f0, f1);
+            if (s1 <= hi && s2 >= lo) || !(s1.is_finite() && s2 > 1e-3) {
+                return uv;
+            }
+            // Rest' = S · rest with S = V diag(σ/σc) Vᵀ: F' = F·S⁻¹ has the clamped σc.
+            let v2 = Vec2::new(-v1.y, v1.x);
+            let k1 = s1 / s1.clamp(lo_t, hi_t);
+            let k2 = s2 / s2.clamp(lo_t, hi_t);
+            let stretch = |d: Vec2| v1 * (k1 * v1.dot(d)) + v2 * (k2 * v2.dot(d));
+            [
+                uv[0],
+                uv[0] + stretch(uv[1] - uv[0]),
+                uv[0] + stretch(uv[2] - uv[0]),
+            ]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn strains(g: &Garment, uv: &[[Vec2; 3]]) -> Vec<(f32, f32)> {
+        let b = g.built_shape();
+        g.triangles
+            .iter()
+            .zip(uv)
+            .map(|(t, &uv)| {
+                let r = TriRest::new(uv).unwrap();
+                let [p, q, s] = t.map(|i| b[i as usize]);
+                let (f0, f1) = r.deformation(q - p, s - p);
+                let (s1, s2, _) = strain::svd32(f0, f1);
+                (s1, s2)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_garment_sewn_within_the_limits_keeps_its_material_rest() {
+        let g = crate::garment::procedural::sheet(6, 1.0, Vec3::ZERO);
+        assert_eq!(sewable_rest(&g, [-0.1, 0.1]), g.tri_uv);
+    }
+
+    #[test]
+    fn a_garment_sewn_thirty_percent_wider_than_its_pattern_gets_a_rest_it_can_meet() {
+        let mut g = crate::garment::procedural::sheet(6, 1.0, Vec3::ZERO);
+        g.built = g
+            .positions
+            .iter()
+            .map(|p| Vec3::new(1.3 * p.x, p.y, p.z))
+            .collect();
+        assert!(strains(&g, &g.tri_uv).iter().all(|&(s1, _)| s1 > 1.25));
+        let rest = sewable_rest(&g, [-0.1, 0.1]);
+        for (s1, s2) in strains(&g, &rest) {
+            assert!(s1 <= 1.1 && s2 >= 0.9, "η = ({s1}, {s2})");
+        }
     }
 }

@@ -82,71 +82,89 @@ impl Cloth {
             self.broad_phase(prev, cur, ncap, dt);
             self.near.iter().fold(0, |a, &b| a | b)
         };
-        // Adaptive substeps: the body surface the cloth can touch moves < half its thinnest
-        // radius per substep (a swinging leg that never reaches a shirt sets nothing).
-        let mut max_move = 0.0f32;
-        let mut min_r = f32::MAX;
-        for k in 0..ncap {
-            if reach & (1 << k) == 0 {
-                continue;
-            }
-            // Along the path: the sum of its legs' moves.
-            let (mut ma, mut mb) = (0.0f32, 0.0f32);
-            for w in good.windows(2) {
-                ma += w[0].capsules[k].a.distance(w[1].capsules[k].a);
-                mb += w[0].capsules[k].b.distance(w[1].capsules[k].b);
-            }
-            let c = &cur.capsules[k];
-            max_move = max_move.max(ma).max(mb);
-            min_r = min_r.min(c.ra.min(c.rb).max(0.01));
-        }
-        let need = if min_r < f32::MAX {
-            (max_move / (0.5 * min_r)).ceil() as u32
-        } else {
-            0
-        };
-        // A step of several frames' time runs as that many frames, each of substeps of the
-        // settings' length (more where a capsule moves fast) and each ending on the strain
-        // limit: the same as stepping pose by pose. (A step a rounding error longer than a
-        // frame takes no extra substep.)
+        // A step of several frames' time runs as that many frames, each ending on the strain
+        // limit, with its own substeps: the settings' count, more where the body surface the
+        // cloth can touch moves more than half its thinnest radius per substep (a swinging
+        // leg that never reaches a shirt sets nothing). With the poses in between on the
+        // path, that is stepping pose by pose. (A step a rounding error longer than a frame
+        // takes no extra substep.)
         let frames = ((dt / s.dt).round() as u32).max(1);
         let frame_dt = dt / frames as f32;
         let base = ((s.substeps as f32 * frame_dt / s.dt - 1e-3).ceil() as u32).max(1);
-        let per_frame = base
-            .max(need.div_ceil(frames))
-            .min(MAX_SUBSTEP_FACTOR * base);
-        let nsub = per_frame * frames;
-        let h = dt / nsub as f32;
+        let mut min_r = f32::MAX;
+        for k in 0..ncap {
+            if reach & (1 << k) != 0 {
+                let c = &cur.capsules[k];
+                min_r = min_r.min(c.ra.min(c.rb).max(0.01));
+            }
+        }
+        let per_frame: Vec<u32> = (0..frames)
+            .map(|j| {
+                let (s0, s1) = (j as f32 / frames as f32, (j + 1) as f32 / frames as f32);
+                let mut max_move = 0.0f32;
+                for k in 0..ncap {
+                    if reach & (1 << k) != 0 {
+                        max_move = max_move.max(move_on_path(&good, k, s0, s1));
+                    }
+                }
+                let need = if min_r < f32::MAX {
+                    (max_move / (0.5 * min_r)).ceil() as u32
+                } else {
+                    0
+                };
+                base.max(need).min(MAX_SUBSTEP_FACTOR * base)
+            })
+            .collect();
+        let nsub: u32 = per_frame.iter().sum();
         self.nsub = nsub;
         let mut rollbacks = 0;
-        for k in 0..nsub {
-            let s0 = k as f32 / nsub as f32;
-            let s1 = (k + 1) as f32 / nsub as f32;
-            self.caps0.clear();
-            self.caps1.clear();
-            for k in 0..ncap {
-                self.caps0
-                    .push(CapsuleQ::new(&capsule_on_path(&good, k, s0), s.thickness));
-                self.caps1
-                    .push(CapsuleQ::new(&capsule_on_path(&good, k, s1), s.thickness));
-            }
-            let frame_end = (k + 1) % per_frame == 0;
-            self.last_substep = frame_end;
-            self.grid_search = k % per_frame == 0;
-            self.time(Stage::Predict, |c| c.predict(h));
-            self.time(Stage::CollideBody, |c| c.collide_body(s1, true));
-            self.time(Stage::ProjectConstraints, |c| c.project_constraints(s1));
-            if self.self_col.is_some() {
-                self.time(Stage::CollideSelf, |c| c.collide_self());
-            }
-            if s.friction > 0.0 {
-                self.time(Stage::CollideBody, |c| c.substep_friction());
-            }
-            if !self.time(Stage::UpdateVelocities, |c| c.update_velocities(h)) {
-                rollbacks += 1;
-            }
-            if frame_end {
-                self.end_frame();
+        // With a pose for every frame, each frame moves the body over its own leg of the
+        // path, found from its own surface: exactly a step per pose. Without (fewer poses
+        // than frames), the frames share the whole path.
+        let aligned = frames > 1 && good.len() == frames as usize + 1;
+        for (j, &per) in per_frame.iter().enumerate() {
+            let h = frame_dt / per as f32;
+            let (seg, sa, sb) = if aligned {
+                self.prepare_path(&good[j..j + 2]);
+                if !self.mesh_only {
+                    self.broad_phase(good[j], good[j + 1], ncap, frame_dt);
+                }
+                // The substep length in path parameter, for the contact's continuous test.
+                self.nsub = per;
+                (&good[j..j + 2], 0.0, 1.0)
+            } else {
+                let f = frames as f32;
+                (&good[..], j as f32 / f, (j + 1) as f32 / f)
+            };
+            for k in 0..per {
+                let s0 = sa + (sb - sa) * (k as f32 / per as f32);
+                let s1 = sa + (sb - sa) * ((k + 1) as f32 / per as f32);
+                self.caps0.clear();
+                self.caps1.clear();
+                for c in 0..ncap {
+                    self.caps0
+                        .push(CapsuleQ::new(&capsule_on_path(seg, c, s0), s.thickness));
+                    self.caps1
+                        .push(CapsuleQ::new(&capsule_on_path(seg, c, s1), s.thickness));
+                }
+                let frame_end = k + 1 == per;
+                self.last_substep = frame_end;
+                self.grid_search = k == 0;
+                self.time(Stage::Predict, |c| c.predict(h));
+                self.time(Stage::CollideBody, |c| c.collide_body(s1, true));
+                self.time(Stage::ProjectConstraints, |c| c.project_constraints(s1));
+                if self.self_col.is_some() {
+                    self.time(Stage::CollideSelf, |c| c.collide_self());
+                }
+                if s.friction > 0.0 {
+                    self.time(Stage::CollideBody, |c| c.substep_friction());
+                }
+                if !self.time(Stage::UpdateVelocities, |c| c.update_velocities(h)) {
+                    rollbacks += 1;
+                }
+                if frame_end {
+                    self.end_frame();
+                }
             }
         }
         let fit = if measure {
@@ -383,6 +401,30 @@ impl Cloth {
 }
 
 /// Capsule `k` at fraction `s` of a step along `path` (piecewise linear between poses).
+/// How far capsule `k`'s end points travel along the path between parameters `s0` and
+/// `s1` (the larger of the two ends' distances, through the poses in between).
+fn move_on_path(path: &[&Colliders], k: usize, s0: f32, s1: f32) -> f32 {
+    let n = path.len();
+    let mut at = vec![s0];
+    for i in 1..n.saturating_sub(1) {
+        let s = i as f32 / (n - 1) as f32;
+        if s > s0 && s < s1 {
+            at.push(s);
+        }
+    }
+    at.push(s1);
+    let (mut ma, mut mb) = (0.0f32, 0.0f32);
+    for w in at.windows(2) {
+        let (p, q) = (
+            capsule_on_path(path, k, w[0]),
+            capsule_on_path(path, k, w[1]),
+        );
+        ma += p.a.distance(q.a);
+        mb += p.b.distance(q.b);
+    }
+    ma.max(mb)
+}
+
 fn capsule_on_path(path: &[&Colliders], k: usize, s: f32) -> crate::geometry::Capsule {
     let n = path.len();
     if n == 1 {
