@@ -447,6 +447,13 @@ pub fn settle_on_body(cloth: &mut Cloth, prev: &mut Colliders, cur: &Colliders, 
     cloth.settle_on(cur, frames);
 }
 
+/// What one step covers: `dt` seconds over `poses` poses (the last one the step's end).
+#[derive(Clone, Copy, Debug)]
+pub struct Span {
+    pub dt: f32,
+    pub poses: usize,
+}
+
 /// The one step loop of every run: the body moves from `cur` (now the step's start,
 /// `prev`) through `poses` poses that `body` fills in (`body(i, out)` for i = 1..=poses,
 /// the last into `cur`; the ones between into `mids`), and the cloth follows over `dt`
@@ -457,8 +464,7 @@ pub fn step_on_body(
     prev: &mut Colliders,
     cur: &mut Colliders,
     mids: &mut Vec<Colliders>,
-    dt: f32,
-    poses: usize,
+    Span { dt, poses }: Span,
     measure: bool,
     mut body: impl FnMut(usize, &mut Colliders),
 ) -> crate::cloth::FrameReport {
@@ -589,8 +595,7 @@ impl SceneSim {
             &mut self.prev,
             &mut self.cur,
             &mut self.mids,
-            dt,
-            1,
+            Span { dt, poses: 1 },
             self.measure,
             |_, c| driver.colliders_into(c),
         );
@@ -641,8 +646,7 @@ impl SimStages for SceneSim {
             &mut self.prev,
             &mut self.cur,
             &mut self.mids,
-            dt,
-            k,
+            Span { dt, poses: k },
             self.measure,
             |i, c| {
                 // The sim's dt is the stream's own clock; the blend-in runs on it too.

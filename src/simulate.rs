@@ -7,7 +7,7 @@
 use crate::bench::body_measure::{RunMeter, RunMetrics};
 use crate::cloth::collision::Colliders;
 use crate::cloth::Cloth;
-use crate::drive::{settle_on_body, step_on_body};
+use crate::drive::{settle_on_body, step_on_body, Span};
 use crate::garment::{fabric::Fabric, Garment};
 use crate::measurements::{Measurements, Preset};
 use crate::motion::source::MotionSpec;
@@ -265,8 +265,7 @@ impl Prepared {
             &mut self.prev,
             &mut self.cur,
             &mut self.mids,
-            dt,
-            k,
+            Span { dt, poses: k },
             self.strain_map,
             |i, c| motion.colliders_at((f0 + i) as f32 * frame_dt, c),
         )
@@ -290,8 +289,7 @@ impl Prepared {
             &mut self.prev,
             &mut self.cur,
             &mut self.mids,
-            dt,
-            1,
+            Span { dt, poses: 1 },
             self.strain_map,
             |_, c| motion.colliders_at(t, c),
         )
