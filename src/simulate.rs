@@ -246,15 +246,54 @@ impl Prepared {
         self.step_poses(1)
     }
 
+    /// The body (its collision mesh) and the garment coloured by strain as they are now,
+    /// with `overlay` as the picture's text line.
+    pub fn render_frame(&self, overlay: String) -> RenderFrame {
+        use crate::render::{GarmentData, GarmentShading, MeshData};
+        let body = self.cur.mesh.as_ref().map(|(m, n)| MeshData {
+            positions: m.positions.clone(),
+            normals: n.clone(),
+            triangles: m.triangles.clone(),
+        });
+        let lim = self.cloth.settings.strain_limit;
+        let limit = lim[1].max(-lim[0]);
+        RenderFrame {
+            body,
+            garment: Some(GarmentData {
+                positions: self.cloth.x.clone(),
+                triangles: self.cloth.tris.clone(),
+                shading: GarmentShading::Strain {
+                    eta: self.cloth.eta.clone(),
+                    limit: if limit > 0.0 { limit } else { 0.1 },
+                },
+            }),
+            overlay,
+            ..Default::default()
+        }
+    }
+
     /// Steps `k` frames of the motion in one cloth step, as a sim that skipped `k − 1`
-    /// poses does (the body moves to time (frame + k)·dt; `frame` advances by `k`).
+    /// poses does (the body moves to time (frame + k)·dt; `frame` advances by `k`), with
+    /// those poses on the body's path.
     pub fn step_poses(&mut self, k: usize) -> crate::cloth::FrameReport {
+        self.step_frames(k, true)
+    }
+
+    /// As [`Prepared::step_poses`], with only the last pose: a sim whose stream dropped
+    /// the poses in between (latest wins). The body moves linearly from the pose before
+    /// to it over the `k` frames.
+    pub fn step_latest_only(&mut self, k: usize) -> crate::cloth::FrameReport {
+        self.step_frames(k, false)
+    }
+
+    fn step_frames(&mut self, k: usize, poses_between: bool) -> crate::cloth::FrameReport {
         let k = k.max(1);
         let frame_dt = self.frame_dt;
         let dt = crate::process::sim::clamp_dt(frame_dt * k as f32);
         if self.frame == 0 {
             self.motion.colliders_at(0.0, &mut self.cur);
         }
+        let (poses, every) = if poses_between { (k, 1) } else { (1, k) };
         // Each pose at its frame's own time, (frame + i)·dt, whatever the step: the same
         // body as stepping pose by pose, to the last bit.
         let f0 = self.frame;
@@ -265,33 +304,9 @@ impl Prepared {
             &mut self.prev,
             &mut self.cur,
             &mut self.mids,
-            Span { dt, poses: k },
+            Span { dt, poses },
             self.strain_map,
-            |i, c| motion.colliders_at((f0 + i) as f32 * frame_dt, c),
-        )
-    }
-
-    /// Steps `k` frames of the motion in one cloth step that has only the last pose: a
-    /// sim whose stream dropped the poses in between (latest wins). The body moves
-    /// linearly from the pose before to it over the `k` frames.
-    pub fn step_latest_only(&mut self, k: usize) -> crate::cloth::FrameReport {
-        let k = k.max(1);
-        let frame_dt = self.frame_dt;
-        let dt = crate::process::sim::clamp_dt(frame_dt * k as f32);
-        if self.frame == 0 {
-            self.motion.colliders_at(0.0, &mut self.cur);
-        }
-        let t = (self.frame + k) as f32 * frame_dt;
-        self.frame += k;
-        let motion = &mut self.motion;
-        step_on_body(
-            &mut self.cloth,
-            &mut self.prev,
-            &mut self.cur,
-            &mut self.mids,
-            Span { dt, poses: 1 },
-            self.strain_map,
-            |_, c| motion.colliders_at(t, c),
+            |i, c| motion.colliders_at((f0 + i * every) as f32 * frame_dt, c),
         )
     }
 }

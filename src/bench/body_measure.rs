@@ -267,18 +267,10 @@ pub struct RunMeter {
 impl RunMeter {
     /// On the first frame: the garment at `x` on `body`, whose joints are `pose`.
     pub fn start(anchor: Joint, x: &[Vec3], body: &Colliders, pose: Option<&JointPose>) -> Self {
-        let under = match &body.mesh {
-            Some((m, _)) if !m.positions.is_empty() => x
-                .iter()
-                .map(|&q| {
-                    let d = |i: usize| m.positions[i].distance_squared(q);
-                    (0..m.positions.len())
-                        .min_by(|&a, &b| d(a).total_cmp(&d(b)))
-                        .unwrap() as u32
-                })
-                .collect(),
-            _ => Vec::new(),
-        };
+        let under: Vec<u32> = x
+            .iter()
+            .map_while(|&q| body.nearest_mesh_vertex(q).map(|v| v as u32))
+            .collect();
         let start = carried_offset(x, &under, body, pose, anchor);
         RunMeter {
             anchor,

@@ -11,7 +11,7 @@
 //!   reads ≈ 1 deep inside a limb and ≈ 0 away from it.
 
 use super::collision::MeshGrid;
-use crate::geometry::{solid_angle, TriMesh};
+use crate::geometry::{closest_on_triangle, solid_angle, TriMesh};
 use glam::Vec3;
 
 /// No triangle.
@@ -120,33 +120,8 @@ impl BodySurface {
                 edges.push((a.min(b), a.max(b), k as u32, e));
             }
         }
-        // Boundary loops: directed edges whose reverse is not in the mesh, chained.
-        let mut directed: Vec<(u32, u32)> = t
-            .iter()
-            .flat_map(|tri| (0..3).map(move |k| (tri[k], tri[(k + 1) % 3])))
-            .collect();
-        directed.sort_unstable();
-        let has = |e: (u32, u32)| directed.binary_search(&e).is_ok();
-        let mut next: std::collections::BTreeMap<u32, u32> = directed
-            .iter()
-            .copied()
-            .filter(|&(a, b)| !has((b, a)))
-            .collect();
-        self.boundary_loops.clear();
-        while let Some((&start, _)) = next.iter().next() {
-            let mut ring = vec![start];
-            let mut v = start;
-            while let Some(w) = next.remove(&v) {
-                if w == start {
-                    break;
-                }
-                ring.push(w);
-                v = w;
-            }
-            if ring.len() >= 3 {
-                self.boundary_loops.push(ring);
-            }
-        }
+        self.boundary_loops = crate::geometry::boundary_loops(t);
+        self.boundary_loops.retain(|ring| ring.len() >= 3);
         edges.sort_unstable();
         self.adjacent = vec![[NONE; 3]; t.len()];
         for w in edges.windows(2) {
@@ -296,56 +271,6 @@ impl BodySurface {
         }
         (sum / (4.0 * std::f64::consts::PI)) as f32
     }
-}
-
-/// Barycentric coordinates of the point of triangle (a, b, c) closest to `p` (Ericson,
-/// Real-Time Collision Detection, 5.1.5), and where it lies: 0..=2 on (or past) edge k,
-/// from corner k to corner k + 1; 3 inside the face.
-#[inline(always)]
-pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, u8) {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return (Vec3::X, 2); // corner a: edges 0 and 2 meet there
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return (Vec3::Y, 0);
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return (Vec3::new(1.0 - v, v, 0.0), 0);
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return (Vec3::Z, 1);
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return (Vec3::new(1.0 - w, 0.0, w), 2);
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (Vec3::new(0.0, 1.0 - w, w), 1);
-    }
-    let den = va + vb + vc;
-    if den.abs() < 1e-30 {
-        return (Vec3::X, 2);
-    }
-    let inv = 1.0 / den;
-    let v = vb * inv;
-    let w = vc * inv;
-    (Vec3::new(1.0 - v - w, v, w), 3)
 }
 
 #[cfg(test)]

@@ -71,7 +71,14 @@ impl Cloth {
         }
         let (prev, cur) = (good[0], good[good.len() - 1]);
         let ncap = cur.capsules.len().min(32);
-        self.prepare_path(&good);
+        let frames = ((dt / s.dt).round() as u32).max(1);
+        // With a pose for every frame, each frame moves the body over its own leg of the
+        // path, found from its own surface: exactly a step per pose. Without (fewer poses
+        // than frames), the frames share the whole path.
+        let aligned = frames > 1 && good.len() == frames as usize + 1;
+        if !aligned {
+            self.prepare_path(&good);
+        }
         self.mesh_only = cur.mesh.is_some();
         // Capsules that can touch the cloth this frame (all of them with a mesh, which they
         // stand in for in the substep count).
@@ -88,7 +95,6 @@ impl Cloth {
         // leg that never reaches a shirt sets nothing). With the poses in between on the
         // path, that is stepping pose by pose. (A step a rounding error longer than a frame
         // takes no extra substep.)
-        let frames = ((dt / s.dt).round() as u32).max(1);
         let frame_dt = dt / frames as f32;
         let base = ((s.substeps as f32 * frame_dt / s.dt - 1e-3).ceil() as u32).max(1);
         let mut min_r = f32::MAX;
@@ -118,10 +124,6 @@ impl Cloth {
         let nsub: u32 = per_frame.iter().sum();
         self.nsub = nsub;
         let mut rollbacks = 0;
-        // With a pose for every frame, each frame moves the body over its own leg of the
-        // path, found from its own surface: exactly a step per pose. Without (fewer poses
-        // than frames), the frames share the whole path.
-        let aligned = frames > 1 && good.len() == frames as usize + 1;
         for (j, &per) in per_frame.iter().enumerate() {
             let h = frame_dt / per as f32;
             let (seg, sa, sb) = if aligned {
@@ -404,23 +406,17 @@ impl Cloth {
 /// How far capsule `k`'s end points travel along the path between parameters `s0` and
 /// `s1` (the larger of the two ends' distances, through the poses in between).
 fn move_on_path(path: &[&Colliders], k: usize, s0: f32, s1: f32) -> f32 {
-    let n = path.len();
-    let mut at = vec![s0];
-    for i in 1..n.saturating_sub(1) {
-        let s = i as f32 / (n - 1) as f32;
-        if s > s0 && s < s1 {
-            at.push(s);
-        }
-    }
-    at.push(s1);
+    let last = path.len().saturating_sub(1).max(1) as f32;
+    let inner = (1..path.len().saturating_sub(1))
+        .map(|i| i as f32 / last)
+        .filter(|&s| s > s0 && s < s1);
     let (mut ma, mut mb) = (0.0f32, 0.0f32);
-    for w in at.windows(2) {
-        let (p, q) = (
-            capsule_on_path(path, k, w[0]),
-            capsule_on_path(path, k, w[1]),
-        );
+    let mut p = capsule_on_path(path, k, s0);
+    for s in inner.chain(std::iter::once(s1)) {
+        let q = capsule_on_path(path, k, s);
         ma += p.a.distance(q.a);
         mb += p.b.distance(q.b);
+        p = q;
     }
     ma.max(mb)
 }

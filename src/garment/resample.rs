@@ -151,49 +151,6 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
     (fine, emb)
 }
 
-fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
-    // Ericson, Real-Time Collision Detection 5.1.5.
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return [1.0, 0.0, 0.0];
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return [0.0, 1.0, 0.0];
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return [1.0 - v, v, 0.0];
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return [0.0, 0.0, 1.0];
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return [1.0 - w, 0.0, w];
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return [0.0, 1.0 - w, w];
-    }
-    let denom = 1.0 / (va + vb + vc);
-    let v = vb * denom;
-    let w = vc * denom;
-    [1.0 - v - w, v, w]
-}
-
 /// A material-space match farther than this from the vertex as placed (m) is not used.
 const FAR_MATCH: f32 = 0.01;
 
@@ -203,7 +160,9 @@ fn nearest_anywhere(coarse: &Garment, p: Vec3) -> (u32, [f32; 3]) {
     let mut best = (f32::MAX, 0u32, [1.0, 0.0, 0.0]);
     for (t, tri) in coarse.triangles.iter().enumerate() {
         let [a, b, c] = tri.map(|i| coarse.positions[i as usize]);
-        let w = closest_on_triangle(p, a, b, c);
+        let w = crate::geometry::closest_on_triangle(p, a, b, c)
+            .0
+            .to_array();
         let d = (a * w[0] + b * w[1] + c * w[2]).distance_squared(p);
         if d < best.0 {
             best = (d, t as u32, w);
@@ -266,7 +225,9 @@ impl Buckets {
                         };
                         for &t in ts {
                             let [a, b, c] = corners(t as usize);
-                            let w = closest_on_triangle(q, a, b, c);
+                            let w = crate::geometry::closest_on_triangle(q, a, b, c)
+                                .0
+                                .to_array();
                             let d = (a * w[0] + b * w[1] + c * w[2]).distance_squared(q);
                             if best.is_none_or(|b| d < b.0) {
                                 best = Some((d, t, w));

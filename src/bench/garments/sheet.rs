@@ -6,7 +6,7 @@
 use super::{Done, RunCase};
 use crate::bench::body_measure::RunMetrics;
 use crate::bench::{BenchError, Result};
-use crate::render::{GarmentData, GarmentShading, Image, MeshData, RenderFrame, Renderer};
+use crate::render::{Image, RenderFrame, Renderer};
 use crate::simulate::Prepared;
 use std::path::Path;
 
@@ -18,23 +18,7 @@ const PICTURE: u32 = 360;
 
 /// The last frame of a run as the renderer draws it, with a line saying how it went.
 pub(super) fn frame_of(p: &Prepared, case: &RunCase, m: &RunMetrics) -> RenderFrame {
-    let body = p.cur.mesh.as_ref().map(|(mesh, n)| MeshData {
-        positions: mesh.positions.clone(),
-        normals: n.clone(),
-        triangles: mesh.triangles.clone(),
-    });
-    let lim = p.cloth.settings.strain_limit;
-    let limit = lim[1].max(-lim[0]);
     RenderFrame {
-        body,
-        garment: Some(GarmentData {
-            positions: p.cloth.x.clone(),
-            triangles: p.cloth.tris.clone(),
-            shading: GarmentShading::Strain {
-                eta: p.cloth.eta.clone(),
-                limit: if limit > 0.0 { limit } else { 0.1 },
-            },
-        }),
         overlay: format!(
             "{} {} · {} · {:.0}% · {:.2}",
             case.garment.name,
@@ -45,7 +29,7 @@ pub(super) fn frame_of(p: &Prepared, case: &RunCase, m: &RunMetrics) -> RenderFr
         ),
         acknowledgment: (case.garment.source == "berkeley")
             .then(|| crate::render::BERKELEY_ACKNOWLEDGMENT.to_string()),
-        ..Default::default()
+        ..p.render_frame(String::new())
     }
 }
 

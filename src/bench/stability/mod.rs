@@ -449,26 +449,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
 
 /// The body (its collision mesh) and the garment coloured by strain, headless, to `path`.
 fn draw_last_frame(p: &Prepared, line: &str, path: &std::path::Path) -> super::Result<()> {
-    use crate::render::{GarmentData, GarmentShading, MeshData, RenderFrame};
-    let body = p.cur.mesh.as_ref().map(|(m, n)| MeshData {
-        positions: m.positions.clone(),
-        normals: n.clone(),
-        triangles: m.triangles.clone(),
-    });
-    let limit = p.cloth.settings.strain_limit[1].max(-p.cloth.settings.strain_limit[0]);
-    let frame = RenderFrame {
-        body,
-        garment: Some(GarmentData {
-            positions: p.cloth.x.clone(),
-            triangles: p.cloth.tris.clone(),
-            shading: GarmentShading::Strain {
-                eta: p.cloth.eta.clone(),
-                limit: if limit > 0.0 { limit } else { 0.1 },
-            },
-        }),
-        overlay: line.to_string(),
-        ..Default::default()
-    };
+    let frame = p.render_frame(line.to_string());
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|source| super::BenchError::Io {
             path: dir.to_path_buf(),
