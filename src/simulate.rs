@@ -371,10 +371,7 @@ pub fn run_scene(
         p.meter_frame(&mut meter, ms);
         substeps.push(r.substeps);
         nan_detected |= r.nan_rollbacks > 0 || p.cloth.has_nan();
-        counts.vertex_contacts += r.collisions.vertex_contacts;
-        counts.history_saves += r.collisions.history_saves;
-        counts.pierced_edges += r.collisions.pierced_edges;
-        counts.self_contacts += r.collisions.self_contacts;
+        counts += r.collisions;
         if p.strain_map {
             max_s = max_s.max(r.fit.max_stretch);
             min_s = min_s.min(r.fit.max_compression);

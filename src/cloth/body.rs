@@ -36,6 +36,17 @@ pub struct BodySurface {
     grid: MeshGrid,
     /// Mean edge length (m).
     pub mean_edge: f32,
+    /// The surface at one substep, computed once for all queries of that substep:
+    /// positions and normals at `now_s`, positions at `before_s` (the substep's start).
+    now_s: f32,
+    now: Vec<Vec3>,
+    now_n: Vec<Vec3>,
+    before_s: f32,
+    before: Vec<Vec3>,
+    /// How far the body has travelled (m): the sum over substeps of the largest vertex
+    /// displacement. Never reset, so differences bound the motion between two substeps
+    /// of the same frame (frames may jump: a frame's first substep searches afresh).
+    travel: f64,
 }
 
 /// The closest point of a triangle to a query point at some fraction of the frame.
@@ -57,6 +68,8 @@ impl BodySurface {
     /// with the same triangles; their vertex normals with them). Topology-dependent
     /// tables are kept from the last call when the triangles are the same.
     pub fn set_path(&mut self, poses: &[(&TriMesh, &[Vec3])]) {
+        self.now_s = f32::NAN;
+        self.before_s = f32::NAN;
         let Some(&(first, _)) = poses.first() else {
             self.path.clear();
             self.normals.clear();
@@ -136,9 +149,63 @@ impl BodySurface {
         self.triangles.is_empty() || self.path.is_empty()
     }
 
+    /// Computes the surface at the substep from `s0` to `s1` once, for the queries at
+    /// those fractions (a substep's start is usually the last one's end: kept).
+    pub fn set_substep(&mut self, s0: f32, s1: f32) {
+        if self.path.is_empty() {
+            return;
+        }
+        if self.now_s == s0 {
+            std::mem::swap(&mut self.before, &mut self.now);
+            self.before_s = s0;
+        } else if self.before_s != s0 {
+            let n = self.path[0].len();
+            let mut b = std::mem::take(&mut self.before);
+            b.clear();
+            b.extend((0..n as u32).map(|v| self.vertex_on_path(v, s0)));
+            self.before = b;
+            self.before_s = s0;
+        }
+        let n = self.path[0].len();
+        let (mut p, mut q) = (
+            std::mem::take(&mut self.now),
+            std::mem::take(&mut self.now_n),
+        );
+        p.clear();
+        q.clear();
+        p.extend((0..n as u32).map(|v| self.vertex_on_path(v, s1)));
+        q.extend((0..n as u32).map(|v| self.normal_on_path(v, s1)));
+        (self.now, self.now_n) = (p, q);
+        self.now_s = s1;
+        let step = self
+            .now
+            .iter()
+            .zip(&self.before)
+            .map(|(a, b)| a.distance_squared(*b))
+            .fold(0.0f32, f32::max)
+            .sqrt();
+        self.travel += step as f64;
+    }
+
+    /// How far the body has travelled so far (see the field).
+    pub fn travel(&self) -> f64 {
+        self.travel
+    }
+
     /// Vertex `v` at fraction `s` of the frame (0 = start, 1 = end).
     #[inline(always)]
     pub fn vertex(&self, v: u32, s: f32) -> Vec3 {
+        if s == self.now_s {
+            return self.now[v as usize];
+        }
+        if s == self.before_s {
+            return self.before[v as usize];
+        }
+        self.vertex_on_path(v, s)
+    }
+
+    #[inline(always)]
+    fn vertex_on_path(&self, v: u32, s: f32) -> Vec3 {
         let v = v as usize;
         let k = self.path.len();
         if k == 1 {
@@ -152,6 +219,14 @@ impl BodySurface {
 
     #[inline(always)]
     fn normal(&self, v: u32, s: f32) -> Vec3 {
+        if s == self.now_s {
+            return self.now_n[v as usize];
+        }
+        self.normal_on_path(v, s)
+    }
+
+    #[inline(always)]
+    fn normal_on_path(&self, v: u32, s: f32) -> Vec3 {
         let v = v as usize;
         let k = self.normals.len();
         if k == 1 {

@@ -170,6 +170,20 @@ pub struct CollisionCounts {
     pub self_contacts: u64,
     /// Winding-number queries: new contacts found behind their body triangle.
     pub winding_queries: u64,
+    /// Vertex searches for the nearest body triangle skipped: the vertex was clear of
+    /// the body by more than both could have moved since its last search.
+    pub clear_skips: u64,
+}
+
+impl std::ops::AddAssign for CollisionCounts {
+    fn add_assign(&mut self, o: CollisionCounts) {
+        self.vertex_contacts += o.vertex_contacts;
+        self.history_saves += o.history_saves;
+        self.pierced_edges += o.pierced_edges;
+        self.self_contacts += o.self_contacts;
+        self.winding_queries += o.winding_queries;
+        self.clear_skips += o.clear_skips;
+    }
 }
 
 /// Pushes vertex `x` out of capsule `c1` (current) using `c0` (start of substep) and the

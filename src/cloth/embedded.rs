@@ -103,15 +103,23 @@ impl Cloth {
             self.mesh_only = true;
             // A walk from last frame's nearest body triangle (a search where there is
             // none): the shown vertex moved with the simulation, a few cm at most.
-            self.grid_search = false;
+            let pass = super::contact::MeshPass {
+                body: &self.body,
+                thickness: th,
+                mu: 0.0,
+                s0: 1.0,
+                s1: 1.0,
+                search: false,
+                travel: 0.0,
+            };
             let mut windings = 0;
             for i in 0..self.x.len() {
                 if self.w[i] == 0.0 {
                     continue;
                 }
                 let x = self.x[i];
-                if let Some((_, c)) = self.nearest_body_triangle(i, x, 1.0, &mut windings) {
-                    let n = c.normal * self.contact_side[i];
+                if let Some((_, c)) = pass.nearest(&mut self.mesh_contact[i], x, &mut windings) {
+                    let n = c.normal * self.mesh_contact[i].side;
                     let sd = (x - c.point).dot(n);
                     if sd < th {
                         self.x[i] = x + n * (th - sd);

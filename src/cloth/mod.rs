@@ -185,13 +185,8 @@ pub struct Cloth {
     near: Vec<u32>,
     /// The body mesh along its path over the frame ([`body::BodySurface`]).
     body: body::BodySurface,
-    /// Per cloth vertex: its nearest body triangle ([`body::NONE`]: none), found at a
-    /// frame's first substep and followed by walking across edges after that.
-    contact_tri: Vec<u32>,
-    /// Per cloth vertex: +1 where it belongs on the outside of its triangle (the normal's
-    /// side), −1 where it is outside the body behind a triangle that faces away (a crease
-    /// between body parts), as the winding number said when the contact began.
-    contact_side: Vec<f32>,
+    /// Per cloth vertex: its contact with the body mesh ([`contact::MeshContact`]).
+    mesh_contact: Vec<contact::MeshContact>,
     /// Per vertex: the body point and normal its substep's first contact pass used
     /// ([`NO_PLANE`]: none), and the body's motion there over the substep; the sweeps'
     /// passes (same body, same substep fraction) read them here, in vertex order and
@@ -426,7 +421,7 @@ mod tests {
         let th = plain.settings.thickness;
         let mut expected = 0;
         for i in 0..plain.x.len() {
-            if plain.contact_tri[i] == body::NONE || plain.w[i] == 0.0 {
+            if plain.mesh_contact[i].tri == body::NONE || plain.w[i] == 0.0 {
                 continue;
             }
             let (p, n) = plain.mesh_plane[i];

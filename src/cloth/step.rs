@@ -152,6 +152,7 @@ impl Cloth {
                 let frame_end = k + 1 == per;
                 self.last_substep = frame_end;
                 self.grid_search = k == 0;
+                self.body.set_substep(s0, s1);
                 self.time(Stage::Predict, |c| c.predict(h));
                 self.time(Stage::CollideBody, |c| c.collide_body(s1, true));
                 self.time(Stage::ProjectConstraints, |c| c.project_constraints(s1));
