@@ -255,6 +255,9 @@ pub struct RunMeter {
     /// The centroid in the anchor joint's frame on the first frame.
     start_joint: Vec3,
     rest_distance: Vec<f32>,
+    /// Per garment vertex, the body mesh vertex last found nearest: its distance bounds
+    /// the distance from the body, so most frames need no search.
+    near: Vec<u32>,
     off: Vec<bool>,
     off_count: usize,
     drift_max: f32,
@@ -276,6 +279,7 @@ impl RunMeter {
             anchor,
             start,
             start_joint: in_joint_frame(centroid(x), pose, anchor),
+            near: under.clone(),
             under,
             rest_distance: x.iter().map(|&q| body.distance_from_body(q)).collect(),
             off: vec![false; x.len()],
@@ -319,8 +323,27 @@ impl RunMeter {
             if self.off[i] {
                 continue;
             }
-            let d = body.distance_from_body(q);
             let rest = self.rest_distance.get(i).copied().unwrap_or(0.0);
+            // Near enough the body vertex it was nearest last time: on (the distance
+            // from the body is at most that); else the brute-force distance decides.
+            let mesh = body.mesh.as_ref().map(|(m, _)| &m.positions);
+            if let (Some(p), Some(&j)) = (mesh, self.near.get(i)) {
+                if p.get(j as usize)
+                    .is_some_and(|b| b.distance(q) <= rest + OFF_BODY_MARGIN)
+                {
+                    continue;
+                }
+            }
+            // One brute-force search both decides and renews the hint.
+            let d = match (mesh, body.nearest_mesh_vertex(q)) {
+                (Some(p), Some(k)) => {
+                    if let Some(n) = self.near.get_mut(i) {
+                        *n = k as u32;
+                    }
+                    p[k].distance(q)
+                }
+                _ => body.distance_from_body(q),
+            };
             // A non-finite distance (NaN vertex) is off.
             if d.is_nan() || d > rest + OFF_BODY_MARGIN {
                 self.off[i] = true;
