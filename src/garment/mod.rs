@@ -353,11 +353,7 @@ pub fn load_with(path: &Path, o: &LoadOptions) -> Result<LoadedGarment> {
             })?,
         };
         let d = obj::read_obj(&body)?;
-        (
-            mhclo::load(path, &d.positions)?,
-            FileKind::Mhclo,
-            FileFrame::TRYON,
-        )
+        (mhclo::load(path, &d)?, FileKind::Mhclo, FileFrame::TRYON)
     } else if let Some(stem) = s.strip_suffix("-m.obj") {
         let w = PathBuf::from(format!("{stem}-w.obj"));
         (
