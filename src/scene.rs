@@ -483,6 +483,46 @@ impl Scene {
         Ok(g)
     }
 
+    /// Legwear's waistband against the rest body `mesh` (skeleton `rest`) it was put on,
+    /// with the rest the solver holds it to ([`crate::fit::ease`]).
+    pub fn waist_ease(
+        &self,
+        g: &Garment,
+        rest: &[Vec3; JOINT_COUNT],
+        mesh: &crate::geometry::TriMesh,
+    ) -> Option<crate::fit::ease::WaistEase> {
+        let uv = crate::cloth::build::sewable_rest(g, self.solver.strain_limit);
+        let axis = crate::fit::ease::spine_axis(rest);
+        crate::fit::ease::waist_ease(g, &uv, mesh, axis, self.solver.thickness)
+    }
+
+    /// The ease of legwear on this scene's body at rest (builds the avatar and the
+    /// garment): `None` for tops and where there is no avatar.
+    pub fn waist_ease_at_rest(&self) -> Result<Option<crate::fit::ease::WaistEase>> {
+        if !self.legwear()? || self.body.file.is_some() {
+            return Ok(None);
+        }
+        let (avatar, rest) = self.avatar(crate::avatar::body::DEFAULT_VERTICES)?;
+        let g = self.garment_on(&rest, Some(&avatar.mesh), self.body.avatar)?;
+        Ok(self.waist_ease(&g, &rest, &avatar.mesh))
+    }
+
+    /// What to tell a user whose garment's band `e` is too small for this scene's body.
+    pub fn too_small(&self, e: &crate::fit::ease::WaistEase) -> String {
+        format!(
+            "scene `{}`: the garment's waistband ({:.3} m at rest) is {:.0}% smaller than the \
+             body where it sits ({:.3} m with the cloth's thickness): it must stretch that \
+             much just to go on, more than half the ±{:.0}% limit, so moving will stretch it \
+             past the limit or press it into the body; try a body it fits (a smaller [body] \
+             preset or measurements) or a larger garment",
+            self.name,
+            e.band_m,
+            -100.0 * e.ease,
+            e.body_m,
+            100.0 * self.solver.strain_limit[1],
+        )
+    }
+
     /// The avatar of `[body] avatar` and the rest skeleton its motion is retargeted onto.
     pub fn avatar(&self, vertices: usize) -> Result<(crate::avatar::Avatar, [Vec3; JOINT_COUNT])> {
         Ok(match self.body.avatar {

@@ -112,6 +112,9 @@ pub struct Prepared {
     mids: Vec<Colliders>,
     /// The joint the garment hangs from, whose frame `stayed_on` is measured in.
     pub anchor: Joint,
+    /// Legwear on an avatar: its waistband against the body where it sits (`None` for
+    /// tops, and on the capsule or static bodies).
+    pub waist_ease: Option<crate::fit::ease::WaistEase>,
 }
 
 impl Prepared {
@@ -136,6 +139,12 @@ impl Prepared {
             let options = crate::drive::DriverOptions::default();
             let (avatar, rest) = scene.avatar(options.body_vertices)?;
             let g = scene.garment_on(&rest, Some(&avatar.mesh), scene.body.avatar)?;
+            let ease = legwear
+                .then(|| scene.waist_ease(&g, &rest, &avatar.mesh))
+                .flatten();
+            if let Some(e) = ease.filter(|e| !e.fits(scene.solver.strain_limit[1])) {
+                eprintln!("warning: {}", scene.too_small(&e));
+            }
             let parts = crate::drive::parts_for(scene.needs_legs());
             let mut driver = crate::drive::AvatarDriver::from_avatar(
                 avatar,
@@ -156,6 +165,7 @@ impl Prepared {
                 .map_err(|e| field(e.to_string()))?;
             let mut p = Self::with_motion(scene, g, &fabric, Box::new(m))?;
             p.anchor = crate::bench::body_measure::anchor_joint(legwear);
+            p.waist_ease = ease;
             return Ok(p);
         };
         let g = scene.garment()?;
@@ -198,6 +208,7 @@ impl Prepared {
             frame_dt,
             mids: Vec::new(),
             anchor: Joint::SpineMid,
+            waist_ease: None,
         }
     }
 
@@ -424,6 +435,9 @@ pub fn run_scene(
         "garment": p.garment.name,
         "frames": frames,
         "settle_frames": crate::drive::SETTLE_FRAMES,
+        // Legwear: the waistband's rest length against the body's girth where it sits.
+        "waist_ease": p.waist_ease,
+        "fits": p.waist_ease.map(|e| e.fits(p.cloth.settings.strain_limit[1])),
         "vertices": p.cloth.vertex_count(),
         "triangles": p.cloth.tris.len(),
         // Where the garment is shown refined on its simulation (`garment.refine`).

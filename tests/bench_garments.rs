@@ -265,3 +265,57 @@ fn the_sim_takes_a_garment_file_over_its_scenes_garment() {
     assert_eq!(sim.garment_name, "tshirt");
     assert_eq!(sim.cloth.vertex_count(), 330);
 }
+
+#[test]
+fn procedural_pants_fit_their_body_and_a_berkeley_waistband_too_small_for_it_is_tried_on_one_it_fits(
+) {
+    // Procedural legwear is cut for the scene's body: its waistband fits it.
+    let s = Scene::builtin("pants-walk").unwrap();
+    let e = s
+        .waist_ease_at_rest()
+        .unwrap()
+        .expect("legwear has a waistband");
+    assert!(e.fits(0.1) && e.ease.abs() < 0.05, "{e:?}");
+    assert!(
+        Scene::builtin("tshirt-walk")
+            .unwrap()
+            .waist_ease_at_rest()
+            .unwrap()
+            .is_none(),
+        "a top has no waistband ease"
+    );
+    let Some(d) = data() else { return };
+    let g = GarmentCase {
+        name: "berkeley/pants-iso".into(),
+        source: "berkeley",
+        kind: None,
+        file: Some(d.join("garments/berkeley/Garments/pants/isotropic/pants-iso.obj")),
+        // The matrix's resolution: coarser, the band's rest comes out shorter (-5.1% at 500).
+        vertices: 2000,
+    };
+    let walk = MotionCase {
+        name: "walk".into(),
+        source: "synthetic",
+        value: "walk".into(),
+    };
+    let on = |body| {
+        RunCase {
+            garment: g.clone(),
+            motion: walk.clone(),
+            body,
+            poses_per_step: 1,
+            motion_frames: 2,
+        }
+        .scene()
+        .waist_ease_at_rest()
+        .unwrap()
+        .unwrap()
+    };
+    // The library's pants are sized for a slimmer body than the standard one (0.80 m waist).
+    let standard = on(STANDARD);
+    assert!(!standard.fits(0.1), "{standard:?}");
+    let b = tryon::bench::garments::sized_body(&g, &walk, 2);
+    assert_eq!(b, tryon::bench::garments::SLIM);
+    let slim = on(b);
+    assert!(slim.fits(0.1) && slim.ease > standard.ease, "{slim:?}");
+}

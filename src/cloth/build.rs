@@ -241,7 +241,7 @@ impl Cloth {
 /// 0.80): no shape meets those limits, and a limiter that tries spreads the violation
 /// to the neighbours frame after frame. Where the built shape is within the limits
 /// (every procedural garment), the rest is the material one unchanged.
-pub(super) fn sewable_rest(g: &Garment, limit: [f32; 2]) -> Vec<[Vec2; 3]> {
+pub(crate) fn sewable_rest(g: &Garment, limit: [f32; 2]) -> Vec<[Vec2; 3]> {
     let built = g.built_shape();
     let (lo, hi) = (1.0 + limit[0], 1.0 + limit[1]);
     let (lo_t, hi_t) = (1.0 + 0.9 * limit[0], 1.0 + 0.9 * limit[1]);

@@ -34,7 +34,7 @@
 //! edge toward the flat (material) opposite-vertex distance.
 
 pub mod body;
-mod build;
+pub(crate) mod build;
 pub mod coarse;
 pub mod collision;
 mod constraints;

@@ -22,6 +22,7 @@
 
 pub mod align;
 pub mod cases;
+pub mod ease;
 pub mod measure;
 pub mod output;
 pub mod restore;

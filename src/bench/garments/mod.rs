@@ -76,6 +76,13 @@ pub const STRONG: BodyCase = BodyCase {
     preset: Preset::Strong,
     avatar: AvatarKind::Parametric,
 };
+/// A body a fixed-size garment too small for the standard one may be tried on instead
+/// ([`sized_body`]).
+pub const SLIM: BodyCase = BodyCase {
+    name: "slim",
+    preset: Preset::Slim,
+    avatar: AvatarKind::Parametric,
+};
 pub const MAKEHUMAN: BodyCase = BodyCase {
     name: "makehuman",
     preset: Preset::Standard,
@@ -123,6 +130,43 @@ impl RunCase {
             "{}@{} / {} / {}{k}",
             self.garment.name, self.garment.vertices, self.motion.name, self.body.name
         )
+    }
+}
+
+/// The parametric body a garment file is tried on: the standard one where its waistband
+/// fits it ([`crate::fit::ease::WaistEase::fits`]), else the one of slim, standard and
+/// strong that gives it the most ease (a garment of fixed size is tried on a body of its
+/// size: on one it is too small for, it can only be over-stretched or cut in, whatever the
+/// solver does). Tops, procedural garments (cut for the body) and garments that do not
+/// load: standard.
+pub fn sized_body(g: &GarmentCase, m: &MotionCase, frames: usize) -> BodyCase {
+    if g.file.is_none() {
+        return STANDARD;
+    }
+    let ease = |b: BodyCase| {
+        let case = RunCase {
+            garment: g.clone(),
+            motion: m.clone(),
+            body: b,
+            poses_per_step: 1,
+            motion_frames: frames,
+        };
+        let scene = case.scene();
+        let e = scene.waist_ease_at_rest().ok().flatten()?;
+        Some((e.fits(scene.solver.strain_limit[1]), e.ease))
+    };
+    match ease(STANDARD) {
+        None | Some((true, _)) => STANDARD,
+        Some((false, e0)) => {
+            [SLIM, STRONG]
+                .into_iter()
+                .filter_map(|b| ease(b).map(|e| (b, e.1)))
+                .fold(
+                    (STANDARD, e0),
+                    |best, c| if c.1 > best.1 { c } else { best },
+                )
+                .0
+        }
     }
 }
 
@@ -308,10 +352,11 @@ fn skip(rel: &str, what: &str) -> String {
 
 impl GarmentsPlan {
     /// `quick`: every garment once (at 2K or its own, smaller, size), the motions taken in
-    /// turn so that every motion source is in it, 45 frames, all on the standard body but
-    /// one on the strong and one on the MakeHuman body; full: every garment at every
-    /// resolution on every motion on the standard body (90 frames or the motion's
-    /// length), and every garment on the walk on the strong and MakeHuman bodies. Both run
+    /// turn so that every motion source is in it, 45 frames, each on the standard body or
+    /// the one its waistband fits ([`sized_body`]), and one on the strong and one on the
+    /// MakeHuman body; full: every garment at every resolution on every motion on that
+    /// body (90 frames or the motion's length), and every garment on the walk on the
+    /// strong and MakeHuman bodies (where it may not fit: `fits` says). Both run
     /// the default scene at 1, 2, 4 and 6 poses per step (48 frames quick, 96 full).
     pub fn new(quick: bool, frames: Option<usize>) -> GarmentsPlan {
         let c = catalogue();
@@ -358,7 +403,8 @@ impl GarmentsPlan {
             for (i, g) in garments.iter().enumerate() {
                 // The T-shirt walks in the frame-rate runs already: it takes the first
                 // recording that is not synthetic.
-                runs.push(run(g, order[i % order.len()], STANDARD));
+                let m = order[i % order.len()];
+                runs.push(run(g, m, sized_body(g, m, frames_each)));
             }
             runs.push(run(&tshirt, &walk, STRONG));
             if c.bodies.contains(&MAKEHUMAN) {
@@ -371,8 +417,9 @@ impl GarmentsPlan {
             }
         } else {
             for g in &c.garments {
+                let own = sized_body(g, &walk, frames_each);
                 for m in &c.motions {
-                    runs.push(run(g, m, STANDARD));
+                    runs.push(run(g, m, own));
                 }
             }
             for b in c.bodies.iter().filter(|b| **b != STANDARD) {
@@ -398,6 +445,9 @@ struct Done {
     simulated_vertices: usize,
     x_last: Vec<glam::Vec3>,
     rms_mm: Option<f32>,
+    /// Legwear: its waistband against the body, and whether it fits it.
+    waist_ease: Option<crate::fit::ease::WaistEase>,
+    fits: Option<bool>,
     seconds: f64,
     picture: Option<crate::render::RenderFrame>,
 }
@@ -422,12 +472,15 @@ fn run_one(case: &RunCase, draw: bool) -> Result<Done> {
         .driver()
         .map_or(p.cloth.vertex_count(), |d| d.vertices());
     let picture = draw.then(|| sheet::frame_of(&p, case, &metrics));
+    let hi = p.cloth.settings.strain_limit[1];
     Ok(Done {
         case: case.clone(),
         metrics,
         simulated_vertices,
         x_last: p.cloth.x.clone(),
         rms_mm: None,
+        waist_ease: p.waist_ease,
+        fits: p.waist_ease.map(|e| e.fits(hi)),
         seconds: t0.elapsed().as_secs_f64(),
         picture,
     })
@@ -456,6 +509,8 @@ fn run_json(d: &Done, picture: Option<(String, usize)>) -> Value {
         "centroid_drift_max_m": m.centroid_drift_max_m,
         "off_body_fraction": m.off_body_fraction,
         "first_frame_off": m.first_frame_off,
+        "waist_ease": d.waist_ease,
+        "fits": d.fits,
         "seconds": d.seconds,
     });
     if d.case.poses_per_step > 1 {
@@ -503,7 +558,7 @@ pub fn run(plan: &GarmentsPlan) -> Result<Value> {
                 }
                 let m = &d.metrics;
                 bar.println(format!(
-                    "  {}: {} · within {:.1}% · max strain {:.3} · {} penetrating ({} pinched) · {:.1} ms/frame{}",
+                    "  {}: {} · within {:.1}% · max strain {:.3} · {} penetrating ({} pinched) · {:.1} ms/frame{}{}",
                     case.label(),
                     if m.stayed_on { "stayed on" } else { "CAME OFF" },
                     100.0 * m.within_limits_fraction,
@@ -512,6 +567,13 @@ pub fn run(plan: &GarmentsPlan) -> Result<Value> {
                     m.pinched_vertices_last,
                     m.median_ms_per_frame,
                     d.rms_mm.map_or(String::new(), |r| format!(" · {r:.1} mm from every pose")),
+                    match (d.fits, d.waist_ease) {
+                        (Some(false), Some(e)) => format!(
+                            " · waistband {:.0}% too small for this body",
+                            -100.0 * e.ease
+                        ),
+                        _ => String::new(),
+                    },
                 ));
                 done.push(d);
             }
