@@ -132,17 +132,7 @@ impl PinchTest {
             let w = t.closed.winding_number(q);
             if w >= 0.5 {
                 inside += 1;
-                let pi = t.pinched_at(q, w, th);
-                pinched += pi as usize;
-                if std::env::var_os("TRYON_DBG").is_some() {
-                    eprintln!(
-                        "DBGPEN {:.3} {:.3} {:.3} depth {:.4} pinched {pi}",
-                        q.x,
-                        q.y,
-                        q.z,
-                        body.depth_inside(q)
-                    );
-                }
+                pinched += t.pinched_at(q, w, th) as usize;
             }
         }
         (inside, pinched)
