@@ -25,6 +25,17 @@ pub enum Pace {
 }
 
 impl Pace {
+    /// When a frame `offset_ns` of stream time after the first is due, after the replay
+    /// started: `None` as fast as possible.
+    pub fn due(&self, offset_ns: u64) -> Option<Duration> {
+        match *self {
+            Pace::Recorded { speed } => {
+                Some(Duration::from_nanos((offset_ns as f64 / speed) as u64))
+            }
+            Pace::AsFastAsPossible => None,
+        }
+    }
+
     /// The names `--pace` takes.
     pub const NAMES: [&'static str; 2] = ["recorded", "fast"];
 
@@ -62,6 +73,8 @@ pub struct Replay {
     /// Wall-clock start and the stream time it corresponds to.
     start: Option<(Instant, u64)>,
     period_ns: u64,
+    /// When the last frame handed out was due after the start ([`Pace::due`]).
+    last_due: Option<Duration>,
 }
 
 impl Replay {
@@ -87,6 +100,7 @@ impl Replay {
             pass: 0,
             start: None,
             period_ns: period_ns.max(1),
+            last_due: None,
         })
     }
 
@@ -96,6 +110,14 @@ impl Replay {
 
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
+    }
+}
+
+impl Replay {
+    /// When the frame last handed out was due after the replay's start (`None` as fast
+    /// as possible): the pace it keeps, without reading a clock.
+    pub fn last_due(&self) -> Option<Duration> {
+        self.last_due
     }
 }
 
@@ -119,9 +141,9 @@ impl Iterator for Replay {
         f.timestamp_ns = f.timestamp_ns - t0.min(f.timestamp_ns) + self.pass * self.period_ns + t0;
         f.seq = self.pass * n + self.i as u64;
         self.i += 1;
-        if let Pace::Recorded { speed: s } = self.pace {
-            let (wall0, st0) = *self.start.get_or_insert((Instant::now(), f.timestamp_ns));
-            let due = Duration::from_nanos((f.timestamp_ns.saturating_sub(st0) as f64 / s) as u64);
+        let (wall0, st0) = *self.start.get_or_insert((Instant::now(), f.timestamp_ns));
+        self.last_due = self.pace.due(f.timestamp_ns.saturating_sub(st0));
+        if let Some(due) = self.last_due {
             let now = wall0.elapsed();
             if due > now {
                 std::thread::sleep(due - now);

@@ -1,5 +1,7 @@
 //! Scaled LBS identities (paper Eq. 3-6) on the parametric body.
 
+mod gate;
+
 use glam::{Quat, Vec3};
 use tryon::avatar::body::build_parametric;
 use tryon::avatar::lbs::{JointPose, Skinner};
@@ -182,9 +184,8 @@ fn swing_from_positions(rest: &[Vec3; JOINT_COUNT], p: &[Vec3; JOINT_COUNT]) -> 
 
 #[test]
 fn a_real_kinect_frame_poses_the_avatar_without_nan_and_points_the_arm_where_the_sensor_saw_it() {
-    let path = match tryon::assets::require("mocap/kinect_v2/labanotation/Ges01_wavehand.csv") {
-        Ok(p) => p,
-        Err(e) => return eprintln!("skipped: {e}"),
+    let Some(path) = gate::asset("mocap/kinect_v2/labanotation/Ges01_wavehand.csv") else {
+        return;
     };
     let text = std::fs::read_to_string(&path).unwrap();
     let (a, rest) = body();

@@ -1,18 +1,14 @@
 //! The MakeHuman body with its MPFB2 rigs (skips, saying why, without the assets folder: `TRYON_ASSETS`).
 
+mod gate;
+
 use std::path::PathBuf;
 use tryon::avatar::lbs::{JointPose, Skinner};
 use tryon::avatar::makehuman::{load, MakeHumanRig};
 use tryon::skeleton::Joint;
 
 fn dir() -> Option<PathBuf> {
-    match tryon::assets::require("bodies/makehuman/base.obj") {
-        Ok(p) => p.parent().map(PathBuf::from),
-        Err(e) => {
-            eprintln!("skipped: {e}");
-            None
-        }
-    }
+    gate::asset("bodies/makehuman/base.obj").and_then(|p| p.parent().map(PathBuf::from))
 }
 
 #[test]

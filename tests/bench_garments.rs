@@ -2,19 +2,15 @@
 //! them, and any motion as a scene's. Small meshes and few frames; the matrix itself is
 //! `tryon bench garments`. Tests that need the assets folder print why they skip.
 
+mod gate;
+
 use std::path::PathBuf;
 use tryon::bench::garments::{GarmentCase, GarmentsPlan, MotionCase, RunCase, STANDARD};
 use tryon::scene::Scene;
 use tryon::simulate::{run_scene, Prepared};
 
 fn data() -> Option<PathBuf> {
-    match tryon::assets::root().filter(|d| d.is_dir()) {
-        Some(d) => Some(d),
-        None => {
-            eprintln!("skip: no assets folder (set TRYON_ASSETS)");
-            None
-        }
-    }
+    gate::assets_root()
 }
 
 fn scene_file(dir: &std::path::Path, text: &str) -> Scene {

@@ -1,5 +1,7 @@
 //! Garment model, loaders and resolution.
 
+mod gate;
+
 use std::path::PathBuf;
 use tryon::garment::procedural::{build, GarmentKind};
 use tryon::garment::resample::{recut, Embedding};
@@ -7,13 +9,7 @@ use tryon::garment::{fabric::Fabric, obj, Grade};
 use tryon::measurements::{Measurements, Preset};
 
 fn data() -> Option<PathBuf> {
-    match tryon::assets::root().filter(|d| d.is_dir()) {
-        Some(d) => Some(d),
-        None => {
-            eprintln!("skip: no assets folder (set TRYON_ASSETS)");
-            None
-        }
-    }
+    gate::assets_root()
 }
 
 #[test]

@@ -24,7 +24,10 @@ fn list_cases_prints_the_case_names_one_per_line() {
 
 #[test]
 fn an_unknown_case_and_a_bad_body_are_refused_by_name() {
-    let o = tryon(&["fit", "--case", "nope", "--out", "/tmp/x"]);
+    let dir = tempfile::tempdir().unwrap();
+    let x = dir.path().join("x");
+    let x = x.to_str().unwrap();
+    let o = tryon(&["fit", "--case", "nope", "--out", x]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown fit case `nope`"));
     let o = tryon(&[
@@ -34,7 +37,7 @@ fn an_unknown_case_and_a_bad_body_are_refused_by_name() {
         "--target-body",
         "giant",
         "--out",
-        "/tmp/x",
+        x,
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("`giant`"));
@@ -47,7 +50,7 @@ fn an_unknown_case_and_a_bad_body_are_refused_by_name() {
         "--target-pose",
         "missing.bvh@2",
         "--out",
-        "/tmp/x",
+        x,
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing.bvh"));

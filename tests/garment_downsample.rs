@@ -1,6 +1,8 @@
 //! Downsampling any garment (issue 4, resolution): material area, outlines, seams, and
 //! the fine mesh shown on the coarse one.
 
+mod gate;
+
 use std::path::PathBuf;
 use tryon::garment::downsample::downsample;
 use tryon::garment::procedural::{build, GarmentKind};
@@ -52,13 +54,7 @@ fn seam_vertices(g: &Garment) -> usize {
 
 /// The Berkeley isotropic T-shirt (3,546 vertices), or None with the skip reason printed.
 fn berkeley_tshirt() -> Option<PathBuf> {
-    match tryon::assets::require("garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj") {
-        Ok(p) => Some(p),
-        Err(e) => {
-            eprintln!("skip: {e}");
-            None
-        }
-    }
+    gate::asset("garments/berkeley/Garments/tshirt/isotropic/tshirt-iso.obj")
 }
 
 fn check(fine: &Garment, target: usize) -> Garment {

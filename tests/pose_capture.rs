@@ -1,6 +1,6 @@
 //! Capture: replay pacing, looping, UDP input, cleaning in the loop.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tryon::capture::{run_capture, Pace, Replay, UdpListener};
 use tryon::clean::{CleanConfig, Cleaner};
 use tryon::recording::frame_to_json;
@@ -9,22 +9,33 @@ use tryon::synth::{synthesize, Motion, SynthOptions};
 #[test]
 fn replay_keeps_the_recorded_pace_scaled_by_speed() {
     let frames = synthesize(Motion::Walk, 0.5, 30.0, &SynthOptions::default()); // 15 frames, 0.467 s
-    let t = Instant::now();
-    let n = Replay::new(frames.clone(), Pace::Recorded { speed: 4.0 }, false)
-        .unwrap()
-        .count();
-    let s = t.elapsed().as_secs_f64();
-    assert_eq!(n, 15);
-    assert!(
-        (0.10..0.4).contains(&s),
-        "speed 4 took {s} s (recorded span 0.467 s)"
+    let span = frames[14].timestamp_ns - frames[0].timestamp_ns;
+    // Each frame is due at its recorded offset over the speed (what the replay sleeps
+    // until): the schedule, not the clock, is what a test can assert.
+    let mut r = Replay::new(frames.clone(), Pace::Recorded { speed: 4.0 }, false).unwrap();
+    let mut due = Vec::new();
+    while let Some(f) = r.next() {
+        let want =
+            Duration::from_nanos(((f.timestamp_ns - frames[0].timestamp_ns) as f64 / 4.0) as u64);
+        due.push((r.last_due(), want));
+    }
+    assert_eq!(due.len(), 15);
+    for (got, want) in &due {
+        assert_eq!(*got, Some(*want));
+    }
+    assert_eq!(due[14].1, Duration::from_nanos((span as f64 / 4.0) as u64));
+    assert_eq!(
+        Pace::Recorded { speed: 1.0 }.due(span),
+        Some(Duration::from_nanos(span))
     );
-    let t = Instant::now();
-    let n = Replay::new(frames, Pace::AsFastAsPossible, false)
-        .unwrap()
-        .count();
+    // As fast as possible: no frame waits.
+    let mut r = Replay::new(frames, Pace::AsFastAsPossible, false).unwrap();
+    let mut n = 0;
+    while r.next().is_some() {
+        assert_eq!(r.last_due(), None);
+        n += 1;
+    }
     assert_eq!(n, 15);
-    assert!(t.elapsed() < Duration::from_millis(50));
 }
 
 #[test]

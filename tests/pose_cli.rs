@@ -76,6 +76,8 @@ fn inspecting_a_truncated_file_fails_with_a_message_naming_it() {
 
 #[test]
 fn absurd_parameters_are_refused_with_the_flag_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let never = dir.path().join("never.mcap");
     let r = tryon(&[
         "record",
         "synth",
@@ -86,7 +88,7 @@ fn absurd_parameters_are_refused_with_the_flag_named() {
         "--rate",
         "1e9",
         "--out",
-        "/tmp/never.mcap",
+        never.to_str().unwrap(),
     ]);
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("--rate"));
@@ -115,7 +117,7 @@ fn the_checked_in_recordings_open_and_replay_as_fast_as_possible() {
             "--as-fast-as-possible",
             "--no-wait-for-sim",
             "--session",
-            &format!("pose-cli-{name}"),
+            &format!("pose-cli-{name}-{}", std::process::id()),
             "--json",
         ]);
         assert!(

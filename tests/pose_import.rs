@@ -1,18 +1,14 @@
 //! Importers on the real captures in the assets folder's `mocap/` (skipped, saying why, without it).
 
+mod gate;
+
 use std::path::PathBuf;
 use tryon::import;
 use tryon::pose::TrackingState;
 use tryon::skeleton::Joint;
 
 fn mocap(rel: &str) -> Option<PathBuf> {
-    match tryon::assets::require(PathBuf::from("mocap").join(rel)) {
-        Ok(p) => Some(p),
-        Err(e) => {
-            eprintln!("skipping: {e}");
-            None
-        }
-    }
+    gate::asset(&format!("mocap/{rel}"))
 }
 
 #[test]

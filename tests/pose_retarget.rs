@@ -1,5 +1,7 @@
 //! Swing/twist retargeting (Alg. 1 + 2) on synthetic and real streams.
 
+mod gate;
+
 use glam::{Quat, Vec3};
 use tryon::pose::PoseFrame;
 use tryon::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter, STREAM_TO_AVATAR};
@@ -138,9 +140,8 @@ fn a_stream_without_orientations_runs_without_twist_and_a_nan_joint_does_not_spr
 
 #[test]
 fn real_kinect_streams_retarget_to_finite_poses() {
-    let base = match tryon::assets::require("mocap/kinect_v2") {
-        Ok(p) => p,
-        Err(e) => return eprintln!("skipping: {e}"),
+    let Some(base) = gate::asset("mocap/kinect_v2") else {
+        return;
     };
     let k = tryon::import::keraal::import(
         &base.join("keraal/G3-Kinect-ELK-P1T1-Unknown-C-0.txt"),

@@ -2,6 +2,8 @@
 //! to end, a killed sim is restarted, both modes agree, two sessions do not mix.
 //! Small frames (160x120, no PNG per frame) and few poses keep them fast.
 
+mod gate;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Mutex;
@@ -46,13 +48,7 @@ fn demo(args: &[&str], out: &Path) -> serde_json::Value {
 }
 
 fn renderer_present() -> bool {
-    match tryon::render::gpu::probe_adapter() {
-        Ok(_) => true,
-        Err(e) => {
-            eprintln!("skipping: {e}");
-            false
-        }
-    }
+    gate::adapter()
 }
 
 #[test]
@@ -62,7 +58,8 @@ fn the_three_processes_move_frames_end_to_end_and_all_exit_cleanly() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let r = demo(&["--session", "t-e2e", "--frames", "12"], dir.path());
+    let e2e = format!("t-e2e-{}", std::process::id());
+    let r = demo(&["--session", &e2e, "--frames", "12"], dir.path());
     let s = &r["stages"];
     assert_eq!(s["capture"]["frames_published"], 12, "{s}");
     assert!(s["sim"]["frames_published"].as_u64().unwrap() >= 1, "{s}");
@@ -106,12 +103,17 @@ fn in_process_and_three_processes_give_the_same_garment_and_two_sessions_do_not_
             demo(&refs, Path::new(&out))
         })
     };
-    let a = run("t-walk", &walk, d.join("a"), rec("walk"));
-    let b = run("t-swing", &swing, d.join("b"), rec("swing"));
+    let pid = std::process::id();
+    let a = run(&format!("t-walk-{pid}"), &walk, d.join("a"), rec("walk"));
+    let b = run(&format!("t-swing-{pid}"), &swing, d.join("b"), rec("swing"));
     a.join().unwrap();
     b.join().unwrap();
     let mut args: Vec<String> = common.iter().map(|s| s.to_string()).collect();
-    args.extend(["--in-process".into(), "--session".into(), "t-inproc".into()]);
+    args.extend([
+        "--in-process".into(),
+        "--session".into(),
+        format!("t-inproc-{pid}"),
+    ]);
     args.extend(["--record-out".into(), rec("inproc").display().to_string()]);
     let refs: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     demo(&refs, &d.join("c"));
@@ -182,8 +184,10 @@ fn a_killed_sim_is_restarted_and_the_stream_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let p = |n: &str| d.join(n).display().to_string();
-    let session = "t-restart";
+    let session = format!("t-restart-{}", std::process::id());
+    let session = session.as_str();
     let (render_json, sim2_json) = (p("render.json"), p("sim2.json"));
+    let frames = d.join("frames");
     let mut render = spawn(
         &[
             "render",
@@ -195,7 +199,7 @@ fn a_killed_sim_is_restarted_and_the_stream_resumes() {
             "--height",
             "120",
             "--png-every",
-            "0",
+            "10",
             "--out",
             &p("frames"),
             "--report-out",
@@ -208,7 +212,22 @@ fn a_killed_sim_is_restarted_and_the_stream_resumes() {
         &d.join("capture.log"),
     );
     let mut sim = spawn(&["sim", "--session", session], &d.join("sim1.log"));
-    std::thread::sleep(Duration::from_secs(5));
+    // Mid-stream: once the first sim's garment frames are being drawn (a PNG written).
+    let t = Instant::now();
+    let drawn = || {
+        std::fs::read_dir(&frames)
+            .map(|r| {
+                r.flatten()
+                    .any(|e| e.path().extension().is_some_and(|x| x == "png"))
+            })
+            .unwrap_or(false)
+    };
+    while !drawn() {
+        if t.elapsed() > Duration::from_secs(60) {
+            panic!("hung: no frame drawn in 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
     sim.kill().unwrap(); // SIGKILL: no cleanup, stale shared memory left behind
     sim.wait().unwrap();
     let mut sim2 = spawn(

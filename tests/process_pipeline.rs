@@ -252,13 +252,18 @@ use libc::{SIGINT, SIGKILL};
 /// shown a frame: killing or interrupting the roles before that would test their start-up,
 /// which on a loaded machine takes longer than any fixed wait.
 fn wait_until_shown(marker: &Path) {
+    wait_for("a frame to reach the renderer", || marker.exists());
+}
+
+/// Polls `ready` until it holds. A wait for a condition, not a timing: the limit
+/// ([`WITHIN`]) only turns a hang into a failure.
+fn wait_for(what: &str, mut ready: impl FnMut() -> bool) {
     let t0 = Instant::now();
-    while !marker.exists() {
-        assert!(
-            t0.elapsed() < WITHIN,
-            "no frame reached the renderer within {WITHIN:?}"
-        );
-        std::thread::sleep(Duration::from_millis(20));
+    while !ready() {
+        if t0.elapsed() > WITHIN {
+            panic!("hung: waited {WITHIN:?} for {what}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
@@ -382,7 +387,9 @@ fn a_sim_that_busy_waits_and_steps_in_sched_fifo_gives_the_same_frames() {
 fn a_killed_sim_restarted_resumes_the_stream() {
     let dir = tempfile::tempdir().unwrap();
     let s = session("killsim");
-    let render = spawn_role(dir.path(), &s, "render", "", &[]);
+    let shown = dir.path().join("shown");
+    let marker = [("TRYON_TEST_SHOWN", shown.to_str().unwrap())];
+    let render = spawn_role(dir.path(), &s, "render", "", &marker);
     let sim = spawn_role(dir.path(), &s, "sim", "1", &[]);
     // 120 frames at 60 Hz: 2 s.
     let capture = spawn_role(
@@ -390,9 +397,10 @@ fn a_killed_sim_restarted_resumes_the_stream() {
         &s,
         "capture",
         "",
-        &[("TRYON_TEST_FRAMES", "120"), ("TRYON_TEST_SPEED", "2")],
+        &[("TRYON_TEST_FRAMES", "120"), ("TRYON_TEST_SPEED", "1")],
     );
-    std::thread::sleep(Duration::from_millis(700));
+    // Mid-stream: once the first sim's frames reach the renderer.
+    wait_until_shown(&shown);
     sim.signal(SIGKILL);
     let mut sim = sim;
     sim.child.wait().unwrap();
@@ -414,16 +422,19 @@ fn a_killed_sim_restarted_resumes_the_stream() {
 fn a_killed_renderer_restarted_gets_the_triangle_list_again_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let s = session("killrender");
-    let render = spawn_role(dir.path(), &s, "render", "1", &[]);
+    let shown = dir.path().join("shown");
+    let marker = [("TRYON_TEST_SHOWN", shown.to_str().unwrap())];
+    let render = spawn_role(dir.path(), &s, "render", "1", &marker);
     let sim = spawn_role(dir.path(), &s, "sim", "", &[]);
     let capture = spawn_role(
         dir.path(),
         &s,
         "capture",
         "",
-        &[("TRYON_TEST_FRAMES", "120"), ("TRYON_TEST_SPEED", "2")],
+        &[("TRYON_TEST_FRAMES", "120"), ("TRYON_TEST_SPEED", "1")],
     );
-    std::thread::sleep(Duration::from_millis(700));
+    // Mid-stream: once the first renderer has shown a frame.
+    wait_until_shown(&shown);
     render.signal(SIGKILL);
     let mut render = render;
     render.child.wait().unwrap();
@@ -506,11 +517,7 @@ fn malformed_poses_are_rejected_and_counted_and_the_sim_carries_on() {
         "",
         &[("TRYON_TEST_EVERY", "1"), ("TRYON_TEST_NO_RENDER", "1")],
     );
-    let t0 = Instant::now();
-    while publisher.subscriber_count() == 0 {
-        assert!(t0.elapsed() < WITHIN, "the sim never subscribed");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for("the sim to subscribe", || publisher.subscriber_count() > 0);
     let good = PosePayload {
         tracking: [TRACKING_TRACKED; JOINT_COUNT],
         ..PosePayload::default()
@@ -640,16 +647,11 @@ fn a_service_left_half_made_by_a_process_killed_while_creating_it_does_not_block
     let s = session("halfmade");
     let prefix = format!("tryon/{s}/");
     let sim = spawn_role(dir.path(), &s, "sim", "1", &[]);
-    let t0 = Instant::now();
     let mut files = Vec::new();
-    while files.len() < 4 {
-        assert!(
-            t0.elapsed() < WITHIN,
-            "the sim made no services within {WITHIN:?}"
-        );
-        std::thread::sleep(Duration::from_millis(20));
+    wait_for("the sim to make its services", || {
         files = tryon::transport::shm::static_config_files(&prefix);
-    }
+        files.len() >= 4
+    });
     let made: Vec<(PathBuf, String)> = files
         .iter()
         .map(|f| (f.clone(), std::fs::read_to_string(f).unwrap()))
@@ -695,11 +697,9 @@ fn malformed_garment_frames_are_rejected_by_the_renderer_which_carries_on() {
     let len = garment_slice_len(nv, tris.len());
     let mut garment = t.publisher(tryon::transport::GARMENT, len + 8).unwrap();
     let render = spawn_role(dir.path(), &s, "render", "", &[("TRYON_TEST_EVERY", "1")]);
-    let t0 = Instant::now();
-    while garment.subscriber_count() == 0 {
-        assert!(t0.elapsed() < WITHIN, "the renderer never subscribed");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for("the renderer to subscribe", || {
+        garment.subscriber_count() > 0
+    });
     let h = |seq: u64| FrameHeader {
         sequence: seq,
         vertex_count: nv as u32,

@@ -1,21 +1,14 @@
 //! The render commands end to end, through their library entry points.
 
+mod gate;
+
 use tryon::measurements::{Measurements, Preset};
 use tryon::render::sequence::{render_sequence, PreviewSource};
 use tryon::render::{self, Renderer};
 use tryon::simulate::{snapshot, SnapshotOptions};
 
 fn adapter_here() -> bool {
-    match render::gpu::probe_adapter() {
-        Ok(a) => {
-            eprintln!("adapter: {}", a.name);
-            true
-        }
-        Err(e) => {
-            eprintln!("skipping: {e}");
-            false
-        }
-    }
+    gate::adapter()
 }
 
 fn options(scene: Option<&str>, out: &std::path::Path) -> SnapshotOptions {
@@ -50,7 +43,9 @@ fn a_snapshot_of_the_default_scene_is_a_real_picture() {
 fn a_headless_sequence_writes_every_frame_and_a_contact_sheet() {
     let mut r = match Renderer::new_headless(160, 120) {
         Ok(r) => r,
-        Err(render::RenderError::NoAdapter(why)) => return eprintln!("skipping: {why}"),
+        Err(render::RenderError::NoAdapter(why)) => {
+            return gate::skip::<()>("TRYON_REQUIRE_GPU", &why).unwrap_or(())
+        }
         Err(e) => panic!("{e}"),
     };
     let dir = tempfile::tempdir().unwrap();

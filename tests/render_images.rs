@@ -1,6 +1,8 @@
 //! Off-screen rendering on whatever adapter is here (Mesa's llvmpipe/lavapipe on a machine
 //! without a GPU). Without any adapter the tests print why and return.
 
+mod gate;
+
 use glam::{Vec2, Vec3};
 use tryon::measurements::{Measurements, Preset};
 use tryon::render::{
@@ -16,8 +18,7 @@ fn renderer(w: u32, h: u32) -> Option<Renderer> {
             Some(r)
         }
         Err(RenderError::NoAdapter(why)) => {
-            eprintln!("skipping: no graphics adapter ({why})");
-            None
+            gate::skip("TRYON_REQUIRE_GPU", &format!("no graphics adapter ({why})"))
         }
         Err(e) => panic!("renderer failed: {e}"),
     }
