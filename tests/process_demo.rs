@@ -59,14 +59,29 @@ fn the_three_processes_move_frames_end_to_end_and_all_exit_cleanly() {
     }
     let dir = tempfile::tempdir().unwrap();
     let e2e = format!("t-e2e-{}", std::process::id());
-    let r = demo(&["--session", &e2e, "--frames", "12"], dir.path());
+    let rec = dir.path().join("e2e.mcap");
+    let r = demo(
+        &[
+            "--session",
+            &e2e,
+            "--frames",
+            "12",
+            "--every-pose",
+            "--record-out",
+            rec.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
     let s = &r["stages"];
     assert_eq!(s["capture"]["frames_published"], 12, "{s}");
-    assert!(s["sim"]["frames_published"].as_u64().unwrap() >= 1, "{s}");
-    assert!(
-        s["render"]["render"]["frames_shown"].as_u64().unwrap() >= 1,
-        "{s}"
-    );
+    assert_eq!(s["sim"]["frames_published"], 12, "{s}");
+    // The renderer shows what reached it in order, none skipped or repeated (the demo
+    // may end before the last frame arrives: shown, not all).
+    let shown = &s["render"]["render"];
+    assert!(shown["frames_shown"].as_u64().unwrap() >= 1, "{s}");
+    assert_eq!(shown["gaps"]["skipped"], 0, "{s}");
+    assert_eq!(shown["gaps"]["repeats"], 0, "{s}");
+    assert_eq!(shown["rejected"]["count"], 0, "{s}");
     assert!(
         s["render"]["draw"]["frames_drawn"].as_u64().unwrap() >= 1,
         "{s}"
@@ -78,6 +93,28 @@ fn the_three_processes_move_frames_end_to_end_and_all_exit_cleanly() {
         e2e["count"].as_u64().unwrap() >= 1 && e2e["p50_us"].as_f64().unwrap() > 0.0,
         "{e2e}"
     );
+    // What the sim sent, as recorded: every frame in order, the whole garment, finite, and
+    // on the body (its centroid stays within 10 cm of where it sat relative to SpineMid).
+    let steps = read_steps(&rec).unwrap();
+    assert_eq!(steps.len(), 12);
+    assert!(steps.windows(2).all(|w| w[0].time_ns < w[1].time_ns));
+    let n = steps[0].positions.len();
+    assert!(n > 1000, "{n} garment vertices");
+    let spine = tryon::skeleton::Joint::SpineMid.index();
+    let offset = |st: &tryon::recording::sim_output::RecordedStep| {
+        let c = st.positions.iter().copied().sum::<glam::Vec3>() / st.positions.len() as f32;
+        c - st.joints.expect("the avatar's joints with every step").0[spine]
+    };
+    let first = offset(&steps[0]);
+    for (i, st) in steps.iter().enumerate() {
+        assert_eq!(st.positions.len(), n, "step {i}");
+        assert!(st.positions.iter().all(|p| p.is_finite()), "step {i}");
+        let drift = offset(st).distance(first);
+        assert!(
+            drift < 0.10,
+            "step {i}: the garment moved {drift} m off its place"
+        );
+    }
 }
 
 #[test]
