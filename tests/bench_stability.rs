@@ -13,28 +13,72 @@ fn assert_pass_but(plan: &StabilityPlan, known_failures: &[&str]) {
     }
 }
 
+/// The issue's criteria, judged here from a case's figures (not from its `passed`):
+/// what each case misses.
+fn misses(c: &serde_json::Value) -> Vec<String> {
+    let f = |k: &str| {
+        c[k].as_f64()
+            .unwrap_or_else(|| panic!("{} lacks {k}", c["name"]))
+    };
+    let mut out = Vec::new();
+    // 1. Nothing non-finite, nothing rolled back.
+    if c["nan_or_inf"] != false || f("nan_rollbacks") != 0.0 {
+        out.push("non-finite values".to_string());
+    }
+    // 2. No vertex faster than twice the body's fastest point plus 5 m/s.
+    if f("worst_speed_to_bound") > 1.0 {
+        out.push(format!("speed {:.1}× its bound", f("worst_speed_to_bound")));
+    }
+    // 3. Within 30 frames of the event's end, kinetic energy back under twice its
+    //    baseline plus the whole garment moving at 0.1 m/s.
+    let ke: Vec<f64> = serde_json::from_value(c["ke_per_frame_j"].clone()).unwrap();
+    let end = c["event_frames"][1].as_u64().unwrap() as usize;
+    let limit = 2.0 * f("baseline_ke_j") + 0.5 * f("garment_mass_kg") * 0.1 * 0.1;
+    let window = &ke[end.min(ke.len())..(end + 30).min(ke.len())];
+    if !window.iter().any(|&e| e <= limit * (1.0 + 1e-9)) {
+        out.push(format!("kinetic energy not back under {limit:.2e} J"));
+    }
+    // 4. Under 1% of the vertices inside the body where it does not pinch them, on the
+    //    last frame (and on some frame of the recovery window).
+    let n = f("vertices");
+    let free = (f("penetrating_vertices_last") - f("pinched_vertices_last")) / n;
+    if free >= 0.01 || c["penetration_below_1pct_after_frames"].is_null() {
+        out.push(format!("{:.1}% penetrating, not pinched", 100.0 * free));
+    }
+    // 5. At least 99% of the triangles within the strain limits on the last frame.
+    if f("strain_ok_fraction_last") < 0.99 {
+        out.push(format!(
+            "{:.1}% within the limits",
+            100.0 * f("strain_ok_fraction_last")
+        ));
+    }
+    // 6. At most 2% of the vertices end more than 15 cm from the body.
+    if f("off_body_vertices_last") * 50.0 > n {
+        out.push("came off the body".to_string());
+    }
+    out
+}
+
 #[test]
-fn every_quick_stability_case_passes_the_issues_criteria() {
+fn every_quick_stability_case_meets_the_issues_criteria() {
     let r = stability::run(&StabilityPlan::quick()).unwrap();
     let cases = r["cases"].as_array().unwrap();
     assert_eq!(cases.len(), CASES.len());
+    let mut failed = Vec::new();
     for c in cases {
-        for f in [
-            "max_vertex_speed_m_s",
-            "baseline_ke_j",
-            "peak_penetrating_fraction",
-            "unpinched_penetrating_fraction_last",
-            "strain_ok_fraction_last",
-            "stages",
-        ] {
-            assert!(!c[f].is_null(), "{} lacks {f}", c["name"]);
+        let m = misses(c);
+        // The bench's own verdict says the same (its judge and this one agree).
+        assert_eq!(
+            c["passed"] == true,
+            m.is_empty(),
+            "{}: {m:?} / {}",
+            c["name"],
+            c["failures"]
+        );
+        if !m.is_empty() {
+            failed.push(format!("{}: {}", c["name"], m.join("; ")));
         }
     }
-    let failed: Vec<String> = cases
-        .iter()
-        .filter(|c| c["passed"] != true)
-        .map(|c| format!("{}: {}", c["name"], c["failures"]))
-        .collect();
     assert!(failed.is_empty(), "failed cases:\n{}", failed.join("\n"));
 }
 

@@ -444,6 +444,7 @@ pub fn run_case(c: Case, standing_ke: Option<f64>, picture: Option<&std::path::P
     out["penetrating_vertices_last"] = json!(inside_last);
     out["pinched_vertices_last"] = json!(pinched_last);
     out["unpinched_penetrating_fraction_last"] = json!(free_last);
+    out["garment_mass_kg"] = json!(total_mass);
     out
 }
 
