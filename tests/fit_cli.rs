@@ -74,8 +74,8 @@ fn a_pose_case_is_skipped_with_a_message_when_the_data_is_absent() {
 
 #[test]
 fn a_fitted_garment_written_by_fit_loads_back_on_its_body_with_its_material_coordinates() {
-    let dir = std::env::temp_dir().join(format!("tryon-refit-{}", std::process::id()));
-    let (first, second) = (dir.join("first"), dir.join("second"));
+    let dir = tempfile::tempdir().unwrap();
+    let (first, second) = (dir.path().join("first"), dir.path().join("second"));
     let o = tryon(&[
         "fit",
         "--garment",
@@ -128,5 +128,4 @@ fn a_fitted_garment_written_by_fit_loads_back_on_its_body_with_its_material_coor
     let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(rep["penetrating_before_untangle"], 0, "{rep}");
     assert!(rep["area_change"].as_f64().unwrap().abs() < 1e-3, "{rep}");
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -134,9 +134,8 @@ fn a_fitted_shirt_keeps_the_shape_it_was_made_in_as_its_bending_rest_through_its
     // Moved onto the slim body, built as cut for the standard one.
     assert_eq!(out.garment.built, g.positions);
     assert_ne!(out.garment.positions, g.positions);
-    let dir = std::env::temp_dir().join(format!("tryon-built-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("fitted.obj");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fitted.obj");
     tryon::fit::output::write_obj(&out.garment, &path).unwrap();
     let back = tryon::garment::obj::load_tryon(&path).unwrap();
     let far = |a: &[glam::Vec3], b: &[glam::Vec3]| {
@@ -156,7 +155,6 @@ fn a_fitted_shirt_keeps_the_shape_it_was_made_in_as_its_bending_rest_through_its
     bad.built.pop();
     let e = bad.validate().unwrap_err().to_string();
     assert!(e.contains("built shape"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 fn centre(p: &[glam::Vec3]) -> glam::Vec3 {
