@@ -1,0 +1,308 @@
+//! Every command no other test runs, through the binary as a user runs it, on tiny inputs:
+//! its exit status, its output files and the keys of its JSON.
+
+mod gate;
+
+use std::path::Path;
+use std::process::Command;
+
+/// Runs `tryon ARGS` in `dir`; returns its stdout's JSON object (the last line that is one).
+fn tryon_json(dir: &Path, args: &[&str]) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("TRYON_ASSETS")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "tryon {}: {stderr}", args.join(" "));
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.trim_start().starts_with('{'))
+        .unwrap_or_else(|| panic!("tryon {}: no JSON on stdout: {stdout}", args.join(" ")));
+    serde_json::from_str(line).unwrap()
+}
+
+fn has(j: &serde_json::Value, keys: &[&str]) {
+    for k in keys {
+        assert!(!j[k].is_null(), "no `{k}` in {j}");
+    }
+}
+
+#[test]
+fn simulate_writes_its_garment_frames_and_a_summary_with_the_run_fields() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("walk");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "simulate",
+            "--frames",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    has(
+        &j,
+        &[
+            "median_ms_per_frame",
+            "max_strain",
+            "stayed_on",
+            "within_limits_fraction",
+            "penetrating_vertices_last",
+            "pinched_vertices_last",
+            "simulated_vertices",
+            "stages",
+        ],
+    );
+    assert_eq!(j["frames"], 3);
+    for f in ["garment.bin", "first.obj", "last.obj", "summary.json"] {
+        assert!(out.join(f).is_file(), "no {f}");
+    }
+    // garment.bin: header, then 3 frames of positions and strains (format in garments.md).
+    let bin = std::fs::read(out.join("garment.bin")).unwrap();
+    let u32_at = |i: usize| u32::from_le_bytes(bin[i..i + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bin[..4], b"TRYG");
+    let (v, t) = (u32_at(8), u32_at(12));
+    assert_eq!(v, j["vertices"].as_u64().unwrap() as usize);
+    assert_eq!(bin.len(), 16 + 12 * t + 3 * (4 + 12 * v + 8 * t));
+}
+
+/// A BVH with the CMU joint names, about 160 units (centimetres) tall, 4 frames at 25 Hz.
+fn cmu_like_bvh() -> String {
+    // (name, parent, offset)
+    let j: &[(&str, Option<usize>, [f32; 3])] = &[
+        ("Hips", None, [0.0, 95.0, 0.0]),
+        ("Spine", Some(0), [0.0, 10.0, 0.0]),
+        ("Spine1", Some(1), [0.0, 15.0, 0.0]),
+        ("Spine2", Some(2), [0.0, 15.0, 0.0]),
+        ("Neck", Some(3), [0.0, 10.0, 0.0]),
+        ("Head", Some(4), [0.0, 10.0, 0.0]),
+        ("LeftShoulder", Some(3), [4.0, 7.0, 0.0]),
+        ("LeftArm", Some(6), [14.0, 0.0, 0.0]),
+        ("LeftForeArm", Some(7), [28.0, 0.0, 0.0]),
+        ("LeftHand", Some(8), [25.0, 0.0, 0.0]),
+        ("LeftHandMiddle1", Some(9), [4.0, 0.0, 0.0]),
+        ("LeftHandMiddle3", Some(10), [4.0, 0.0, 0.0]),
+        ("LeftHandThumb2", Some(9), [3.0, 0.0, 3.0]),
+        ("RightShoulder", Some(3), [-4.0, 7.0, 0.0]),
+        ("RightArm", Some(13), [-14.0, 0.0, 0.0]),
+        ("RightForeArm", Some(14), [-28.0, 0.0, 0.0]),
+        ("RightHand", Some(15), [-25.0, 0.0, 0.0]),
+        ("RightHandMiddle1", Some(16), [-4.0, 0.0, 0.0]),
+        ("RightHandMiddle3", Some(17), [-4.0, 0.0, 0.0]),
+        ("RightHandThumb2", Some(16), [-3.0, 0.0, 3.0]),
+        ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
+        ("LeftLeg", Some(20), [0.0, -42.0, 0.0]),
+        ("LeftFoot", Some(21), [0.0, -42.0, 0.0]),
+        ("LeftToeBase", Some(22), [0.0, -5.0, 12.0]),
+        ("RightUpLeg", Some(0), [-9.0, -5.0, 0.0]),
+        ("RightLeg", Some(24), [0.0, -42.0, 0.0]),
+        ("RightFoot", Some(25), [0.0, -42.0, 0.0]),
+        ("RightToeBase", Some(26), [0.0, -5.0, 12.0]),
+    ];
+    fn emit(j: &[(&str, Option<usize>, [f32; 3])], i: usize, depth: usize, s: &mut String) {
+        let pad = "  ".repeat(depth);
+        let (name, parent, o) = j[i];
+        let kind = if parent.is_none() { "ROOT" } else { "JOINT" };
+        s.push_str(&format!("{pad}{kind} {name}\n{pad}{{\n"));
+        s.push_str(&format!("{pad}  OFFSET {} {} {}\n", o[0], o[1], o[2]));
+        s.push_str(&format!(
+            "{pad}  CHANNELS {}\n",
+            if parent.is_none() {
+                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+            } else {
+                "3 Zrotation Xrotation Yrotation"
+            }
+        ));
+        let children: Vec<usize> = (0..j.len()).filter(|&c| j[c].1 == Some(i)).collect();
+        if children.is_empty() {
+            s.push_str(&format!(
+                "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET 0 5 0\n{pad}  }}\n"
+            ));
+        }
+        for c in children {
+            emit(j, c, depth + 1, s);
+        }
+        s.push_str(&format!("{pad}}}\n"));
+    }
+    let mut s = String::from("HIERARCHY\n");
+    emit(j, 0, 0, &mut s);
+    let channels = 6 + 3 * (j.len() - 1);
+    s.push_str("MOTION\nFrames: 4\nFrame Time: 0.04\n");
+    for f in 0..4 {
+        let mut v = vec![0.0f32; channels];
+        v[1] = 95.0;
+        v[2] = f as f32; // walks 1 cm a frame
+        let line: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+        s.push_str(&line.join(" "));
+        s.push('\n');
+    }
+    s
+}
+
+#[test]
+fn import_turns_a_bvh_capture_into_a_recording_that_inspect_reads_back() {
+    let d = tempfile::tempdir().unwrap();
+    let bvh = d.path().join("walk.bvh");
+    std::fs::write(&bvh, cmu_like_bvh()).unwrap();
+    let mcap = d.path().join("walk.mcap");
+    let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args([
+            "import",
+            "bvh",
+            bvh.to_str().unwrap(),
+            "--out",
+            mcap.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = tryon_json(d.path(), &["inspect", mcap.to_str().unwrap(), "--json"]);
+    // Four frames at 25 Hz (0.12 s), resampled at 30 Hz: 0, 1/30, 2/30 and 3/30 s.
+    assert_eq!(j["frames"], 4, "{j}");
+    let (frames, _) = tryon::recording::read_recording(&mcap).unwrap();
+    use tryon::skeleton::Joint;
+    let at = |f: usize, j: Joint| frames[f].joints[j.index()].position;
+    // Person-sized in metres (the file is in centimetres, found from the skeleton's size),
+    // feet on the floor 1 m below the camera, 2.5 m in front of it, as imports are placed.
+    let h = at(0, Joint::Head).y - at(0, Joint::FootLeft).y;
+    assert!((1.5..1.65).contains(&h), "head above toe {h} m");
+    assert!(
+        (at(0, Joint::FootLeft).y + 1.0).abs() < 0.05,
+        "{}",
+        at(0, Joint::FootLeft)
+    );
+    assert!((at(0, Joint::SpineBase).z - 2.5).abs() < 1e-3);
+    // The root walked 1 cm per 1/25 s: 2.5 cm by 0.1 s.
+    let walked = at(3, Joint::SpineBase).distance(at(0, Joint::SpineBase));
+    assert!((walked - 0.025).abs() < 0.002, "walked {walked} m");
+}
+
+#[test]
+fn bench_sim_reports_every_case_with_its_time_and_strain() {
+    let d = tempfile::tempdir().unwrap();
+    let j = tryon_json(
+        d.path(),
+        &["bench", "sim", "--frames", "3", "--no-peer", "--json"],
+    );
+    let cases = j["cases"].as_array().unwrap();
+    let names: Vec<&str> = cases.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    for n in [
+        "tshirt-2k",
+        "tshirt-2k-self",
+        "tshirt-20k",
+        "tshirt-20k-embedded",
+    ] {
+        assert!(names.contains(&n), "{names:?}");
+    }
+    for c in cases {
+        has(
+            c,
+            &[
+                "simulated_vertices",
+                "threads",
+                "self_collision",
+                "median_ms_per_frame",
+                "max_strain",
+            ],
+        );
+        assert!(c["max_strain"].as_f64().unwrap().is_finite(), "{c}");
+    }
+}
+
+#[test]
+fn bench_pose_and_bench_avatar_print_their_speeds() {
+    let d = tempfile::tempdir().unwrap();
+    let j = tryon_json(
+        d.path(),
+        &["bench", "pose", "--runs", "1", "--seconds", "2", "--json"],
+    );
+    has(
+        &j,
+        &["mcap_read_frames_per_s", "clean_retarget_us_per_frame"],
+    );
+    assert!(j["mcap_read_frames_per_s"].as_f64().unwrap() > 0.0, "{j}");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "avatar",
+            "--vertices",
+            "2000",
+            "--frames",
+            "5",
+            "--runs",
+            "1",
+            "--json",
+        ],
+    );
+    has(
+        &j,
+        &[
+            "skin_ms_per_frame",
+            "collision_ms_per_frame",
+            "collision_vertices",
+        ],
+    );
+}
+
+#[test]
+fn bench_latency_measures_every_hop_of_the_three_processes() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("latency");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "latency",
+            "--frames",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    has(&j, &["end_to_end", "hops"]);
+    assert!(j["end_to_end"]["count"].as_u64().unwrap() > 0, "{j}");
+    for h in ["capture->sim", "sim->render"] {
+        assert!(j["hops"][h]["p99_us"].as_f64().unwrap() > 0.0, "{h}: {j}");
+    }
+}
+
+#[test]
+fn snapshot_and_bench_render_draw_on_the_adapter_here() {
+    if !gate::adapter() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let png = d.path().join("s.png");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "snapshot",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--out",
+            png.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(png.is_file(), "{j}");
+    let img = tryon::render::read_png(&png).unwrap();
+    assert_eq!((img.width, img.height), (160, 120));
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench", "render", "--width", "160", "--height", "120", "--frames", "2", "--json",
+        ],
+    );
+    has(&j, &["adapter", "median_frame_ms", "triangles"]);
+}
