@@ -44,7 +44,8 @@ fn a_headless_sequence_writes_every_frame_and_a_contact_sheet() {
     let mut r = match Renderer::new_headless(160, 120) {
         Ok(r) => r,
         Err(render::RenderError::NoAdapter(why)) => {
-            return gate::skip::<()>("TRYON_REQUIRE_GPU", &why).unwrap_or(())
+            gate::skip::<()>("TRYON_REQUIRE_GPU", &why);
+            return;
         }
         Err(e) => panic!("{e}"),
     };

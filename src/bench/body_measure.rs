@@ -319,6 +319,7 @@ impl RunMeter {
         } else {
             f32::INFINITY
         };
+        let mesh = body.mesh.as_ref().map(|(m, _)| &m.positions);
         for (i, &q) in x.iter().enumerate() {
             if self.off[i] {
                 continue;
@@ -326,7 +327,6 @@ impl RunMeter {
             let rest = self.rest_distance.get(i).copied().unwrap_or(0.0);
             // Near enough the body vertex it was nearest last time: on (the distance
             // from the body is at most that); else the brute-force distance decides.
-            let mesh = body.mesh.as_ref().map(|(m, _)| &m.positions);
             if let (Some(p), Some(&j)) = (mesh, self.near.get(i)) {
                 if p.get(j as usize)
                     .is_some_and(|b| b.distance(q) <= rest + OFF_BODY_MARGIN)

@@ -206,15 +206,7 @@ impl BodySurface {
 
     #[inline(always)]
     fn vertex_on_path(&self, v: u32, s: f32) -> Vec3 {
-        let v = v as usize;
-        let k = self.path.len();
-        if k == 1 {
-            return self.path[0][v];
-        }
-        let f = (s.clamp(0.0, 1.0)) * (k - 1) as f32;
-        let i = (f as usize).min(k - 2);
-        let t = f - i as f32;
-        self.path[i][v].lerp(self.path[i + 1][v], t)
+        on_path(&self.path, v, s)
     }
 
     #[inline(always)]
@@ -227,15 +219,7 @@ impl BodySurface {
 
     #[inline(always)]
     fn normal_on_path(&self, v: u32, s: f32) -> Vec3 {
-        let v = v as usize;
-        let k = self.normals.len();
-        if k == 1 {
-            return self.normals[0][v];
-        }
-        let f = (s.clamp(0.0, 1.0)) * (k - 1) as f32;
-        let i = (f as usize).min(k - 2);
-        let t = f - i as f32;
-        self.normals[i][v].lerp(self.normals[i + 1][v], t)
+        on_path(&self.normals, v, s)
     }
 
     /// Where the point with barycentric coordinates `bary` on triangle `t` is at `s`.
@@ -346,6 +330,21 @@ impl BodySurface {
         }
         (sum / (4.0 * std::f64::consts::PI)) as f32
     }
+}
+
+/// Vertex `v` of the per-pose arrays `poses` at fraction `s` of the path: linear between
+/// the two poses around it.
+#[inline(always)]
+fn on_path(poses: &[Vec<Vec3>], v: u32, s: f32) -> Vec3 {
+    let v = v as usize;
+    let k = poses.len();
+    if k == 1 {
+        return poses[0][v];
+    }
+    let f = (s.clamp(0.0, 1.0)) * (k - 1) as f32;
+    let i = (f as usize).min(k - 2);
+    let t = f - i as f32;
+    poses[i][v].lerp(poses[i + 1][v], t)
 }
 
 #[cfg(test)]

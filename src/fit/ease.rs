@@ -96,26 +96,27 @@ fn convex_hull(points: &[Vec2]) -> Vec<Vec2> {
     if p.len() < 3 {
         return p;
     }
-    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
-    let mut hull: Vec<Vec2> = Vec::with_capacity(2 * p.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let it: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in it {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(q);
-        }
-        hull.pop();
-    }
+    let mut hull = Vec::with_capacity(2 * p.len());
+    half_hull(p.iter().copied(), &mut hull);
+    half_hull(p.iter().rev().copied(), &mut hull);
     hull
+}
+
+/// Appends one half of the hull (the lower one for points sorted left to right), without
+/// its last point, which starts the other half.
+fn half_hull(points: impl Iterator<Item = Vec2>, hull: &mut Vec<Vec2>) {
+    let start = hull.len();
+    for q in points {
+        while hull.len() >= start + 2 {
+            let (o, a) = (hull[hull.len() - 2], hull[hull.len() - 1]);
+            if (a - o).perp_dot(q - o) > 0.0 {
+                break;
+            }
+            hull.pop();
+        }
+        hull.push(q);
+    }
+    hull.pop();
 }
 
 /// The spine's (x, z) at SpineBase of a rest skeleton: the axis the waist section is
