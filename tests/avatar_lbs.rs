@@ -7,6 +7,7 @@ use tryon::avatar::body::build_parametric;
 use tryon::avatar::lbs::{JointPose, Skinner};
 use tryon::avatar::Avatar;
 use tryon::measurements::{Measurements, Preset, RestPose};
+use tryon::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
 use tryon::skeleton::{joints::topological_order, Joint, JOINT_COUNT};
 
 fn body() -> (Avatar, [Vec3; JOINT_COUNT]) {
@@ -160,47 +161,27 @@ fn nan_and_zero_quaternions_in_a_frame_are_replaced_and_counted_never_spread() {
     assert_eq!(s.rejected_inputs, 3);
 }
 
-/// Swing-only retargeting of one real Kinect frame (shortest arc per one-child joint,
-/// parent-carried), the same convention as `skeleton::retarget`.
-fn swing_from_positions(rest: &[Vec3; JOINT_COUNT], p: &[Vec3; JOINT_COUNT]) -> JointPose {
-    let mut w = [Quat::IDENTITY; JOINT_COUNT];
-    for j in topological_order() {
-        let parent = j.parent().map_or(Quat::IDENTITY, |q| w[q.index()]);
-        let children: Vec<Joint> = j.children().collect();
-        w[j.index()] = if children.len() == 1 {
-            let c = children[0];
-            let from = (parent * (rest[c.index()] - rest[j.index()])).normalize();
-            let to = (p[c.index()] - p[j.index()]).normalize_or(from);
-            Quat::from_rotation_arc(from, to) * parent
-        } else {
-            parent
-        };
-    }
-    JointPose {
-        world_positions: *rest,
-        world_rotations: w,
-    }
-}
-
 #[test]
 fn a_real_kinect_frame_poses_the_avatar_without_nan_and_points_the_arm_where_the_sensor_saw_it() {
     let Some(path) = gate::asset("mocap/kinect_v2/labanotation/Ges01_wavehand.csv") else {
         return;
     };
-    let text = std::fs::read_to_string(&path).unwrap();
+    // The project's own reader and retargeter (their tests are in pose_import.rs and
+    // pose_retarget.rs); the truth here is the sensor's own positions.
+    let frames = tryon::import::kinect_csv::import(&path).unwrap().frames;
     let (a, rest) = body();
     let mut s = Skinner::new(&a).unwrap();
-    for line in text.lines().step_by(40).take(5) {
-        let f: Vec<f32> = line
-            .split(',')
-            .filter(|t| !t.is_empty())
-            .skip(1)
-            .map(|t| t.parse().unwrap())
-            .collect();
-        // Camera space → avatar space: a half turn about Y.
+    let mut rt = Retargeter::new(RestSkeleton::new(rest), RetargetOptions::default());
+    for f in frames.iter().step_by(40).take(5) {
+        // Kinect camera space → avatar space: the sensor faces the person, so the avatar
+        // facing +Z is the camera's view turned half about Y: (x, y, z) → (−x, y, −z).
         let p: [Vec3; JOINT_COUNT] =
-            std::array::from_fn(|j| Vec3::new(-f[4 * j], f[4 * j + 1], -f[4 * j + 2]));
-        let pose = swing_from_positions(&rest, &p);
+            std::array::from_fn(|j| f.joints[j].position * Vec3::new(-1.0, 1.0, -1.0));
+        let r = rt.retarget(f);
+        let pose = JointPose {
+            world_positions: r.world_positions,
+            world_rotations: r.world_rotations,
+        };
         s.skin_kinect(&pose);
         assert!(s.positions.iter().chain(&s.normals).all(|v| v.is_finite()));
         let heads: Vec<Vec3> = s.world_heads().collect();

@@ -197,9 +197,17 @@ fn a_fast_moving_capsule_does_not_tunnel_through_cloth() {
         c.step(&prev, &cur, false);
     }
     let centre = at(4);
+    // The sphere rose 1.07 m through the sheet's plane (y = 0.5): the sheet right above it
+    // was carried on its top (a tunnelled sheet would have stayed near its plane).
+    let top = centre.y + r;
+    let carried =
+        c.x.iter()
+            .filter(|p| (p.x * p.x + p.z * p.z).sqrt() < r * 0.5)
+            .map(|p| p.y)
+            .fold(f32::MAX, f32::min);
     assert!(
-        centre.y > 0.9,
-        "the sphere passed the sheet's plane: {centre}"
+        (top - 0.01..top + 0.05).contains(&carried),
+        "the sheet above the sphere is at {carried} m, the sphere's top at {top} m"
     );
     // Nothing of the sheet right above the sphere was left behind below it.
     let left_behind =

@@ -179,4 +179,25 @@ fn a_scene_naming_a_fine_garment_file_simulates_it_at_the_scenes_vertex_count() 
         "{}",
         g.vertex_count()
     );
+    // The solver runs that garment: the same vertices, a few frames on the walking body,
+    // finite and still where it was put (its centroid within 5 cm).
+    let mut p = tryon::simulate::Prepared::new(&s).unwrap();
+    assert_eq!(p.cloth.x.len(), g.vertex_count());
+    p.settle(3);
+    // Relative to the spine: the body walks.
+    let on_spine = |p: &tryon::simulate::Prepared| {
+        let spine = p.motion.joint_pose().unwrap().world_positions
+            [tryon::skeleton::Joint::SpineMid.index()];
+        p.cloth.x.iter().copied().sum::<glam::Vec3>() / p.cloth.x.len() as f32 - spine
+    };
+    let start = on_spine(&p);
+    for _ in 0..5 {
+        p.step();
+    }
+    assert!(p.cloth.x.iter().all(|v| v.is_finite()));
+    let moved = on_spine(&p).distance(start);
+    assert!(
+        moved < 0.05,
+        "the garment's centroid moved {moved} m in 5 frames"
+    );
 }

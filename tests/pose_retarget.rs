@@ -4,12 +4,17 @@ mod gate;
 
 use glam::{Quat, Vec3};
 use tryon::pose::PoseFrame;
-use tryon::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter, STREAM_TO_AVATAR};
+use tryon::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
 use tryon::skeleton::swing_twist::twist_angle;
 use tryon::skeleton::Joint;
-use tryon::synth::{
-    avatar_to_camera, pose_avatar, rest_skeleton, synthesize, Motion, SynthOptions,
-};
+use tryon::synth::{pose_avatar, rest_skeleton, synthesize, Motion, SynthOptions};
+
+/// Kinect camera space → avatar space, written out here rather than taken from the
+/// implementation: the sensor faces the person, so the avatar (facing +Z, +X its left) is
+/// the camera's view turned half about Y.
+fn camera_to_avatar(v: Vec3) -> Vec3 {
+    Vec3::new(-v.x, v.y, -v.z)
+}
 
 fn retargeter(twist: bool) -> Retargeter {
     Retargeter::new(
@@ -24,7 +29,8 @@ fn retargeter(twist: bool) -> Retargeter {
 #[test]
 fn the_rest_skeleton_in_camera_space_retargets_to_identity_rotations() {
     let rest = rest_skeleton();
-    let cam = rest.map(avatar_to_camera);
+    // A half turn is its own inverse: the same map takes the avatar into the camera.
+    let cam = rest.map(camera_to_avatar);
     let f = PoseFrame::from_positions(0, 0, &cam);
     for twist in [false, true] {
         let out = retargeter(twist).retarget(&f);
@@ -46,8 +52,8 @@ fn retargeted_bone_directions_match_the_input_within_1e_4() {
                 let out = r.retarget(&f);
                 for j in Joint::ALL {
                     let Some(p) = j.parent() else { continue };
-                    let want = (STREAM_TO_AVATAR * (f.joint(j).position - f.joint(p).position))
-                        .normalize();
+                    let want =
+                        camera_to_avatar(f.joint(j).position - f.joint(p).position).normalize();
                     let got = (out.world_positions[j.index()] - out.world_positions[p.index()])
                         .normalize();
                     assert!(

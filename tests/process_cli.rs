@@ -25,7 +25,16 @@ fn bench_ipc_moves_garment_frames_between_two_processes_and_prints_one_json_obje
         hop["p99_us"].as_f64().unwrap(),
     );
     assert!(p50 > 0.0 && p99 >= p50, "{j}");
-    assert!(j["received"].as_u64().unwrap() > 0, "{j}");
+    // Latest wins, so a frame may be skipped (how many depends on the machine's load), but
+    // none arrives twice or out of order, or torn or altered, and none that was not sent.
+    let (received, drained) = (
+        j["received"].as_u64().unwrap(),
+        j["drained"].as_u64().unwrap(),
+    );
+    assert!(received > 0 && received + drained <= 200, "{j}");
+    assert_eq!(j["in_order"], true, "{j}");
+    assert_eq!(j["corrupt_frames"], 0, "{j}");
+    assert!(j["last_sequence"].as_u64().unwrap() < 200, "{j}");
     assert_eq!(j["bytes"], (3 * 2000 + 2 * 3800) * 4);
     assert!(!stderr.contains("panicked"), "{stderr}");
 }

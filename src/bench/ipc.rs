@@ -138,7 +138,13 @@ pub fn run(a: &IpcBenchOptions) -> Result<Value> {
         "hops": {"sim->render": sub["hop"]},
         // Publisher side alone: loan + copy of the frame into shared memory + send.
         "publisher_send": percentiles(&send_ns),
+        // Latest wins: a frame is received, or dropped unread behind a newer one
+        // (`drained`), or overwritten in the subscriber's queue before it looked.
         "received": sub["received"],
+        "drained": sub["drained"],
+        "in_order": sub["in_order"],
+        "last_sequence": sub["last_sequence"],
+        "corrupt_frames": sub["corrupt_frames"],
         "sent": a.frames,
         "bytes": len * 4,
         "vertices": a.vertices,
@@ -149,7 +155,8 @@ pub fn run(a: &IpcBenchOptions) -> Result<Value> {
 }
 
 /// The subscriber side (`tryon bench ipc --role subscriber`): receives until the end of
-/// stream and prints `{hop, received}` as one JSON line.
+/// stream and prints `{hop, received, drained, in_order, last_sequence, corrupt_frames}`
+/// as one JSON line.
 pub fn subscriber(session: &str, len: usize, spin: bool) -> Result<()> {
     let transport = ShmTransport::new(session, "bench-sub")?;
     let mut sub = transport.subscriber(BENCH_GARMENT, false)?;
@@ -161,24 +168,30 @@ pub fn subscriber(session: &str, len: usize, spin: bool) -> Result<()> {
     let mut hops = Vec::new();
     let stop = stop_flag();
     let t0 = Instant::now();
-    let mut checksum = 0.0f32;
+    let (mut corrupt, mut drained, mut in_order, mut last) = (0usize, 0usize, true, None);
     while !stop.load(Ordering::Relaxed) && t0.elapsed() < Duration::from_secs(600) {
         let got = sub.receive_latest(|h, d| {
             let now = monotonic_ns();
-            // touch the data as a renderer would (upload): read every element
-            let s: f32 = d.iter().sum();
+            // Touch the data as a renderer would (upload): read every element, and check
+            // it is what the publisher wrote (element i is i·1e-3).
+            let wrong = d
+                .iter()
+                .enumerate()
+                .filter(|&(i, &v)| v != i as f32 * 1e-3)
+                .count();
             (
                 now.saturating_sub(h.stamps.sim_published_ns),
                 h.is_end_of_stream(),
                 d.len(),
-                s,
+                wrong,
+                h.sequence,
             )
         })?;
         match got {
             None => poller.idle(),
             Some(l) => {
                 poller.arrived();
-                let (hop, eos, n, s) = l.value;
+                let (hop, eos, n, wrong, seq) = l.value;
                 if eos {
                     break;
                 }
@@ -187,13 +200,25 @@ pub fn subscriber(session: &str, len: usize, spin: bool) -> Result<()> {
                         "bench ipc: frame of {n} floats, expected {len}"
                     )));
                 }
-                checksum += s;
+                corrupt += (wrong > 0) as usize;
+                in_order &= last.is_none_or(|p| seq > p);
+                last = Some(seq);
+                drained += l.drained;
                 hops.push(hop);
             }
         }
     }
-    let _ = checksum;
     let p = percentiles(&hops);
-    println!("{}", serde_json::json!({"hop": p, "received": hops.len()}));
+    println!(
+        "{}",
+        serde_json::json!({
+            "hop": p,
+            "received": hops.len(),
+            "drained": drained,
+            "in_order": in_order,
+            "last_sequence": last,
+            "corrupt_frames": corrupt,
+        })
+    );
     Ok(())
 }
