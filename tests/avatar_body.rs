@@ -1,7 +1,11 @@
-//! The parametric body: closed, outward, embedded, measured back within 2% of what was asked.
+//! The parametric body: closed, outward, embedded, measured back within 2% of what was asked
+//! by a tailor's measure that finds the heights on the mesh itself (tests/tailor).
 
 use tryon::avatar::body::build_parametric;
-use tryon::avatar::measure::{closedness, components, measure, self_intersections};
+mod tailor;
+
+use tailor::tailor;
+use tryon::avatar::measure::{closedness, components, self_intersections};
 use tryon::measurements::{Measurements, Preset, RestPose};
 
 fn within(got: f32, want: f32, tol: f32) -> bool {
@@ -23,7 +27,7 @@ fn check(m: &Measurements, pose: RestPose, vertices: usize, what: &str) {
         (n / vertices as f32 - 1.0).abs() < 0.25,
         "{what}: {n} vertices for {vertices} asked"
     );
-    let got = measure(&a.mesh, m);
+    let got = tailor(&a.mesh);
     for (name, g, w) in [
         ("height", got.height, m.height),
         ("chest", got.chest, m.chest),

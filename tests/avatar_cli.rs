@@ -1,5 +1,7 @@
 //! `tryon avatar`: one JSON object, measured back on the written mesh, clear errors.
 
+mod tailor;
+
 use std::process::Command;
 
 fn tryon(args: &[&str]) -> std::process::Output {
@@ -46,6 +48,16 @@ fn tryon_avatar_json_reports_a_watertight_body_measured_within_two_percent() {
     ] {
         let got = j["measured"][k].as_f64().unwrap();
         assert!(((got - want) / want).abs() < 0.02, "{k}: {got}");
+    }
+    // ... and so does a tailor's measure of the written OBJ (heights found on the mesh).
+    let t = tailor::tailor(&tryon::garment::obj::read_body_mesh(&out).unwrap());
+    for (k, got, want) in [
+        ("height", t.height, 1.70),
+        ("chest", t.chest, 0.857),
+        ("waist", t.waist, 0.795),
+        ("hip", t.hip, 0.904),
+    ] {
+        assert!(((got - want) / want).abs() < 0.02, "tailored {k}: {got}");
     }
     // The OBJ has the reported counts.
     let text = std::fs::read_to_string(&out).unwrap();

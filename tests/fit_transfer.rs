@@ -75,15 +75,38 @@ fn a_garment_far_too_small_ends_with_a_clear_report_not_a_hang() {
     let out = fit(&tshirt(Grade::S, Preset::Child), &r, &t, &quick()).unwrap();
     let rep = &out.report;
     assert!(!rep.fitted);
-    let why = rep.failure.as_deref().unwrap_or("");
+    // Too small, measured here: the shirt's widest girth (sections of its mesh every
+    // centimetre) against the strong body's chest girth.
+    let g = tshirt(Grade::S, Preset::Child);
+    let mesh = tryon::geometry::TriMesh {
+        positions: g.positions.clone(),
+        triangles: g.triangles.clone(),
+    };
+    let (lo, hi) = g
+        .positions
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    // The torso's loop (around the shirt's vertical axis), from the hem to 60% of its
+    // height: below the armholes, where a section would take in the sleeves.
+    let c = g.positions.iter().copied().sum::<glam::Vec3>() / g.positions.len() as f32;
+    let widest = (0..((hi - lo) * 60.0) as usize)
+        .filter_map(|k| {
+            let y = lo + 0.005 + 0.01 * k as f32;
+            tryon::avatar::measure::body_loop(&mesh, y, glam::Vec2::new(c.x, c.z))
+        })
+        .map(|l| tryon::avatar::measure::perimeter(&l))
+        .fold(0.0f32, f32::max);
+    let chest = Measurements::preset(Preset::Strong).chest;
+    eprintln!("widest girth of the shirt {widest:.3} m, chest {chest} m");
     assert!(
-        why.contains("too small")
-            || why.contains("inside the body")
-            || why.contains("off the body")
-            || why.contains("strain limits")
-            || why.contains("area changed"),
-        "{why}"
+        widest < 0.9 * chest,
+        "widest girth {widest} m, chest {chest} m"
     );
+    // ... and the report says so, in those words.
+    let why = rep.failure.as_deref().unwrap_or("");
+    assert!(why.contains("too small for this body"), "{why}");
     // Bounded: the stages stop at their frame limits (not a hang, however long they take).
     let o = quick();
     assert!(rep.frames_untangle <= o.untangle_frames.1 && rep.frames_drape <= o.drape_frames.1);

@@ -84,6 +84,12 @@ pub fn build_parametric(
                     break;
                 }
             }
+            // Each pass moves vertices at other heights than its knots: repeat.
+            for _ in 0..6 {
+                if !fill_neck(&mut mesh, lm.neck_y, m.neck, axis, &rest) {
+                    break;
+                }
+            }
             result = Some((mesh, labels));
         }
     }
@@ -683,6 +689,69 @@ fn fit_girths(
         p.z = c.y + s * (p.z - c.y);
     }
     Ok(worst)
+}
+
+/// The neck is its narrowest girth between the landmark and the chin (a third of the way
+/// to the head joint), not only the one at the landmark. On a coarse grid the neck's
+/// capsule comes out thinner above its blend with the shoulders (measured at 2,000
+/// vertices: 0.30 m a few centimetres above the standard body's 0.37 m landmark; from
+/// 6,000 vertices up it is not). Where a section of the band is thinner than `want`, its
+/// neck is widened radially about the section's centre, fully within 1.2 neck radii and
+/// fading to nothing at 2.5 (a monotone map of the radius for widenings up to 30%: nothing
+/// folds, and the shoulders beside it stay where they are). A section is widened only when
+/// it is more than [`NECK_TOLERANCE`] too thin, so a body within it is left exactly as it
+/// was (every preset from 4,000 vertices up). Returns whether anything moved.
+/// How much thinner than asked a neck section may be before [`fill_neck`] widens it: the
+/// 2% to which the builder promises its girths.
+const NECK_TOLERANCE: f32 = 0.02;
+
+fn fill_neck(
+    mesh: &mut TriMesh,
+    neck_y: f32,
+    want: f32,
+    axis: Vec2,
+    rest: &[Vec3; JOINT_COUNT],
+) -> bool {
+    let head = rest[Joint::Head.index()].y;
+    let chin = neck_y + (head - neck_y) / 3.0;
+    // Factors at 5 mm knots over the band; 1 at both ends.
+    let dy = 0.005;
+    let n = ((chin - neck_y) / dy).ceil() as usize;
+    let mut knots: Vec<(f32, Vec2)> = vec![(1.0, axis); n + 1];
+    for (k, knot) in knots.iter_mut().enumerate().take(n).skip(1) {
+        if let Some(l) = body_loop(mesh, neck_y + k as f32 * dy, axis) {
+            let s = want / perimeter(&l);
+            if s > 1.0 + NECK_TOLERANCE {
+                *knot = (s.min(1.3), centroid(&l));
+            }
+        }
+    }
+    if knots.iter().all(|k| k.0 == 1.0) {
+        return false;
+    }
+    let r0 = want / std::f32::consts::TAU;
+    for p in &mut mesh.positions {
+        let t = (p.y - neck_y) / dy;
+        if t <= 0.0 || t >= n as f32 {
+            continue;
+        }
+        let i = t as usize;
+        let f = t - i as f32;
+        let (a, b) = (knots[i], knots[i + 1]);
+        let s = a.0 + (b.0 - a.0) * f;
+        if s == 1.0 {
+            continue;
+        }
+        let c = a.1.lerp(b.1, f);
+        let d = Vec2::new(p.x, p.z) - c;
+        let r = d.length();
+        let u = ((r / r0 - 1.2) / 1.3).clamp(0.0, 1.0);
+        let w = 1.0 - u * u * (3.0 - 2.0 * u);
+        let q = c + d * (1.0 + (s - 1.0) * w);
+        p.x = q.x;
+        p.z = q.y;
+    }
+    true
 }
 
 #[cfg(test)]
