@@ -13,20 +13,81 @@ fn data() -> Option<PathBuf> {
 }
 
 #[test]
-fn a_recut_garment_keeps_its_material_area_within_two_and_a_half_percent_and_embeds_the_fine_one() {
+fn a_recut_garment_loses_no_more_area_than_its_coarser_outline_cuts_and_embeds_the_fine_one() {
     let m = Measurements::preset(Preset::Standard);
     let fine = build(GarmentKind::Tshirt, Grade::M, &m, 4000).unwrap();
     let coarse = recut(GarmentKind::Tshirt, Grade::M, &m, 1000).unwrap();
     assert!(coarse.vertex_count() < fine.vertex_count() / 3);
     let (a, b) = (fine.material_area(), coarse.material_area());
-    // Re-cutting discretises the neck and armhole outlines at the coarse edge length:
-    // measured 1.1-2.2% below the fine area between 4000 and 1000..500 vertices, so
-    // this checks 2.5% (the 1% needs a true decimator; see the README).
-    assert!((a - b).abs() / a < 0.025, "fine {a} m², coarse {b} m²");
+    // Re-cutting places the cut outlines on the coarse grid, the neckline (the torso's
+    // boundary above the hem) and the armholes (the seams between a sleeve and the
+    // torso): along each, at most half a coarse edge of cloth is gained or lost. Hems
+    // and sleeve ends are rings at their exact height. (A garment kept to 1% is the
+    // decimator's job: `downsample`, tests/garment_downsample.rs.)
+    let bound = cut_outline_length(&fine) * mean_edge(&coarse) / 2.0;
+    eprintln!(
+        "fine {a:.4} m², recut {b:.4} m² ({:+.2}%), bound {bound:.4} m² ({:.2}%)",
+        100.0 * (b / a - 1.0),
+        100.0 * bound / a
+    );
+    assert!(
+        (a - b).abs() <= bound,
+        "fine {a} m², coarse {b} m², bound {bound}"
+    );
     // The fine mesh shown on the coarse one lands on it (within 3 cm at the cut outlines,
     // where the coarse neck and armholes are cut a coarse edge away).
     let worst = Embedding::new(&fine, &coarse).max_error(&fine, &coarse);
     assert!(worst < 0.03, "{worst}");
+}
+
+/// Edges of `g` and how many triangles have each.
+fn edges(g: &tryon::garment::Garment) -> std::collections::HashMap<(u32, u32), usize> {
+    let mut count = std::collections::HashMap::new();
+    for t in &g.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    count
+}
+
+/// The length of `g`'s outlines that the pattern cuts across its grid: the torso's
+/// boundary above its mid height (the neckline) and the sleeve-to-torso seams.
+fn cut_outline_length(g: &tryon::garment::Garment) -> f32 {
+    let sleeve = |t: usize| g.panels[g.tri_panel[t] as usize].contains("sleeve");
+    let mut tris: std::collections::HashMap<(u32, u32), Vec<usize>> = Default::default();
+    for (i, t) in g.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            tris.entry((a.min(b), a.max(b))).or_default().push(i);
+        }
+    }
+    let (lo, hi) = g
+        .positions
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    let mid = (lo + hi) / 2.0;
+    tris.into_iter()
+        .filter(|((a, b), ts)| match ts[..] {
+            [t] => {
+                !sleeve(t) && g.positions[*a as usize].y > mid && g.positions[*b as usize].y > mid
+            }
+            [t, u] => sleeve(t) != sleeve(u),
+            _ => false,
+        })
+        .map(|((a, b), _)| g.positions[a as usize].distance(g.positions[b as usize]))
+        .sum()
+}
+
+fn mean_edge(g: &tryon::garment::Garment) -> f32 {
+    let e = edges(g);
+    e.keys()
+        .map(|&(a, b)| g.positions[a as usize].distance(g.positions[b as usize]))
+        .sum::<f32>()
+        / e.len() as f32
 }
 
 #[test]

@@ -407,9 +407,21 @@ fn a_refined_shirt_follows_its_simulation_within_the_strain_limit_and_all_but_a_
         alone.penetrating_vertices(&body, 0.001),
     );
     assert_eq!(inside_alone, 0);
+    let deepest = shown
+        .x
+        .iter()
+        .map(|&x| body.depth_inside(x))
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "{inside} of {} shown vertices inside, deepest {deepest}",
+        shown.x.len()
+    );
+    // A regression bound, not a spec (no analytic one: the frame-end strain limit has the
+    // last word and may pull a contact back in; docs/solver.md, known limits). Measured
+    // when set: 5 of 2,563 vertices, the deepest 7.7 mm; `-- --nocapture` prints both.
     assert!(
-        inside * 200 <= shown.x.len(),
-        "{inside} of {} inside",
+        inside * 200 <= shown.x.len() && deepest < 0.01,
+        "{inside} of {} inside, deepest {deepest} m",
         shown.x.len()
     );
     assert!(shown.stage_names().contains(&"fine_level"));

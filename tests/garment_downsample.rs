@@ -35,6 +35,28 @@ fn outline(g: &Garment) -> (usize, f32) {
     (n, len)
 }
 
+/// The garment's boundary edges (on one triangle only), as segments.
+fn boundary_edges(g: &Garment) -> Vec<(glam::Vec3, glam::Vec3)> {
+    let mut count = std::collections::HashMap::new();
+    for t in &g.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    count
+        .into_iter()
+        .filter(|&(_, n)| n == 1)
+        .map(|((a, b), _)| (g.positions[a as usize], g.positions[b as usize]))
+        .collect()
+}
+
+fn distance_to_segment(p: glam::Vec3, a: glam::Vec3, b: glam::Vec3) -> f32 {
+    let ab = b - a;
+    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-20)).clamp(0.0, 1.0);
+    p.distance(a + ab * t)
+}
+
 /// Vertices on triangles of two panels or more (the seams).
 fn seam_vertices(g: &Garment) -> usize {
     let mut first = vec![u16::MAX; g.vertex_count()];
@@ -66,10 +88,26 @@ fn check(fine: &Garment, target: usize) -> Garment {
     );
     let (a, b) = (fine.material_area(), coarse.material_area());
     assert!((a - b).abs() / a < 0.01, "{}: {a} m² → {b} m²", fine.name);
-    // The outline keeps its length (its vertices only slide along it; the fine one's
-    // wiggles, a procedural cut-out's steps, are cut straight: 2.2-2.3% shorter at 500).
+    // The outline's vertices only slide along it: every coarse outline vertex lies on the
+    // fine outline, so the coarse outline is inscribed in the fine one and no longer than
+    // it (chords of its wiggles, a procedural cut-out's steps: 2.2-2.3% shorter at 500).
     let (lf, lc) = (outline(fine).1, outline(&coarse).1);
-    assert!((lf - lc).abs() / lf < 0.05, "outline {lf} m → {lc} m");
+    assert!(lc <= lf * (1.0 + 1e-5), "outline {lf} m → {lc} m");
+    let segments = boundary_edges(fine);
+    for v in boundary_edges(&coarse)
+        .into_iter()
+        .flat_map(|(a, b)| [a, b])
+    {
+        let off = segments
+            .iter()
+            .map(|&(a, b)| distance_to_segment(v, a, b))
+            .fold(f32::MAX, f32::min);
+        assert!(
+            off < 1e-4,
+            "{}: an outline vertex {off} m off the fine outline",
+            fine.name
+        );
+    }
     // Every triangle is a proper one in the pattern.
     for t in 0..coarse.triangles.len() {
         assert!(coarse.material_area_of(t) > 0.0, "triangle {t} flipped");
