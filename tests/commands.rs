@@ -306,3 +306,232 @@ fn snapshot_and_bench_render_draw_on_the_adapter_here() {
     );
     has(&j, &["adapter", "median_frame_ms", "triangles"]);
 }
+
+/// One second of the synthetic walk at 30 Hz, in Kinect camera space: what a sensor sees.
+fn walk_frames() -> Vec<tryon::pose::PoseFrame> {
+    let clean = tryon::synth::SynthOptions {
+        noise: 0.0,
+        dropouts: 0.0,
+        seed: 1,
+    };
+    tryon::synth::synthesize(tryon::synth::Motion::Walk, 1.0, 30.0, &clean)
+}
+
+/// Imports `file` as `format` into `out` and reads it back: the frames as recorded.
+fn import_and_read(
+    d: &Path,
+    format: &str,
+    file: &Path,
+) -> (serde_json::Value, Vec<tryon::pose::PoseFrame>) {
+    let mcap = d.join(format!("{format}.mcap"));
+    let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["import", format])
+        .arg(file)
+        .arg("--out")
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = tryon_json(d, &["inspect", mcap.to_str().unwrap(), "--json"]);
+    (j, tryon::recording::read_recording(&mcap).unwrap().0)
+}
+
+#[test]
+fn import_turns_a_kinect_csv_and_a_keraal_file_into_recordings_that_hold_their_positions() {
+    let d = tempfile::tempdir().unwrap();
+    let frames = walk_frames();
+    // Kinect CSV: ticks of 100 ns, then x, y, z, state (2: tracked) per joint.
+    let csv: String = frames
+        .iter()
+        .map(|f| {
+            let mut l = format!("{},", f.timestamp_ns / 100);
+            for j in &f.joints {
+                l += &format!("{},{},{},2,", j.position.x, j.position.y, j.position.z);
+            }
+            l + "\n"
+        })
+        .collect();
+    // KERAAL: x y z and a quaternion x y z w per joint, no timestamps (30 Hz).
+    let keraal: String = frames
+        .iter()
+        .map(|f| {
+            let v: Vec<String> = f
+                .joints
+                .iter()
+                .map(|j| format!("{} {} {} 0 0 0 1", j.position.x, j.position.y, j.position.z))
+                .collect();
+            v.join(" ") + "\n"
+        })
+        .collect();
+    for (format, text) in [("kinect-csv", csv), ("keraal", keraal)] {
+        let file = d.path().join(format!("walk.{format}"));
+        std::fs::write(&file, text).unwrap();
+        let (j, back) = import_and_read(d.path(), format, &file);
+        assert_eq!(j["frames"], 30, "{format}: {j}");
+        assert!(
+            (j["rate_hz"].as_f64().unwrap() - 30.0).abs() < 0.1,
+            "{format}: {j}"
+        );
+        assert_eq!(back.len(), frames.len());
+        // The positions come back as written (the importers do not move a capture that
+        // already stands before the camera), to the text's precision.
+        for (a, b) in frames.iter().zip(&back) {
+            for (p, q) in a.joints.iter().zip(&b.joints) {
+                assert!(p.position.distance(q.position) < 1e-5, "{format}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bench_accuracy_writes_its_table_and_plots_and_reports_every_run() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("acc");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "accuracy",
+            "--quick",
+            "--frames",
+            "4",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    for f in ["accuracy.json", "accuracy.csv", "pareto.png", "stages.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let runs = j["runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no runs in {j}"));
+    assert!(runs.len() >= 2, "{j}");
+    for r in runs {
+        has(
+            r,
+            &["label", "config", "ms_per_frame", "rms_error_mm", "pareto"],
+        );
+        assert!(r["rms_error_mm"].as_f64().unwrap().is_finite(), "{r}");
+    }
+}
+
+#[test]
+fn bench_stability_runs_a_named_case_and_writes_its_report_and_plot() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("stab");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "stability",
+            "--quick",
+            "--case",
+            "control-standing-still",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(out.join("stability.json").is_file() && out.join("stability.png").is_file());
+    let cases = j["cases"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no cases in {j}"));
+    assert_eq!(cases.len(), 1, "{j}");
+    has(
+        &cases[0],
+        &[
+            "name",
+            "passed",
+            "nan_or_inf",
+            "max_stretch_last",
+            "peak_ke_j",
+            "penetrating_vertices_last",
+        ],
+    );
+}
+
+#[test]
+fn bench_garments_runs_one_labelled_run_and_reports_the_issues_fields() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("g");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "garments",
+            "--quick",
+            "--only",
+            "pants@2000 / turn",
+            "--frames",
+            "6",
+            "--no-pictures",
+            "--no-peer",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(out.join("garments.json").is_file());
+    let runs = j["runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no runs in {j}"));
+    assert_eq!(runs.len(), 1, "{j}");
+    has(
+        &runs[0],
+        &[
+            "garment",
+            "motion",
+            "body",
+            "stayed_on",
+            "within_limits_fraction",
+            "max_strain",
+            "median_ms_per_frame",
+        ],
+    );
+    let r = &runs[0];
+    assert_eq!(
+        (r["garment"].as_str(), r["motion"].as_str()),
+        (Some("pants"), Some("turn"))
+    );
+    assert_eq!(r["steps"], 6, "{r}");
+}
+
+#[test]
+fn bench_all_quick_fills_one_folder_with_every_benchmark_and_a_summary() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("all");
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "all",
+            "--quick",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    has(
+        &j,
+        &[
+            "sim",
+            "latency",
+            "accuracy",
+            "stability",
+            "machine",
+            "seconds",
+        ],
+    );
+    for f in [
+        "summary.json",
+        "summary.md",
+        "sim.json",
+        "latency.json",
+        "accuracy.json",
+        "stability.json",
+        "pareto.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+}
