@@ -167,3 +167,42 @@ fn the_pose_cases_move_the_shirt_from_the_t_pose_into_three_makehuman_poses_with
         wrote(dir.path(), case);
     }
 }
+
+#[test]
+fn the_table2_case_fits_the_shirt_on_each_of_the_papers_ten_bodies_and_writes_a_contact_sheet() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, j) = run_case("table2", dir.path());
+    let rows = j["bodies"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no bodies in {j}"));
+    assert_eq!(rows.len(), 10, "{j}");
+    let fits = j["fits"].as_array().unwrap();
+    for (k, (row, fit)) in rows.iter().zip(fits).enumerate() {
+        let name = format!("table2-{:02}", k + 1);
+        assert_eq!(row["body"], name.as_str());
+        meets_the_criteria(&name, fit);
+        assert_eq!(row["fitted"], true, "{row}");
+        assert!(row["seconds"].as_f64().unwrap() > 0.0);
+        wrote(dir.path(), &name);
+    }
+    // The bodies are the paper's (its Table 2, typed here: height and chest girth, mm).
+    let paper = [
+        (1700, 857),
+        (1658, 911),
+        (1729, 1058),
+        (1638, 913),
+        (1713, 1014),
+        (1685, 863),
+        (1718, 1019),
+        (1704, 1015),
+        (1690, 919),
+        (1685, 866),
+    ];
+    for (k, (h, c)) in paper.iter().enumerate() {
+        let m = tryon::fit::cases::table2_body(k);
+        let mm = |v: f32| (v * 1000.0).round() as i32;
+        assert_eq!((mm(m.height), mm(m.chest)), (*h, *c), "body {}", k + 1);
+    }
+    assert!(ok, "{j}");
+    assert!(dir.path().join("contact-sheet.png").is_file());
+}

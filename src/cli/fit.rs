@@ -108,6 +108,13 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
             let files = output::write_all(o, &out, stem)?;
             eprintln!("fit: wrote {}", files.join(", "));
         }
+        if rep.outcomes.len() > 1 {
+            let stems: Vec<&str> = rep.outcomes.iter().map(|(s, _)| s.as_str()).collect();
+            match output::write_contact_sheet(&out, &stems) {
+                Ok(p) => eprintln!("fit: wrote {}", p.display()),
+                Err(e) => eprintln!("warning: fit: no contact sheet: {e}"),
+            }
+        }
         let summary = out.join("case.json");
         std::fs::write(&summary, serde_json::to_string_pretty(&rep)?)?;
         let fitted = rep.main.fitted && rep.loop_within_5mm.unwrap_or(true);

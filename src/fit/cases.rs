@@ -50,7 +50,59 @@ pub const CASES: &[(&str, &str)] = &[
         "child",
         "a child-sized body wearing the adult T-shirt M (the paper's Fig. 5)",
     ),
+    (
+        "table2",
+        "the T-shirt M from the standard body onto the paper's ten bodies (Table 2, Fig. 8)",
+    ),
 ];
+
+/// The paper's Table 2, millimetres: height, chest, hip, waist girth, shoulder width, arm
+/// length, leg length, neck girth.
+pub const TABLE2_MM: [[f32; 8]; 10] = [
+    [1700.0, 857.0, 904.0, 795.0, 457.0, 446.0, 755.0, 370.0],
+    [1658.0, 911.0, 878.0, 797.0, 451.0, 424.0, 727.0, 350.0],
+    [1729.0, 1058.0, 1018.0, 953.0, 527.0, 460.0, 714.0, 508.0],
+    [1638.0, 913.0, 924.0, 853.0, 456.0, 451.0, 728.0, 375.0],
+    [1713.0, 1014.0, 1055.0, 938.0, 500.0, 455.0, 729.0, 424.0],
+    [1685.0, 863.0, 868.0, 790.0, 435.0, 474.0, 790.0, 367.0],
+    [1718.0, 1019.0, 987.0, 932.0, 489.0, 413.0, 700.0, 395.0],
+    [1704.0, 1015.0, 1011.0, 940.0, 508.0, 453.0, 725.0, 476.0],
+    [1690.0, 919.0, 937.0, 844.0, 413.0, 399.0, 721.0, 392.0],
+    [1685.0, 866.0, 935.0, 812.0, 434.0, 451.0, 747.0, 403.0],
+];
+
+/// Body `i` (0-based) of Table 2 as [`Measurements`]. Height and the four girths are the
+/// table's. Its shoulder width, arm and leg lengths are taken over the body's surface (457,
+/// 446 and 755 mm for body 1, whose height and girths are the standard body's), where ours
+/// are between joints: each is the standard body's, scaled by the table's ratio to body 1.
+pub fn table2_body(i: usize) -> Measurements {
+    let t = TABLE2_MM[i];
+    let (one, std) = (TABLE2_MM[0], Measurements::preset(Preset::Standard));
+    Measurements {
+        height: t[0] / 1000.0,
+        chest: t[1] / 1000.0,
+        hip: t[2] / 1000.0,
+        waist: t[3] / 1000.0,
+        shoulder: std.shoulder * t[4] / one[4],
+        arm: std.arm * t[5] / one[5],
+        leg: std.leg * t[6] / one[6],
+        neck: t[7] / 1000.0,
+    }
+}
+
+/// One body of the `table2` case.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct BodyRow {
+    /// `table2-01` .. `table2-10`.
+    pub body: String,
+    pub fitted: bool,
+    pub within_limits_fraction: f32,
+    pub area_change: f32,
+    pub penetrating_vertices: usize,
+    /// Wall time of the fit (s).
+    pub seconds: f64,
+    pub failure: Option<String>,
+}
 
 /// Resolution of the case runs (kept small: a case runs in seconds to a minute).
 #[derive(Clone, Copy, Debug)]
@@ -83,6 +135,9 @@ pub struct CaseReport {
     /// `loop`: RMS distance of the garment back on the first body to its first state (m).
     pub loop_rms_m: Option<f32>,
     pub loop_within_5mm: Option<bool>,
+    /// `table2`: one row per body.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bodies: Option<Vec<BodyRow>>,
     #[serde(skip)]
     pub outcomes: Vec<(String, FitOutcome)>,
 }
@@ -118,6 +173,7 @@ fn single(name: &str, desc: &str, outcome: FitOutcome) -> CaseReport {
         best_grade: None,
         loop_rms_m: None,
         loop_within_5mm: None,
+        bodies: None,
         outcomes: vec![(name.into(), outcome)],
     }
 }
@@ -126,6 +182,7 @@ fn single(name: &str, desc: &str, outcome: FitOutcome) -> CaseReport {
 fn fit_count(name: &str) -> u64 {
     match name {
         "grades" | "loop" => 4,
+        "table2" => TABLE2_MM.len() as u64,
         "pose-standing" | "pose-fight" | "pose-gym" => 2,
         _ => 1,
     }
@@ -193,6 +250,7 @@ fn run_case(
                         best_grade: None,
                         loop_rms_m: None,
                         loop_within_5mm: None,
+                        bodies: None,
                         outcomes: vec![],
                     });
                 }
@@ -214,6 +272,7 @@ fn run_case(
                 best_grade: None,
                 loop_rms_m: None,
                 loop_within_5mm: None,
+                bodies: None,
                 outcomes: vec![("tpose".into(), first), (name.into(), second)],
             })
         }
@@ -253,6 +312,7 @@ fn run_case(
                 best_grade: Some(best_name),
                 loop_rms_m: None,
                 loop_within_5mm: None,
+                bodies: None,
                 outcomes,
             })
         }
@@ -296,12 +356,70 @@ fn run_case(
                 best_grade: None,
                 loop_rms_m: Some(rms),
                 loop_within_5mm: Some(rms <= 0.005),
+                bodies: None,
                 outcomes: vec![
                     ("A".into(), first),
                     ("B".into(), on_b),
                     ("C".into(), on_c),
                     ("A-again".into(), back),
                 ],
+            })
+        }
+        "table2" => {
+            let r = body(Preset::Standard, size)?;
+            let g = tshirt(Grade::M, size)?;
+            let mut rows = Vec::new();
+            let mut outcomes = Vec::new();
+            for i in 0..TABLE2_MM.len() {
+                let name = format!("table2-{:02}", i + 1);
+                let spec = BodySpec::Parametric(table2_body(i));
+                let t = Body::at_rest(&name, spec.build(size.body_vertices)?);
+                let t0 = std::time::Instant::now();
+                let out = fit(&g, &r, &t, o)?;
+                let rep = &out.report;
+                rows.push(BodyRow {
+                    body: name.clone(),
+                    fitted: rep.fitted,
+                    within_limits_fraction: rep.within_limits_fraction,
+                    area_change: rep.area_change,
+                    penetrating_vertices: rep.penetrating_vertices,
+                    seconds: t0.elapsed().as_secs_f64(),
+                    failure: rep.failure.clone(),
+                });
+                outcomes.push((name, out));
+            }
+            // The case's verdict is the worst body's: the first that did not fit, or the
+            // one with the least of its triangles within the limits.
+            let worst = outcomes
+                .iter()
+                .find(|(_, o)| !o.report.fitted)
+                .or_else(|| {
+                    outcomes.iter().min_by(|a, b| {
+                        a.1.report
+                            .within_limits_fraction
+                            .total_cmp(&b.1.report.within_limits_fraction)
+                    })
+                })
+                .map(|(_, o)| o.report.clone())
+                .expect("ten bodies ran");
+            let fitted = rows.iter().filter(|r| r.fitted).count();
+            if progress {
+                crate::progress::log(format!(
+                    "fit: table2: {fitted} of {} bodies fitted",
+                    rows.len()
+                ));
+            }
+            Ok(CaseReport {
+                case: name.into(),
+                description: desc.into(),
+                skipped: None,
+                main: worst,
+                fits: outcomes.iter().map(|(_, o)| o.report.clone()).collect(),
+                best_grade: None,
+                loop_rms_m: None,
+                loop_within_5mm: None,
+                bodies: Some(rows),
+                outcomes,
             })
         }
         _ => Err(FitError::UnknownCase(name.into())),

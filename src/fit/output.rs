@@ -97,6 +97,25 @@ pub fn write_stress_png(
 
 /// Writes `DIR/<stem>.obj`, `DIR/<stem>-stress.png` (a failure to render is reported on
 /// stderr, not fatal: the fit itself is done) and `DIR/<stem>.json`.
+/// The stress pictures `write_all` wrote for `stems` in `dir`, as one contact sheet
+/// (`contact-sheet.png`, thumbnails in the order given, labelled #0, #1, ...): the
+/// paper's Fig. 8 for the `table2` case.
+pub fn write_contact_sheet(dir: &Path, stems: &[&str]) -> Result<std::path::PathBuf> {
+    let err = |what: String| FitError::Output {
+        path: dir.display().to_string(),
+        what,
+    };
+    let images = stems
+        .iter()
+        .map(|s| crate::render::read_png(&dir.join(format!("{s}-stress.png"))))
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| err(e.to_string()))?;
+    let sheet = crate::render::contact_sheet(&images).map_err(|e| err(e.to_string()))?;
+    let path = dir.join("contact-sheet.png");
+    crate::render::write_png(&path, &sheet).map_err(|e| err(e.to_string()))?;
+    Ok(path)
+}
+
 pub fn write_all(outcome: &FitOutcome, dir: &Path, stem: &str) -> Result<Vec<String>> {
     std::fs::create_dir_all(dir).map_err(|e| FitError::Output {
         path: dir.display().to_string(),
