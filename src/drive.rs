@@ -97,6 +97,9 @@ pub struct DriverOptions {
     pub mesh_collider: bool,
     /// Seconds (stream time) from the rest pose to the stream's pose at the start.
     pub blend_in_s: f32,
+    /// Twist compensation from the sensor's joint orientations (Alg. 2); off: swing only
+    /// (`--no-twist`, the paper's Fig. 12 without it).
+    pub twist: bool,
 }
 
 impl Default for DriverOptions {
@@ -107,6 +110,7 @@ impl Default for DriverOptions {
             collision_vertices: 1200,
             mesh_collider: true,
             blend_in_s: 0.5,
+            twist: true,
         }
     }
 }
@@ -161,7 +165,13 @@ impl AvatarDriver {
             rest,
             options,
             cleaner: Cleaner::new(CleanConfig::default()),
-            retargeter: Retargeter::new(RestSkeleton::new(rest), RetargetOptions::default()),
+            retargeter: Retargeter::new(
+                RestSkeleton::new(rest),
+                RetargetOptions {
+                    twist: options.twist,
+                    ..RetargetOptions::default()
+                },
+            ),
             skinner,
             collision,
             pose: JointPose::rest(&rest),
@@ -171,6 +181,12 @@ impl AvatarDriver {
         };
         d.set_pose(&JointPose::rest(&rest));
         Ok(d)
+    }
+
+    /// Twist compensation on or off from the next frame ([`DriverOptions::twist`]).
+    pub fn set_twist(&mut self, on: bool) {
+        self.options.twist = on;
+        self.retargeter.options.twist = on;
     }
 
     /// Starts the stream over (root reference, twist calibration, blend-in, filters).

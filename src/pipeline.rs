@@ -211,11 +211,15 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
 
 /// The sim stages of `spec`: the scene's, recording when asked.
 fn sim_stages(spec: &SimSpec) -> Result<Box<dyn SimStages + Send>> {
-    let sim = build_scene_sim_with(
+    let mut sim = build_scene_sim_with(
         &spec.scene,
         spec.measurements.as_deref(),
         spec.garment.as_deref(),
     )?;
+    if spec.no_twist {
+        sim.driver.set_twist(false);
+        eprintln!("sim: --no-twist: retargeting by swing alone");
+    }
     Ok(match &spec.record_out {
         Some(f) => Box::new(RecordingStages::create(sim, f)?),
         None => Box::new(sim),

@@ -535,3 +535,30 @@ fn bench_all_quick_fills_one_folder_with_every_benchmark_and_a_summary() {
         assert!(out.join(f).is_file(), "{f}");
     }
 }
+
+#[test]
+fn demo_no_twist_retargets_the_stream_by_swing_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args([
+            "demo",
+            "--in-process",
+            "--headless",
+            "--frames",
+            "3",
+            "--width",
+            "64",
+            "--height",
+            "36",
+            "--png-every",
+            "0",
+            "--no-twist",
+            "--out",
+        ])
+        .arg(d.path().join("demo"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("retargeting by swing alone"), "{stderr}");
+}

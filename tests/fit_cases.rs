@@ -206,3 +206,37 @@ fn the_table2_case_fits_the_shirt_on_each_of_the_papers_ten_bodies_and_writes_a_
     assert!(ok, "{j}");
     assert!(dir.path().join("contact-sheet.png").is_file());
 }
+
+#[test]
+fn the_twist_cases_show_what_twist_compensation_keeps_side_by_side() {
+    for (case, stems) in [
+        ("fig12-retarget", &["twist", "no-twist"][..]),
+        ("fig4-twist", &["on-standard", "twist", "no-twist"][..]),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let (ok, j) = run_case(case, dir.path());
+        let t = &j["twist"];
+        let deg = |k: &str, i: usize| t[k][i].as_f64().unwrap();
+        // The arm swing pronates the forearms: without compensation a forearm loses at
+        // least 30° of its turn about itself; with it, none (the alignment) or none that
+        // the retargeting misses.
+        assert!(
+            deg("forearm_twist_lost_deg", 0).max(deg("forearm_twist_lost_deg", 1)) > 30.0,
+            "{case}: {t}"
+        );
+        assert!(
+            deg("forearm_twist_error_deg", 0).max(deg("forearm_twist_error_deg", 1)) < 0.5,
+            "{case}: {t}"
+        );
+        let fits = j["fits"].as_array().unwrap();
+        assert_eq!(fits.len(), stems.len(), "{case}");
+        for f in fits {
+            meets_the_criteria(case, f);
+        }
+        for s in stems {
+            wrote(dir.path(), s);
+        }
+        assert!(dir.path().join("contact-sheet.png").is_file());
+        assert!(ok, "{case}: {j}");
+    }
+}

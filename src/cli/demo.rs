@@ -71,6 +71,9 @@ struct DemoArgs {
     /// The sim steps every pose in order (deterministic: same garment in both modes).
     #[arg(long)]
     every_pose: bool,
+    /// Retarget by swing alone, ignoring the sensor's joint orientations (see `tryon sim`).
+    #[arg(long)]
+    no_twist: bool,
     /// Real-time scheduling for the sim process (see `tryon sim --realtime`).
     #[arg(long)]
     realtime: bool,
@@ -98,6 +101,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
     spec.garment = a.garment;
     spec.frames = a.frames;
     spec.every_pose = a.every_pose;
+    spec.no_twist = a.no_twist;
     spec.realtime = a.realtime;
     spec.record_out = a.record_out;
     spec.render.headless = a.headless;

@@ -54,6 +54,10 @@ struct FitArgs {
     /// Never thin the tr-body.
     #[arg(long)]
     no_slenderize: bool,
+    /// No twist compensation: the alignment, and a BVH pose, by swing alone (the paper's
+    /// Fig. 4 without it).
+    #[arg(long)]
+    no_twist: bool,
 }
 
 fn finish(
@@ -144,12 +148,12 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
     let t_av = t_spec.build(a.body_vertices)?;
     let r = Body::at_rest(&r_spec.name(), r_av);
     let r = {
-        let p = PoseSpec::parse(&a.reference_pose)?.resolve(&r.rest)?;
+        let p = PoseSpec::parse(&a.reference_pose)?.resolve_with(&r.rest, !a.no_twist)?;
         r.posed(p)
     };
     let t = Body::at_rest(&t_spec.name(), t_av);
     let t = {
-        let p = PoseSpec::parse(&a.target_pose)?.resolve(&t.rest)?;
+        let p = PoseSpec::parse(&a.target_pose)?.resolve_with(&t.rest, !a.no_twist)?;
         t.posed(p)
     };
     let mut ack = None;
@@ -196,6 +200,7 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
     let opts = FitOptions {
         restore_steps: a.restore_steps,
         slenderize: !a.no_slenderize,
+        twist: !a.no_twist,
         progress: true,
         ..FitOptions::default()
     };

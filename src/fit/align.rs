@@ -132,6 +132,18 @@ pub fn align(
     r_rest: &[Vec3; JOINT_COUNT],
     r_pose: &KinectPose,
 ) -> Alignment {
+    align_with(t_rest, r_rest, r_pose, true)
+}
+
+/// [`align`], with twist compensation (Alg. 2) on or off: off, the tr-skel takes only the
+/// swing of R's bones, so a forearm turned about itself in R is not turned in the tr-skel
+/// (the paper's Fig. 4 without it).
+pub fn align_with(
+    t_rest: &[Vec3; JOINT_COUNT],
+    r_rest: &[Vec3; JOINT_COUNT],
+    r_pose: &KinectPose,
+    twist: bool,
+) -> Alignment {
     let r_joints = r_pose.joint_positions(r_rest, &[1.0; JOINT_COUNT]);
     let r_world = r_pose.world_rotations();
     let mut frame =
@@ -146,7 +158,7 @@ pub fn align(
     let mut rt = Retargeter::new(
         RestSkeleton::new(*t_rest),
         RetargetOptions {
-            twist: true,
+            twist,
             calibrate_twist: false,
             translate_root: false,
         },

@@ -54,6 +54,14 @@ pub const CASES: &[(&str, &str)] = &[
         "table2",
         "the T-shirt M from the standard body onto the paper's ten bodies (Table 2, Fig. 8)",
     ),
+    (
+        "fig4-twist",
+        "long sleeves from the standard body onto the strong one in a pronated arm swing, with and without twist in the alignment (Fig. 4)",
+    ),
+    (
+        "fig12-retarget",
+        "long sleeves onto the standard body posed from a pronating sensor stream retargeted with and without twist (Fig. 12)",
+    ),
 ];
 
 /// The paper's Table 2, millimetres: height, chest, hip, waist girth, shoulder width, arm
@@ -88,6 +96,20 @@ pub fn table2_body(i: usize) -> Measurements {
         leg: std.leg * t[6] / one[6],
         neck: t[7] / 1000.0,
     }
+}
+
+/// What twist compensation changed in a `fig4-twist` or `fig12-retarget` run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TwistReport {
+    /// The frame of the synthetic arm swing used (30 Hz), the one whose forearms turn the
+    /// most about themselves.
+    pub stream_frame: usize,
+    /// Twist of each forearm about its bone (left, right) that is lost without twist
+    /// compensation: in the stream's retargeting (`fig12-retarget`) or in the alignment of
+    /// the tr-skel with R (`fig4-twist`), degrees.
+    pub forearm_twist_lost_deg: [f32; 2],
+    /// The same with twist compensation on (0 where it recovers all of it).
+    pub forearm_twist_error_deg: [f32; 2],
 }
 
 /// One body of the `table2` case.
@@ -138,6 +160,9 @@ pub struct CaseReport {
     /// `table2`: one row per body.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bodies: Option<Vec<BodyRow>>,
+    /// `fig4-twist`, `fig12-retarget`: what twist compensation changed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub twist: Option<TwistReport>,
     #[serde(skip)]
     pub outcomes: Vec<(String, FitOutcome)>,
 }
@@ -174,6 +199,7 @@ fn single(name: &str, desc: &str, outcome: FitOutcome) -> CaseReport {
         loop_rms_m: None,
         loop_within_5mm: None,
         bodies: None,
+        twist: None,
         outcomes: vec![(name.into(), outcome)],
     }
 }
@@ -183,6 +209,8 @@ fn fit_count(name: &str) -> u64 {
     match name {
         "grades" | "loop" => 4,
         "table2" => TABLE2_MM.len() as u64,
+        "fig12-retarget" => 2,
+        "fig4-twist" => 3,
         "pose-standing" | "pose-fight" | "pose-gym" => 2,
         _ => 1,
     }
@@ -251,6 +279,7 @@ fn run_case(
                         loop_rms_m: None,
                         loop_within_5mm: None,
                         bodies: None,
+                        twist: None,
                         outcomes: vec![],
                     });
                 }
@@ -273,6 +302,7 @@ fn run_case(
                 loop_rms_m: None,
                 loop_within_5mm: None,
                 bodies: None,
+                twist: None,
                 outcomes: vec![("tpose".into(), first), (name.into(), second)],
             })
         }
@@ -313,6 +343,7 @@ fn run_case(
                 loop_rms_m: None,
                 loop_within_5mm: None,
                 bodies: None,
+                twist: None,
                 outcomes,
             })
         }
@@ -357,6 +388,7 @@ fn run_case(
                 loop_rms_m: Some(rms),
                 loop_within_5mm: Some(rms <= 0.005),
                 bodies: None,
+                twist: None,
                 outcomes: vec![
                     ("A".into(), first),
                     ("B".into(), on_b),
@@ -419,9 +451,160 @@ fn run_case(
                 loop_rms_m: None,
                 loop_within_5mm: None,
                 bodies: Some(rows),
+                twist: None,
+                outcomes,
+            })
+        }
+        "fig4-twist" | "fig12-retarget" => {
+            let g = build(
+                GarmentKind::LongSleeve,
+                Grade::M,
+                &Measurements::preset(Preset::Standard),
+                size.garment_vertices,
+            )?;
+            let r = body(Preset::Standard, size)?;
+            let (k, frames) = pronated_swing();
+            let on_r = swing_pose(&r.rest, &frames[..=k], true);
+            let mut outcomes = Vec::new();
+            let twist = if name == "fig12-retarget" {
+                // The stream's pose with and without twist, each fitted from rest.
+                let off_r = swing_pose(&r.rest, &frames[..=k], false);
+                for (stem, p) in [("twist", &on_r), ("no-twist", &off_r)] {
+                    let t = r.clone().posed(*p);
+                    outcomes.push((stem.to_string(), fit(&g, &r, &t, o)?));
+                }
+                TwistReport {
+                    stream_frame: k,
+                    forearm_twist_lost_deg: forearm_twist_deg(&r.rest, &on_r, &off_r),
+                    forearm_twist_error_deg: [0.0; 2],
+                }
+            } else {
+                // First onto R in the pose, then onto the strong body in the same pose,
+                // aligned with and without twist.
+                let rp = r.clone().posed(on_r);
+                let first = fit(&g, &r, &rp, o)?;
+                let t = body(Preset::Strong, size)?;
+                let on_t = swing_pose(&t.rest, &frames[..=k], true);
+                let tp = t.clone().posed(on_t);
+                let aligned = |tw: bool| super::align::align_with(&t.rest, &r.rest, &rp.pose, tw);
+                let (with, without) = (aligned(true), aligned(false));
+                let mut second = Vec::new();
+                for (stem, tw) in [("twist", true), ("no-twist", false)] {
+                    let opts = FitOptions {
+                        twist: tw,
+                        ..o.clone()
+                    };
+                    second.push((stem.to_string(), fit(&first.garment, &rp, &tp, &opts)?));
+                }
+                outcomes.push(("on-standard".into(), first));
+                outcomes.extend(second);
+                TwistReport {
+                    stream_frame: k,
+                    forearm_twist_lost_deg: forearm_twist_deg(&t.rest, &with.pose, &without.pose),
+                    forearm_twist_error_deg: forearm_twist_deg(&t.rest, &with.pose, &rp.pose),
+                }
+            };
+            if progress {
+                crate::progress::log(format!(
+                    "fit: {name}: forearm twist lost without compensation {:.1}° / {:.1}° (frame {k})",
+                    twist.forearm_twist_lost_deg[0], twist.forearm_twist_lost_deg[1]
+                ));
+            }
+            let with = outcomes
+                .iter()
+                .find(|(s, _)| s == "twist")
+                .map(|(_, o)| o.report.clone())
+                .expect("the twist run ran");
+            Ok(CaseReport {
+                case: name.into(),
+                description: desc.into(),
+                skipped: None,
+                main: with,
+                fits: outcomes.iter().map(|(_, o)| o.report.clone()).collect(),
+                best_grade: None,
+                loop_rms_m: None,
+                loop_within_5mm: None,
+                bodies: None,
+                twist: Some(twist),
                 outcomes,
             })
         }
         _ => Err(FitError::UnknownCase(name.into())),
     }
+}
+
+/// Two seconds of the synthetic arm swing (forearms pronating) at 30 Hz, clean, and the
+/// frame whose forearms are turned the most about themselves.
+fn pronated_swing() -> (usize, Vec<crate::pose::PoseFrame>) {
+    use crate::synth::{pose_avatar, rest_skeleton, synthesize, Motion, SynthOptions};
+    let clean = SynthOptions {
+        noise: 0.0,
+        dropouts: 0.0,
+        seed: 1,
+    };
+    let frames = synthesize(Motion::ArmSwing, 2.0, 30.0, &clean);
+    let rest = rest_skeleton();
+    let rest_pose = [glam::Quat::IDENTITY; crate::skeleton::JOINT_COUNT];
+    let k = (0..frames.len())
+        .max_by(|&a, &b| {
+            let turn = |i: usize| {
+                let (w, _) = pose_avatar(Motion::ArmSwing, i as f32 / 30.0);
+                let [l, r] = twist_of(&rest, &w, &rest_pose);
+                l.abs() + r.abs()
+            };
+            turn(a).total_cmp(&turn(b))
+        })
+        .unwrap_or(0);
+    (k, frames)
+}
+
+/// The pose of the last of `frames` retargeted onto `rest` as a stream is (twist
+/// calibrated on the first frame), with or without twist compensation.
+fn swing_pose(
+    rest: &[glam::Vec3; crate::skeleton::JOINT_COUNT],
+    frames: &[crate::pose::PoseFrame],
+    twist: bool,
+) -> super::align::KinectPose {
+    use crate::skeleton::retarget::{RestSkeleton, RetargetOptions, Retargeter};
+    let mut rt = Retargeter::new(
+        RestSkeleton::new(*rest),
+        RetargetOptions {
+            twist,
+            translate_root: false,
+            ..RetargetOptions::default()
+        },
+    );
+    let mut last = None;
+    for f in frames {
+        last = Some(rt.retarget(f));
+    }
+    let out = last.expect("at least one frame");
+    super::align::KinectPose::from_world(
+        &out.world_rotations,
+        rest[crate::skeleton::Joint::SpineBase.index()],
+    )
+}
+
+/// The twist about each forearm (left, right) of `b` relative to `a` (world rotations),
+/// radians.
+fn twist_of(
+    rest: &[glam::Vec3; crate::skeleton::JOINT_COUNT],
+    a: &[glam::Quat; crate::skeleton::JOINT_COUNT],
+    b: &[glam::Quat; crate::skeleton::JOINT_COUNT],
+) -> [f32; 2] {
+    use crate::skeleton::Joint::*;
+    [(ElbowLeft, WristLeft), (ElbowRight, WristRight)].map(|(e, w)| {
+        let axis = rest[w.index()] - rest[e.index()];
+        let d = b[e.index()] * a[e.index()].conjugate();
+        crate::skeleton::swing_twist::twist_angle(d, a[e.index()] * axis)
+    })
+}
+
+/// [`twist_of`] between two poses on `rest`, degrees, as magnitudes.
+fn forearm_twist_deg(
+    rest: &[glam::Vec3; crate::skeleton::JOINT_COUNT],
+    a: &super::align::KinectPose,
+    b: &super::align::KinectPose,
+) -> [f32; 2] {
+    twist_of(rest, &a.world_rotations(), &b.world_rotations()).map(|t| t.to_degrees().abs())
 }

@@ -134,6 +134,8 @@ pub struct FitOptions {
     /// left-right mirror would flip (sideways shift, turn about the body's vertical axis,
     /// roll about its forward axis): see [`Simulation::hold_mirror_slip`].
     pub hold_mirror_slip: bool,
+    /// Twist compensation in the alignment (Alg. 2); off: swing only (`--no-twist`).
+    pub twist: bool,
     /// Print stage progress to stderr.
     pub progress: bool,
 }
@@ -180,6 +182,7 @@ impl Default for FitOptions {
             // tilt as well took the loop's rigid misses out but the gym pose's and the
             // child's shirts came off: it is mirror-even, and bodies push it.
             hold_mirror_slip: true,
+            twist: true,
             progress: false,
         }
     }
@@ -409,7 +412,7 @@ pub fn fit(
 
     // 1. align
     let t0 = Instant::now();
-    let alignment = align::align(&target.rest, &reference.rest, &reference.pose);
+    let alignment = align::align_with(&target.rest, &reference.rest, &reference.pose, opts.twist);
     report.align_joint_rms_m = alignment.joint_rms;
     let mut driver = BodyDriver::new(target, opts.collision_vertices)?;
     times.align = t0.elapsed().as_secs_f64();

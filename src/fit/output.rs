@@ -98,8 +98,9 @@ pub fn write_stress_png(
 /// Writes `DIR/<stem>.obj`, `DIR/<stem>-stress.png` (a failure to render is reported on
 /// stderr, not fatal: the fit itself is done) and `DIR/<stem>.json`.
 /// The stress pictures `write_all` wrote for `stems` in `dir`, as one contact sheet
-/// (`contact-sheet.png`, thumbnails in the order given, labelled #0, #1, ...): the
-/// paper's Fig. 8 for the `table2` case.
+/// (`contact-sheet.png`, thumbnails in the order given, each labelled with its stem): the
+/// paper's Fig. 8 for the `table2` case, the runs with and without twist side by side for
+/// `fig4-twist` and `fig12-retarget`.
 pub fn write_contact_sheet(dir: &Path, stems: &[&str]) -> Result<std::path::PathBuf> {
     let err = |what: String| FitError::Output {
         path: dir.display().to_string(),
@@ -110,7 +111,9 @@ pub fn write_contact_sheet(dir: &Path, stems: &[&str]) -> Result<std::path::Path
         .map(|s| crate::render::read_png(&dir.join(format!("{s}-stress.png"))))
         .collect::<std::result::Result<Vec<_>, _>>()
         .map_err(|e| err(e.to_string()))?;
-    let sheet = crate::render::contact_sheet(&images).map_err(|e| err(e.to_string()))?;
+    let labels: Vec<String> = stems.iter().map(|s| s.to_string()).collect();
+    let sheet =
+        crate::render::contact_sheet_labelled(&images, &labels).map_err(|e| err(e.to_string()))?;
     let path = dir.join("contact-sheet.png");
     crate::render::write_png(&path, &sheet).map_err(|e| err(e.to_string()))?;
     Ok(path)

@@ -140,6 +140,12 @@ impl PoseSpec {
 
     /// The pose on a skeleton with rest joints `rest`.
     pub fn resolve(&self, rest: &[Vec3; JOINT_COUNT]) -> Result<KinectPose> {
+        self.resolve_with(rest, true)
+    }
+
+    /// [`PoseSpec::resolve`], a BVH pose with its joint frames' twist or, `twist` off,
+    /// by swing alone.
+    pub fn resolve_with(&self, rest: &[Vec3; JOINT_COUNT], twist: bool) -> Result<KinectPose> {
         let frame = |path: &PathBuf, frames: Vec<PoseFrame>, k: usize| {
             let n = frames.len();
             frames.into_iter().nth(k).ok_or_else(|| FitError::Input {
@@ -154,7 +160,7 @@ impl PoseSpec {
                 let imp = crate::import::bvh::import(path, 30.0, None)?;
                 let f = frame(path, imp.frames, *k)?;
                 // BVH joint frames follow the `pose` convention: no calibration needed.
-                Ok(retarget_one(rest, &f, true))
+                Ok(retarget_one(rest, &f, twist))
             }
             PoseSpec::Recording { path, frame: k } => {
                 let (frames, _) = crate::recording::read_recording(path)?;

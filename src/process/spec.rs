@@ -144,6 +144,10 @@ pub struct SimSpec {
     /// Step every pose in order (deterministic replay) instead of always the newest.
     #[arg(long)]
     pub every_pose: bool,
+    /// Retarget by swing alone, ignoring the sensor's joint orientations (no twist
+    /// compensation: the paper's Fig. 12 without it).
+    #[arg(long)]
+    pub no_twist: bool,
     /// Run the sim at this fixed rate, interpolating between the last two poses.
     #[arg(long)]
     pub rate: Option<f64>,
@@ -167,6 +171,7 @@ impl Default for SimSpec {
             measurements: None,
             garment: None,
             every_pose: false,
+            no_twist: false,
             rate: None,
             no_wait_for_render: false,
             record_out: None,
@@ -189,6 +194,9 @@ impl SimSpec {
         }
         if self.every_pose {
             v.push("--every-pose".into());
+        }
+        if self.no_twist {
+            v.push("--no-twist".into());
         }
         if let Some(r) = self.rate {
             v.extend(["--rate".into(), r.to_string()]);
@@ -325,6 +333,8 @@ pub struct PipelineSpec {
     pub fast: bool,
     /// The sim steps every pose in order.
     pub every_pose: bool,
+    /// Swing-only retargeting (`--no-twist`).
+    pub no_twist: bool,
     /// Real-time scheduling for the sim.
     pub realtime: bool,
     /// Write what the sim produced to this MCAP file.
@@ -346,6 +356,7 @@ impl PipelineSpec {
             frames: None,
             fast: false,
             every_pose: false,
+            no_twist: false,
             realtime: false,
             record_out: None,
             render: RenderSpec {
@@ -396,6 +407,7 @@ impl PipelineSpec {
             measurements: self.measurements.clone(),
             garment: self.garment.clone(),
             every_pose: self.every_pose,
+            no_twist: self.no_twist,
             record_out: self.record_out.clone(),
             realtime: self.realtime,
             ..SimSpec::default()

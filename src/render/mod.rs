@@ -263,6 +263,12 @@ pub fn read_png(path: &Path) -> Result<Image> {
 
 /// Thumbnails of `images` in a grid (about square), each labelled with its index.
 pub fn contact_sheet(images: &[Image]) -> Result<Image> {
+    let labels: Vec<String> = (0..images.len()).map(|k| format!("#{k}")).collect();
+    contact_sheet_labelled(images, &labels)
+}
+
+/// [`contact_sheet`] with a label of its own on each thumbnail (`labels[k]` on image k).
+pub fn contact_sheet_labelled(images: &[Image], labels: &[String]) -> Result<Image> {
     const THUMB_W: u32 = 320;
     const GAP: u32 = 4;
     let first = images
@@ -289,7 +295,7 @@ pub fn contact_sheet(images: &[Image]) -> Result<Image> {
             sheet.rgba[dst..dst + (t.width * 4) as usize]
                 .copy_from_slice(&t.rgba[src..src + (t.width * 4) as usize]);
         }
-        let label = text::TextBitmap::new(&[&format!("#{k}")], 13.0);
+        let label = text::TextBitmap::new(&[labels.get(k).map_or("", |s| s.as_str())], 13.0);
         text::stamp(
             &mut sheet,
             &label,
