@@ -518,6 +518,7 @@ mod tests {
             measurements: Some("slim".into()),
             garment: Some("my shirt.mhclo".into()),
             every_pose: true,
+            no_twist: true,
             rate: Some(60.0),
             no_wait_for_render: true,
             record_out: Some("o.mcap".into()),
