@@ -689,6 +689,10 @@ impl SimStages for SceneSim {
         }
     }
 
+    fn nan_rollbacks(&self) -> u64 {
+        self.cloth.nan_rollbacks
+    }
+
     fn stage_ms(&self) -> Vec<(String, f64)> {
         let t = &self.driver.timers;
         let steps = t.receive.calls.max(1) as f64;

@@ -108,6 +108,16 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         tryon::cli::bench::garments,
     ),
     (
+        "bench load",
+        "10x the recorded pace for 60 s into a sim that cannot keep up: RSS, latency, drift",
+        tryon::cli::bench::load,
+    ),
+    (
+        "bench soak",
+        "the in-process demo for 10 minutes: flat RSS, no NaN, no stale frame",
+        tryon::cli::bench::soak,
+    ),
+    (
         "bench all",
         "every benchmark into one folder",
         tryon::cli::bench::all,

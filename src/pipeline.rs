@@ -186,6 +186,10 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
         self.inner.stage_ms()
     }
 
+    fn nan_rollbacks(&self) -> u64 {
+        self.inner.nan_rollbacks()
+    }
+
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
         self.step_poses(std::slice::from_ref(pose), dt)
     }
@@ -394,11 +398,25 @@ pub fn render_process_window(spec: &RenderSpec, window: WindowOptions) -> Result
 /// `tryon demo --in-process`: capture and sim on threads, the headless render sink on
 /// this one, through one in-process transport; returns `{capture, sim, render}`.
 pub fn run_in_process(spec: &PipelineSpec) -> Result<serde_json::Value> {
-    let mut source: Box<dyn PoseSource + Send> =
-        Box::new(ReplaySource::open_default(spec.recording.as_deref())?);
+    let source = ReplaySource::open_default(spec.recording.as_deref())?;
+    run_in_process_from(
+        spec,
+        Box::new(source),
+        crate::capture::Pace::Recorded { speed: 1.0 },
+    )
+}
+
+/// [`run_in_process`] from `source`, replayed at `pace` (the load and soak benchmarks:
+/// a looping replay, ten times the recorded pace).
+pub fn run_in_process_from(
+    spec: &PipelineSpec,
+    mut source: Box<dyn PoseSource + Send>,
+    pace: crate::capture::Pace,
+) -> Result<serde_json::Value> {
     let mut stages = sim_stages(&spec.sim())?;
     let mut sink = RenderSink::start(sink_options(&spec.render()))?;
     let mut opts = crate::process::PipelineOptions::default();
+    opts.capture.pace = pace;
     opts.capture.max_frames = spec.frames;
     opts.sim.max_frames = spec.frames;
     opts.sim.every_pose = spec.every_pose;

@@ -12,6 +12,7 @@ pub mod body_measure;
 pub mod garments;
 pub mod ipc;
 pub mod latency;
+pub mod load;
 pub mod peer;
 pub mod plot;
 pub mod pose;

@@ -215,3 +215,71 @@ pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[derive(Parser, Debug)]
+#[command(
+    about = "The pipeline in one process with the recording looped at 10x its pace into a sim that cannot keep up: RSS over time, latency, the garment's drift"
+)]
+struct LoadArgs {
+    /// Replay speed (times the recorded pace).
+    #[arg(long, default_value_t = 10.0)]
+    speed: f64,
+    /// Length of the run (s).
+    #[arg(long, default_value_t = 60.0)]
+    seconds: f64,
+    /// Scene: a built-in name or a TOML file.
+    #[arg(long, default_value = "tshirt")]
+    scene: String,
+    /// Output folder (load.json or soak.json, and the renderer's contact sheet).
+    #[arg(long, default_value = "bench-out/load")]
+    out: std::path::PathBuf,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn load_or_soak(name: &'static str, a: LoadArgs) -> anyhow::Result<()> {
+    let out = crate::bench::load::run(&crate::bench::load::LoadOptions {
+        name,
+        speed: a.speed,
+        seconds: a.seconds,
+        scene: a.scene,
+        out: a.out,
+    })?;
+    if a.json {
+        println!("{out}");
+    } else {
+        println!(
+            "bench {name}: RSS {:.1} MB max, grew {:.2} MB after start-up; end to end p50 {:.1} ms, p99 {:.1} ms; drift {:.3} m; {} NaN rollbacks; {}",
+            out["rss_max_mb"].as_f64().unwrap_or(0.0),
+            out["rss_growth_mb"].as_f64().unwrap_or(0.0),
+            out["end_to_end"]["p50_us"].as_f64().unwrap_or(0.0) / 1e3,
+            out["end_to_end"]["p99_us"].as_f64().unwrap_or(0.0) / 1e3,
+            out["garment_drift_max_m"].as_f64().unwrap_or(0.0),
+            out["nan_rollbacks"],
+            if out["passed"] == true { "passed".to_string() } else { format!("missed: {}", out["misses"]) }
+        );
+    }
+    Ok(())
+}
+
+/// `tryon bench load`
+pub fn load(argv: Vec<String>) -> anyhow::Result<()> {
+    load_or_soak("load", super::parse(argv)?)
+}
+
+/// `tryon bench soak`: the same at the recorded pace, ten minutes by default.
+pub fn soak(mut argv: Vec<String>) -> anyhow::Result<()> {
+    // Its own defaults: speed 1, 600 s (flags given later override them).
+    let defaults = [
+        "--speed",
+        "1",
+        "--seconds",
+        "600",
+        "--out",
+        "bench-out/soak",
+    ];
+    let at = 1.min(argv.len());
+    argv.splice(at..at, defaults.iter().map(|s| s.to_string()));
+    load_or_soak("soak", super::parse(argv)?)
+}

@@ -12,6 +12,7 @@
 use std::collections::BTreeMap;
 
 use hdrhistogram::Histogram;
+use ringbuf::HeapRb;
 
 use crate::payload::FrameHeader;
 
@@ -41,13 +42,49 @@ pub fn record(h: &mut Histogram<u64>, ns: u64) {
 }
 
 /// Durations in nanoseconds, one histogram per hop.
-#[derive(Debug, Clone)]
 pub struct LatencyCollector {
     pub hops: [Histogram<u64>; 5],
     pub end_to_end: Histogram<u64>,
     /// Frames left out at the start (see [`WARMUP_FRAMES`]), and how many were.
     pub warmup: usize,
     skipped: usize,
+    /// The last [`WINDOW_FRAMES`] end-to-end latencies: the live history, whose median is
+    /// taken each time it has filled with new frames.
+    recent: HeapRb<u64>,
+    fresh: usize,
+    /// The median end-to-end latency of each window of [`WINDOW_FRAMES`] frames, in
+    /// order (µs): a latency that grows over a long run shows here.
+    pub window_p50_us: Vec<f64>,
+}
+
+/// Frames per window of [`LatencyCollector::window_p50_us`]: 3 s of a 30 Hz stream, or
+/// 20 s of a sim that steps at 5 Hz under load.
+pub const WINDOW_FRAMES: usize = 100;
+
+/// A copy for a report: the figures and the windows so far; the window being filled
+/// starts over in the copy.
+impl Clone for LatencyCollector {
+    fn clone(&self) -> Self {
+        Self {
+            hops: self.hops.clone(),
+            end_to_end: self.end_to_end.clone(),
+            warmup: self.warmup,
+            skipped: self.skipped,
+            recent: HeapRb::new(WINDOW_FRAMES),
+            fresh: 0,
+            window_p50_us: self.window_p50_us.clone(),
+        }
+    }
+}
+
+impl std::fmt::Debug for LatencyCollector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LatencyCollector")
+            .field("frames", &self.end_to_end.len())
+            .field("warmup", &self.warmup)
+            .field("window_p50_us", &self.window_p50_us)
+            .finish()
+    }
 }
 
 /// Frames a pipeline's report leaves out at the start: until a consumer has seen two
@@ -75,6 +112,9 @@ pub struct LatencyReport {
     pub warmup_frames: usize,
     pub hops: BTreeMap<String, Percentiles>,
     pub end_to_end: Percentiles,
+    /// Median end-to-end latency of each window of [`WINDOW_FRAMES`] frames, µs.
+    #[serde(default)]
+    pub end_to_end_window_p50_us: Vec<f64>,
 }
 
 impl Default for LatencyCollector {
@@ -84,6 +124,9 @@ impl Default for LatencyCollector {
             end_to_end: histogram(),
             warmup: 0,
             skipped: 0,
+            recent: HeapRb::new(WINDOW_FRAMES),
+            fresh: 0,
+            window_p50_us: Vec::new(),
         }
     }
 }
@@ -122,6 +165,15 @@ impl LatencyCollector {
         }
         if let Some(v) = span(s.capture_published_ns, s.render_received_ns) {
             record(&mut self.end_to_end, v);
+            self.recent.push_overwrite(v);
+            self.fresh += 1;
+            if self.fresh == WINDOW_FRAMES {
+                self.fresh = 0;
+                let (a, b) = self.recent.as_slices();
+                let mut w: Vec<u64> = a.iter().chain(b).copied().collect();
+                w.sort_unstable();
+                self.window_p50_us.push(w[w.len() / 2] as f64 / 1e3);
+            }
         }
     }
 
@@ -130,6 +182,7 @@ impl LatencyCollector {
             add(a, b);
         }
         add(&mut self.end_to_end, &other.end_to_end);
+        self.window_p50_us.extend(&other.window_p50_us);
     }
 
     pub fn report(&self) -> LatencyReport {
@@ -142,6 +195,7 @@ impl LatencyCollector {
                 .map(|(n, h)| (n.to_string(), percentiles_of(h)))
                 .collect(),
             end_to_end: percentiles_of(&self.end_to_end),
+            end_to_end_window_p50_us: self.window_p50_us.clone(),
         }
     }
 }

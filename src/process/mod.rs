@@ -149,6 +149,10 @@ pub trait SimStages {
     fn stage_ms(&self) -> Vec<(String, f64)> {
         Vec::new()
     }
+    /// Steps undone for a NaN or a blow-up so far (0 for stages that cannot blow up).
+    fn nan_rollbacks(&self) -> u64 {
+        0
+    }
 }
 
 /// One frame handed to the renderer.

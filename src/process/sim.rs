@@ -62,6 +62,32 @@ pub struct SimReport {
     pub stopped_by_signal: bool,
     /// Mean ms per step of each stage that ran, in pipeline order.
     pub stage_ms: Vec<(String, f64)>,
+    /// How far the garment's centroid moved in the frame of the avatar's SpineMid, at most,
+    /// from where it sat once settled ([`DRIFT_FROM_FRAME`]); metres. A garment that
+    /// stays on keeps it to centimetres.
+    pub garment_drift_max_m: f32,
+    /// Steps the cloth solver undid for a NaN or a blow-up ([`SimStages::nan_rollbacks`]).
+    pub nan_rollbacks: u64,
+}
+
+/// The frame from which [`SimReport::garment_drift_max_m`] is measured: after the
+/// driver's blend-in from the rest pose (0.5 s) and the garment's first settling.
+pub const DRIFT_FROM_FRAME: u64 = 30;
+
+/// The garment's centroid in the frame of the body's SpineMid joint.
+fn garment_on_spine(
+    positions: &[glam::Vec3],
+    body: &crate::payload::BodyPayload,
+) -> Option<glam::Vec3> {
+    if positions.is_empty() {
+        return None;
+    }
+    let j = crate::skeleton::Joint::SpineMid.index();
+    let spine = glam::Vec3::from_array(body.world_positions[j]);
+    let q = glam::Quat::from_array(body.world_rotations[j]);
+    let c = positions.iter().copied().sum::<glam::Vec3>() / positions.len() as f32;
+    let local = q.conjugate() * (c - spine);
+    local.is_finite().then_some(local)
 }
 
 /// Runs the sim loop until end of stream, `max_frames`, or `stop`.
@@ -115,6 +141,7 @@ pub fn run_sim<T: Transport>(
     let mut next_tick = Instant::now();
     let mut waiting_said = false;
     let mut step_total = 0.0f64;
+    let mut settled: Option<glam::Vec3> = None;
 
     while !stop.load(Ordering::Relaxed) {
         if opts
@@ -243,6 +270,14 @@ pub fn run_sim<T: Transport>(
             crate::process::realtime::normal();
         }
         report.frames_published += 1;
+        if let Some(c) = garment_on_spine(out.positions, &out.body) {
+            if report.frames_published == DRIFT_FROM_FRAME {
+                settled = Some(c);
+            }
+            if let Some(s) = settled {
+                report.garment_drift_max_m = report.garment_drift_max_m.max(c.distance(s));
+            }
+        }
         if report.frames_published.is_multiple_of(300) {
             eprintln!("sim: {} frames published", report.frames_published);
         }
@@ -258,6 +293,7 @@ pub fn run_sim<T: Transport>(
         garment_pub.send(&eos, &[])?;
     }
     report.stage_ms = stages.stage_ms();
+    report.nan_rollbacks = stages.nan_rollbacks();
     if report.frames_published > 0 {
         report.step_ms_mean = step_total * 1e3 / report.frames_published as f64;
     }

@@ -235,7 +235,7 @@ fn draw_loop(
     r.options.skeleton = opts.skeleton;
     let mut skinner = AvatarSkinner::default();
     let _ = ready.send(Ok(r.adapter_name()));
-    let mut thumbs: Vec<(u64, Image)> = Vec::new();
+    let mut thumbs = SheetThumbs::default();
     let mut times = Vec::new();
     let mut summary = SinkSummary {
         adapter: r.adapter_name(),
@@ -279,7 +279,7 @@ fn draw_loop(
             super::write_png(&path, &img)?;
             summary.pngs_written += 1;
         }
-        thumbs.push((k, img.downscale(320)));
+        thumbs.offer(k, || img.downscale(320));
         summary.frames_drawn += 1;
         if summary.frames_drawn.is_multiple_of(30) {
             eprintln!("render: {} frames drawn", summary.frames_drawn);
@@ -289,11 +289,11 @@ fn draw_loop(
             g.1.push(f);
         }
     }
-    if !thumbs.is_empty() {
+    if !thumbs.kept.is_empty() {
         // At most 16 frames, evenly spread over the run.
-        let n = thumbs.len();
+        let n = thumbs.kept.len();
         let pick: Vec<Image> = (0..n.min(16))
-            .map(|i| thumbs[i * n / n.min(16)].1.clone())
+            .map(|i| thumbs.kept[i * n / n.min(16)].1.clone())
             .collect();
         let sheet = super::contact_sheet(&pick)?;
         let path = opts.out.join("contact_sheet.png");
@@ -302,6 +302,41 @@ fn draw_loop(
     }
     summary.frame_ms = Some(crate::process::latency::percentiles(&times));
     Ok(summary)
+}
+
+/// Thumbnails for the contact sheet, spread evenly over a run of unknown length in bounded
+/// memory: every `stride`-th frame is kept, and when [`SheetThumbs::HELD`] are held every
+/// other one goes and the stride doubles. (Keeping every frame's thumbnail grew the
+/// renderer by 230 KB a frame: 41 MB over a 60 s load run, gigabytes over a long demo.)
+struct SheetThumbs {
+    stride: u64,
+    kept: Vec<(u64, Image)>,
+}
+
+impl Default for SheetThumbs {
+    fn default() -> Self {
+        SheetThumbs {
+            stride: 1,
+            kept: Vec::new(),
+        }
+    }
+}
+
+impl SheetThumbs {
+    const HELD: usize = 32;
+
+    /// Frame `k` (drawn in order from 0); `thumb` makes its thumbnail if it is kept.
+    fn offer(&mut self, k: u64, thumb: impl FnOnce() -> Image) {
+        if !k.is_multiple_of(self.stride) {
+            return;
+        }
+        self.kept.push((k, thumb()));
+        if self.kept.len() == Self::HELD {
+            self.stride *= 2;
+            let stride = self.stride;
+            self.kept.retain(|(k, _)| k.is_multiple_of(stride));
+        }
+    }
 }
 
 /// The avatar a descriptor names, built once and rebuilt only when the descriptor changes.
@@ -418,5 +453,41 @@ impl Mailbox {
     pub fn close(&self) {
         self.done.store(true, Ordering::SeqCst);
         self.cv.notify_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_contact_sheet_keeps_at_most_32_thumbnails_spread_evenly_over_any_run() {
+        for n in [1u64, 10, 31, 32, 33, 1000, 18_000] {
+            let mut t = SheetThumbs::default();
+            let mut made = 0;
+            for k in 0..n {
+                t.offer(k, || {
+                    made += 1;
+                    Image::filled(2, 2, [0; 4])
+                });
+            }
+            let ks: Vec<u64> = t.kept.iter().map(|(k, _)| *k).collect();
+            assert!(
+                ks.len() < SheetThumbs::HELD && !ks.is_empty(),
+                "{n}: {ks:?}"
+            );
+            assert_eq!(ks[0], 0);
+            // Evenly spread: one stride apart, reaching the last stride of the run.
+            assert!(
+                ks.windows(2).all(|w| w[1] - w[0] == t.stride),
+                "{n}: {ks:?}"
+            );
+            assert!(n - 1 - ks[ks.len() - 1] < t.stride, "{n}: {ks:?}");
+            // Thumbnails are made only for frames that are kept at the time.
+            assert!(
+                made <= 2 * SheetThumbs::HELD as u64 + n.ilog2() as u64 * 16,
+                "{n}: {made}"
+            );
+        }
     }
 }
