@@ -58,7 +58,7 @@ impl Default for OneEuroParams {
 impl Default for CleanConfig {
     fn default() -> Self {
         CleanConfig {
-            min_joints: 8,
+            min_joints: crate::pose::MIN_PRESENT_JOINTS,
             max_root_speed: 6.0,
             inferred_weight: 0.5,
             one_euro: Some(OneEuroParams::default()),

@@ -54,6 +54,8 @@ pub enum PipelineError {
     Record(#[from] crate::recording::sim_output::SimOutputError),
     #[error("{0}")]
     Invalid(String),
+    #[error("the demo drew no frame ({why}); its report is in {report}")]
+    NothingDrawn { why: String, report: PathBuf },
     #[error("{path}: cannot {op}")]
     Io {
         path: PathBuf,
@@ -473,5 +475,18 @@ pub fn run_demo(spec: &PipelineSpec, in_process: bool) -> Result<serde_json::Val
     let path = spec.out.join("report.json");
     write_json(&path, &report)?;
     eprintln!("demo: wrote {}", path.display());
+    // A run that showed nothing is a failure, whatever each stage thinks of itself.
+    let drawn = report["stages"]["render"]["draw"]["frames_drawn"].as_u64();
+    if spec.render.is_headless() && drawn == Some(0) {
+        let n = |stage: &str, key: &str| report["stages"][stage][key].to_string();
+        return Err(PipelineError::NothingDrawn {
+            why: format!(
+                "capture report {}, sim report {}",
+                n("capture", "frames_published"),
+                n("sim", "frames_published")
+            ),
+            report: path,
+        });
+    }
     Ok(report)
 }

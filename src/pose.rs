@@ -53,6 +53,11 @@ pub struct JointSample {
     pub state: TrackingState,
 }
 
+/// Joints a usable frame has present (the cleaner's default `min_joints`).
+pub const MIN_PRESENT_JOINTS: usize = 8;
+/// The smallest extent (m, along one axis) of a usable frame's joints: a child is ~1 m tall.
+pub const MIN_BODY_EXTENT: f32 = 0.1;
+
 /// One skeleton sample of one tracked body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseFrame {
@@ -91,6 +96,32 @@ impl PoseFrame {
     /// Whether any joint carries an orientation.
     pub fn has_orientations(&self) -> bool {
         self.joints.iter().any(|s| s.orientation.is_some())
+    }
+
+    /// Why this frame cannot drive a body, or `None` when it can: fewer than
+    /// [`MIN_PRESENT_JOINTS`] joints present (tracked or inferred, with a finite position),
+    /// or the present joints within [`MIN_BODY_EXTENT`] of each other (an all-zero frame).
+    /// Importers and the fit refuse a source whose frames are all unusable, rather than
+    /// fitting or driving the rest pose in silence.
+    pub fn unusable(&self) -> Option<String> {
+        let present: Vec<Vec3> = self
+            .joints
+            .iter()
+            .filter(|s| s.state != TrackingState::NotTracked && s.position.is_finite())
+            .map(|s| s.position)
+            .collect();
+        if present.len() < MIN_PRESENT_JOINTS {
+            return Some(format!(
+                "{} of {JOINT_COUNT} joints present with a finite position (at least {MIN_PRESENT_JOINTS})",
+                present.len()
+            ));
+        }
+        let lo = present.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
+        let hi = present.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+        let extent = (hi - lo).max_element();
+        (extent < MIN_BODY_EXTENT).then(|| {
+            format!("its joints lie within {extent:.3} m of each other (a body spans at least {MIN_BODY_EXTENT} m)")
+        })
     }
 
     /// Frame from positions, every joint tracked, no orientations.

@@ -193,6 +193,9 @@ impl Default for Scene {
     }
 }
 
+/// The longest gravity vector a scene may ask for (m/s²), about 10 g.
+pub const MAX_GRAVITY: f32 = 100.0;
+
 /// Names of the built-in scenes.
 pub const BUILTIN: &[&str] = &[
     "tshirt-walk",
@@ -308,7 +311,73 @@ impl Scene {
         }
         s.solver.self_collision |= s.features.self_collision;
         s.features.self_collision = s.solver.self_collision;
+        // Named by its file, which the user can open (the `name` field may be anything).
+        s.validate().map_err(|e| match e {
+            SceneError::Field { field, what, .. } => SceneError::Field {
+                scene: path.display().to_string(),
+                field,
+                what,
+            },
+            e => e,
+        })?;
         Ok(s)
+    }
+
+    /// Refuses numbers no run can use, naming the field and its bound: a gravity of 1e30
+    /// would step to NaN and roll back every frame, and the solver would otherwise reset
+    /// an out-of-range setting to its default with no more than a note in the report.
+    pub fn validate(&self) -> Result<()> {
+        let v = &self.solver;
+        let bad = |field: &'static str, what: String| Err(self.field_error(field, what));
+        let within = |x: f32, lo: f32, hi: f32| x.is_finite() && (lo..=hi).contains(&x);
+        if !(1..=100_000).contains(&self.frames) {
+            return bad("frames", format!("{} is outside 1..=100000", self.frames));
+        }
+        if !(v.dt.is_finite() && v.dt > 0.0 && v.dt <= 0.5) {
+            return bad("solver.dt", format!("{} s is outside (0, 0.5] s", v.dt));
+        }
+        for (field, n) in [
+            ("solver.substeps", v.substeps),
+            ("solver.iterations", v.iterations),
+        ] {
+            if !(1..=256).contains(&n) {
+                return bad(field, format!("{n} is outside 1..=256"));
+            }
+        }
+        let g = glam::Vec3::from_array(v.gravity);
+        if !(g.is_finite() && g.length() <= MAX_GRAVITY) {
+            return bad(
+                "solver.gravity",
+                format!(
+                    "{:?} m/s² is {} m/s² long, at most {MAX_GRAVITY} (about 10 g)",
+                    v.gravity,
+                    g.length()
+                ),
+            );
+        }
+        let [lo, hi] = v.strain_limit;
+        if !(lo.is_finite() && hi.is_finite() && lo > -0.9 && lo < 0.0 && hi > 0.0 && hi < 10.0) {
+            return bad(
+                "solver.strain_limit",
+                format!("[{lo}, {hi}] is not [lo, hi] with -0.9 < lo < 0 < hi < 10"),
+            );
+        }
+        for (field, x, lo, hi) in [
+            ("solver.bending", v.bending, 0.0, 1.0),
+            ("solver.damping", v.damping, 0.0, 1000.0),
+            ("solver.friction", v.friction, 0.0, 10.0),
+        ] {
+            if !within(x, lo, hi) {
+                return bad(field, format!("{x} is outside {lo}..={hi}"));
+            }
+        }
+        if !(v.thickness.is_finite() && (0.0..0.1).contains(&v.thickness)) {
+            return bad(
+                "solver.thickness",
+                format!("{} m is outside 0..0.1 m", v.thickness),
+            );
+        }
+        Ok(())
     }
 
     /// A built-in name or a `.toml` path; `tshirt` and `default` are `tshirt-walk`.
@@ -594,13 +663,24 @@ impl Scene {
                 format!("{} is outside 1..8", self.garment.refine),
             ));
         }
-        if self.garment.refine == 1 {
+        let (g, c) = if self.garment.refine == 1 {
             let c = Cloth::new(&g, fabric.density, settings);
-            return Ok((g, c));
+            (g, c)
+        } else {
+            let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
+            let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
+            (fine, c)
+        };
+        // Settings the solver reset (a fabric's bending out of range, say): said here as
+        // well as in the run's report.
+        if !c.clamped_settings.is_empty() {
+            eprintln!(
+                "warning: scene `{}`: solver settings {} out of their safe range, reset to the defaults",
+                self.name,
+                c.clamped_settings.join(", ")
+            );
         }
-        let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
-        let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
-        Ok((fine, c))
+        Ok((g, c))
     }
 }
 

@@ -37,6 +37,8 @@ pub enum SimulateError {
         #[source]
         source: std::io::Error,
     },
+    #[error("{0}")]
+    Invalid(String),
 }
 
 pub type Result<T> = std::result::Result<T, SimulateError>;
@@ -48,6 +50,10 @@ fn io(path: &Path, op: &'static str, source: std::io::Error) -> SimulateError {
         source,
     }
 }
+
+/// The last frame `snapshot` simulates up to: every frame before it is stepped, so
+/// 10,000 frames (5.5 minutes of motion at 30 Hz) already take minutes.
+pub const MAX_SNAPSHOT_FRAME: usize = 10_000;
 
 /// `garment.bin`: little-endian; header `b"TRYG"`, u32 version (1), u32 vertex count V,
 /// u32 triangle count T, T×3 u32 indices; then per frame: u32 frame number, V×3 f32
@@ -125,7 +131,8 @@ impl Prepared {
         let spec = scene.motion()?;
         let legwear = scene.legwear()?;
         let motion: Box<dyn BodyMotion> = if let Some(f) = &scene.body.file {
-            let mesh = crate::garment::obj::read_body_mesh(f)?;
+            let mesh = crate::garment::obj::read_body_mesh(f)
+                .map_err(|e| scene.field_error("body.file", e.to_string()))?;
             let normals = mesh.vertex_normals();
             Box::new(StaticMesh { mesh, normals })
         } else if !spec.on_avatar() {
@@ -579,6 +586,12 @@ pub struct Snapshot {
 
 /// Frame `frame` of a scene drawn to one PNG, without starting processes.
 pub fn snapshot(o: &SnapshotOptions) -> Result<Snapshot> {
+    if o.frame > MAX_SNAPSHOT_FRAME {
+        return Err(SimulateError::Invalid(format!(
+            "frame {} is past the last frame a snapshot simulates to, {MAX_SNAPSHOT_FRAME}",
+            o.frame
+        )));
+    }
     let mut frame = match o.scene.as_deref() {
         Some("preview") => {
             let mut src = crate::render::sequence::preview_source(

@@ -160,10 +160,10 @@ struct BenchArgs {
     #[arg(long, default_value_t = 10_000)]
     vertices: usize,
     /// Frames per run.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, value_parser = super::count::<usize, 1, 100000>)]
     frames: usize,
     /// Runs (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::count::<usize, 1, 100>)]
     runs: usize,
     #[arg(long)]
     json: bool,

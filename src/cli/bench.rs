@@ -20,7 +20,7 @@ struct AccuracyArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Frames per run (default: 20 quick, 45 full).
-    #[arg(long)]
+    #[arg(long, value_parser = super::count::<usize, 1, 10000>)]
     frames: Option<usize>,
 }
 
@@ -37,7 +37,7 @@ struct StabilityArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Garment vertices (default: 500 quick, 2000 full).
-    #[arg(long)]
+    #[arg(long, value_parser = super::count::<usize, 300, 40000>)]
     vertices: Option<usize>,
     /// The capsule stand-in body instead of the skinned avatar (the same solver settings).
     #[arg(long)]
@@ -66,7 +66,7 @@ struct GarmentsArgs {
     out: PathBuf,
     /// Motion frames per run (default: 45 quick, 90 full; the frame-rate runs use the
     /// next multiple of 12).
-    #[arg(long)]
+    #[arg(long, value_parser = super::count::<usize, 1, 10000>)]
     frames: Option<usize>,
     /// Run only the runs whose label (`garment@vertices / motion / body`) contains this
     /// (repeatable); `--list` prints the labels.

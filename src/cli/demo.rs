@@ -63,7 +63,7 @@ struct DemoArgs {
     #[arg(long)]
     session: Option<String>,
     /// Stop after this many frames.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: Option<u64>,
     /// Write what the sim produced to this MCAP file.
     #[arg(long)]
@@ -80,7 +80,7 @@ struct DemoArgs {
     #[arg(long, default_value_t = 720)]
     height: u32,
     /// Write every n-th drawn frame as PNG (0 = only the contact sheet).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::count::<u64, 0, 1000000>)]
     png_every: u64,
 }
 
@@ -115,7 +115,7 @@ struct BenchLatencyArgs {
     #[command(flatten)]
     inputs: Inputs,
     /// Frames per run.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: u64,
     /// Output folder for the JSON and histograms.
     #[arg(long, default_value = "bench-out/latency")]
@@ -169,10 +169,10 @@ struct BenchIpcArgs {
     #[arg(long, default_value_t = 2000)]
     vertices: usize,
     /// Triangles per frame (strain values); default ≈ 1.9 × vertices, as a grid has.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::count::<usize, 1, 1000000>)]
     triangles: Option<usize>,
     /// Frames to send.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: u64,
     /// Send rate (frames per second).
     #[arg(long, default_value_t = 500.0)]

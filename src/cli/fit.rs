@@ -49,7 +49,7 @@ struct FitArgs {
     #[arg(long, default_value_t = 4000)]
     body_vertices: usize,
     /// Restore steps (default: from the largest joint change).
-    #[arg(long)]
+    #[arg(long, value_parser = super::count::<usize, 1, {crate::fit::MAX_RESTORE_STEPS as u64}>)]
     restore_steps: Option<usize>,
     /// Never thin the tr-body.
     #[arg(long)]

@@ -3,7 +3,7 @@
 use crate::import;
 use crate::process::source::{ReplaySource, UdpSource};
 use crate::process::spec::CaptureSpec;
-use crate::recording::{write_recording, PoseReader, RecordingMeta};
+use crate::recording::{write_recording, RecordingMeta};
 use crate::synth::{synthesize, Motion, SynthOptions};
 use anyhow::bail;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -114,6 +114,7 @@ pub fn import(argv: Vec<String>) -> anyhow::Result<()> {
         Format::Keraal => import::keraal::import(&a.input, a.rate)?,
         Format::Bvh => import::bvh::import(&a.input, a.rate, a.unit)?,
     };
+    imp.print_warnings();
     let meta = RecordingMeta {
         source: format!(
             "{} {}",
@@ -147,9 +148,7 @@ struct InspectArgs {
 
 pub fn inspect(argv: Vec<String>) -> anyhow::Result<()> {
     let a: InspectArgs = super::parse(argv)?;
-    let r = PoseReader::open(&a.file)?;
-    let frames = r.read_all()?;
-    let i = crate::recording::inspect::inspect_frames(&a.file, &r.meta().source, &frames);
+    let i = crate::recording::inspect::inspect_file(&a.file)?;
     if a.json {
         println!("{}", serde_json::to_string(&i)?);
     } else {
@@ -267,7 +266,7 @@ pub fn capture(argv: Vec<String>) -> anyhow::Result<()> {
 #[command(about = "Pose-stream speed: MCAP read frames/s; clean + retarget µs per frame")]
 struct BenchArgs {
     /// Repetitions (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::count::<usize, 1, 100>)]
     runs: usize,
     /// Seconds of synthetic 30 Hz motion per run.
     #[arg(long, default_value_t = 60.0)]

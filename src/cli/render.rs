@@ -18,7 +18,7 @@ struct SnapshotArgs {
     #[arg(long)]
     scene: Option<String>,
     /// Which frame of the scene's motion.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::count::<usize, 0, {crate::simulate::MAX_SNAPSHOT_FRAME as u64}>)]
     frame: usize,
     /// Output PNG.
     #[arg(long, default_value = "snapshot.png")]
@@ -170,7 +170,7 @@ struct BenchArgs {
     #[arg(long, default_value_t = 720)]
     height: u32,
     /// Timed frames (after 3 warm-up frames).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = 15, value_parser = super::count::<usize, 1, 10000>)]
     frames: usize,
     /// Samples per pixel: 4 (multisampled, as rendered by default) or 1.
     #[arg(long, default_value_t = 4)]

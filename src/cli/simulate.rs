@@ -20,7 +20,7 @@ struct SimArgs {
     #[arg(long, default_value = "tshirt-walk")]
     scene: String,
     /// Frames to simulate (default: the scene's).
-    #[arg(long)]
+    #[arg(long, value_parser = super::count::<usize, 1, 100000>)]
     frames: Option<usize>,
     /// Output folder (garment.bin, first.obj, last.obj, summary.json).
     #[arg(long)]
@@ -82,7 +82,7 @@ struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// Frames per case (the 20K case runs two thirds of it).
-    #[arg(long, default_value_t = 90)]
+    #[arg(long, default_value_t = 90, value_parser = super::count::<usize, 1, 10000>)]
     frames: usize,
     /// Skip the peer solver.
     #[arg(long)]
@@ -91,7 +91,7 @@ struct BenchArgs {
     #[arg(long)]
     peer_20k: bool,
     /// Peer iterations per substep (its default is 8).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = super::count::<usize, 1, 256>)]
     peer_iterations: usize,
 }
 

@@ -345,6 +345,11 @@ fn slenderize(
 /// 98.7% of the triangles within the limits), at 2° one (a vertex inside the body).
 pub const RESTORE_DEGREES_PER_STEP: f32 = 2.0;
 
+/// The most restore steps a fit takes when asked (`--restore-steps`): 25× the automatic
+/// schedule's 120, 1° per step over a full turn and then some; beyond it a fit would run
+/// for hours rather than fit better.
+pub const MAX_RESTORE_STEPS: usize = 3000;
+
 /// Restore steps from the largest change: [`RESTORE_DEGREES_PER_STEP`] of joint rotation
 /// or 1% of bone length per step, 15..120.
 fn auto_restore_steps(from: &Alignment, to: &KinectPose) -> usize {
@@ -391,6 +396,15 @@ pub fn fit(
         return Err(FitError::Input {
             field: "pose",
             what: "a body pose is not finite".into(),
+        });
+    }
+    if let Some(n) = opts
+        .restore_steps
+        .filter(|n| !(1..=MAX_RESTORE_STEPS).contains(n))
+    {
+        return Err(FitError::Input {
+            field: "restore_steps",
+            what: format!("{n} is outside 1..={MAX_RESTORE_STEPS}"),
         });
     }
     if !(opts.restore_friction.is_finite() && opts.restore_friction >= 0.0) {
@@ -450,6 +464,12 @@ pub fn fit(
     let t0 = Instant::now();
     let mut cloth = Cloth::new(garment, opts.density, opts.settings);
     report.clamped_settings = cloth.clamped_settings.clone();
+    if !cloth.clamped_settings.is_empty() {
+        eprintln!(
+            "warning: fit: solver settings {} out of their safe range, reset to the defaults",
+            cloth.clamped_settings.join(", ")
+        );
+    }
     cloth.v.fill(Vec3::ZERO);
     let mut sim = Simulation {
         cloth,

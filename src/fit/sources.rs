@@ -142,10 +142,19 @@ impl PoseSpec {
     pub fn resolve(&self, rest: &[Vec3; JOINT_COUNT]) -> Result<KinectPose> {
         let frame = |path: &PathBuf, frames: Vec<PoseFrame>, k: usize| {
             let n = frames.len();
-            frames.into_iter().nth(k).ok_or_else(|| FitError::Input {
+            let f = frames.into_iter().nth(k).ok_or_else(|| FitError::Input {
                 field: "pose",
                 what: format!("{}: frame {k} asked, the file has {n}", path.display()),
-            })
+            })?;
+            // Retargeting an unusable frame yields the rest pose: a fit that looks fine
+            // and is not of the pose asked for.
+            match f.unusable() {
+                Some(why) => Err(FitError::Input {
+                    field: "pose",
+                    what: format!("{}: frame {k} is not a usable pose: {why}", path.display()),
+                }),
+                None => Ok(f),
+            }
         };
         match self {
             PoseSpec::Rest => Ok(KinectPose::rest(rest)),

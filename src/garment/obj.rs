@@ -422,5 +422,27 @@ pub fn read_body_mesh(path: &Path) -> Result<TriMesh> {
         std::mem::take(&mut tris),
     );
     g.drop_unused_vertices();
-    Ok(g.to_trimesh())
+    let mesh = g.to_trimesh();
+    // A collider of no area collides with nothing: the garment would just fall.
+    let area: f32 = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    if !(area >= MIN_BODY_AREA) {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "a body mesh of {} triangles and {area:.2e} m² of surface: a body collider needs at least {MIN_BODY_AREA} m²",
+                mesh.triangles.len()
+            ),
+        });
+    }
+    Ok(mesh)
 }
+
+/// The least surface a body mesh collider has (m²); a person has about 1.8.
+pub const MIN_BODY_AREA: f32 = 0.01;

@@ -10,7 +10,7 @@
 //! `pose` convention (bone ending at the joint, +Y along it): `G(parent) · B` with G the BVH
 //! joint's world rotation relative to its rest pose and B the bind frame of the rest bone.
 
-use super::{parse_f32, read_text, ImportError, Imported, Result};
+use super::{parse_finite, read_text, ImportError, Imported, Result};
 use crate::pose::{JointSample, PoseFrame, TrackingState};
 use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Quat, Vec3};
@@ -161,7 +161,15 @@ pub struct Bvh {
     frame_time: f32,
     /// Per frame, all channel values in file order.
     motion: Vec<Vec<f32>>,
+    /// The file line of each motion row (for errors found after parsing).
+    motion_lines: Vec<usize>,
+    /// What was accepted with a remark (a `Frames:` count that disagrees).
+    warnings: Vec<String>,
 }
+
+/// Shortest and longest `Frame Time:` accepted (s): 10 kHz down to 1 Hz. Outside them the
+/// file is taken as broken: 10000 s per frame resampled to 30 Hz would ask for gigabytes.
+pub const FRAME_TIME_RANGE: (f32, f32) = (1e-4, 1.0);
 
 /// Metres per file unit, guessed from the rest leg length `leg` (hip → knee → ankle, file
 /// units): the candidate unit (m, dm, CMU's 1/0.45 inch, inch, cm, mm) that makes the leg
@@ -203,6 +211,9 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
     let mut pending_end = false;
     let mut lines = text.lines().enumerate();
     let mut n_channels = 0usize;
+    // `Joint.Xrotation` per channel, to name a bad motion value.
+    let mut labels: Vec<String> = Vec::new();
+    let mut motion_line = None;
     for (ln, raw) in lines.by_ref() {
         let l = ln + 1;
         let toks: Vec<&str> = raw.split_whitespace().collect();
@@ -216,6 +227,12 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
                 let parent = stack.last().copied().flatten();
                 if head == "JOINT" && parent.is_none() {
                     return Err(err(l, format!("JOINT {name} outside a ROOT")));
+                }
+                if head == "ROOT" && !stack.is_empty() {
+                    return Err(err(
+                        l,
+                        format!("ROOT {name} inside another joint's block (a `}}` missing above?)"),
+                    ));
                 }
                 joints.push(BvhJoint {
                     name: name.to_string(),
@@ -247,9 +264,9 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
                     return Err(err(l, "OFFSET needs 3 numbers".into()));
                 }
                 let v = Vec3::new(
-                    parse_f32(path, l, "OFFSET x", toks[1])?,
-                    parse_f32(path, l, "OFFSET y", toks[2])?,
-                    parse_f32(path, l, "OFFSET z", toks[3])?,
+                    parse_finite(path, l, "OFFSET x", toks[1])?,
+                    parse_finite(path, l, "OFFSET y", toks[2])?,
+                    parse_finite(path, l, "OFFSET z", toks[3])?,
                 );
                 match stack.last() {
                     Some(Some(i)) => joints[*i].offset = v,
@@ -288,19 +305,37 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
                         other => return Err(err(l, format!("unknown channel `{other}`"))),
                     };
                     joints[i].channels.push(c);
+                    labels.push(format!("{}.{t}", joints[i].name));
                 }
                 n_channels += n;
             }
-            "MOTION" => break,
+            "MOTION" => {
+                if let Some(open) = stack.iter().rev().find_map(|s| *s) {
+                    return Err(err(
+                        l,
+                        format!(
+                            "MOTION with {} block(s) still open (innermost: {}): the hierarchy's braces do not balance",
+                            stack.len(),
+                            joints[open].name
+                        ),
+                    ));
+                }
+                motion_line = Some(l);
+                break;
+            }
             other => return Err(err(l, format!("unexpected `{other}` in HIERARCHY"))),
         }
     }
     if joints.is_empty() {
         return Err(err(1, "no HIERARCHY joints".into()));
     }
+    let Some(motion_line) = motion_line else {
+        return Err(err(text.lines().count(), "no MOTION section".into()));
+    };
     let mut frames_decl = None;
     let mut frame_time = None;
     let mut motion = Vec::new();
+    let mut motion_lines = Vec::new();
     for (ln, raw) in lines {
         let l = ln + 1;
         let s = raw.trim();
@@ -308,17 +343,34 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
             continue;
         }
         if let Some(v) = s.strip_prefix("Frames:") {
-            frames_decl = v.trim().parse::<usize>().ok();
+            frames_decl = Some(
+                v.trim()
+                    .parse::<usize>()
+                    .map_err(|_| err(l, format!("Frames: `{}` is not a count", v.trim())))?,
+            );
             continue;
         }
         if let Some(v) = s.strip_prefix("Frame Time:") {
-            frame_time = Some(parse_f32(path, l, "Frame Time", v)?);
+            let t = parse_finite(path, l, "Frame Time", v)?;
+            let (lo, hi) = FRAME_TIME_RANGE;
+            if !(lo..=hi).contains(&t) {
+                return Err(err(
+                    l,
+                    format!("Frame Time: {t} s is outside {lo}..={hi} s (10 kHz to 1 Hz)"),
+                ));
+            }
+            frame_time = Some(t);
             continue;
         }
         let vals: Vec<f32> = s
             .split_whitespace()
             .enumerate()
-            .map(|(k, t)| parse_f32(path, l, &format!("channel {k}"), t))
+            .map(|(k, t)| {
+                let name = labels
+                    .get(k)
+                    .map_or_else(|| format!("channel {k}"), |n| n.clone());
+                parse_finite(path, l, &name, t)
+            })
             .collect::<Result<_>>()?;
         if vals.len() != n_channels {
             return Err(err(
@@ -330,28 +382,31 @@ fn parse(path: &Path, text: &str) -> Result<Bvh> {
             ));
         }
         motion.push(vals);
+        motion_lines.push(l);
     }
-    let frame_time = frame_time
-        .filter(|t| t.is_finite() && *t > 0.0)
-        .ok_or_else(|| err(0, "missing or non-positive `Frame Time:`".into()))?;
+    let frame_time =
+        frame_time.ok_or_else(|| err(motion_line, "MOTION without a `Frame Time:` line".into()))?;
     if motion.is_empty() {
         return Err(ImportError::Empty {
             path: path.to_owned(),
         });
     }
+    let mut warnings = Vec::new();
     if let Some(n) = frames_decl {
         if n != motion.len() {
-            eprintln!(
-                "warning: {}: header says {n} frames, found {}",
+            warnings.push(format!(
+                "{}: header says {n} frames, found {}",
                 path.display(),
                 motion.len()
-            );
+            ));
         }
     }
     Ok(Bvh {
         joints,
         frame_time,
         motion,
+        motion_lines,
+        warnings,
     })
 }
 
@@ -479,7 +534,8 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     let src: Vec<([Vec3; JOINT_COUNT], [Quat; JOINT_COUNT])> = bvh
         .motion
         .iter()
-        .map(|v| {
+        .zip(&bvh.motion_lines)
+        .map(|(v, &line)| {
             let (p, r, e) = bvh.fk(Some(v));
             let pos: [Vec3; JOINT_COUNT] = std::array::from_fn(|k| fix * pick(&p, &e, k));
             let ori: [Quat; JOINT_COUNT] = std::array::from_fn(|k| {
@@ -488,9 +544,17 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
                 // World rotation relative to the rest pose, times the bind frame.
                 (fix * r[owner] * rr[owner].conjugate() * fix.conjugate() * binds[k]).normalize()
             });
-            (pos, ori)
+            // Finite but absurd channel values (1e30) overflow in the forward kinematics.
+            if pos.iter().any(|p| !p.is_finite()) || ori.iter().any(|q| !q.is_finite()) {
+                return Err(ImportError::Parse {
+                    path: path.to_owned(),
+                    line,
+                    what: "the channel values give a non-finite joint position or rotation".into(),
+                });
+            }
+            Ok((pos, ori))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     // Placement in camera space from the first frame.
     let turn = Quat::from_rotation_y(std::f32::consts::PI);
     let first = &src[0].0;
@@ -508,8 +572,15 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
         let q = (p - Vec3::new(root0.x, floor, root0.z)) * unit;
         turn * q + crate::synth::CAMERA_OFFSET
     };
-    let duration = (src.len() - 1) as f32 * bvh.frame_time;
-    let n_out = (duration * rate_hz).floor() as usize + 1;
+    let duration = (src.len() - 1) as f64 * bvh.frame_time as f64;
+    let n_out = (duration * rate_hz as f64).floor() + 1.0;
+    if n_out > super::MAX_FRAMES as f64 {
+        return Err(ImportError::TooManyFrames {
+            path: path.to_owned(),
+            frames: n_out as usize,
+        });
+    }
+    let n_out = n_out as usize;
     let frames = (0..n_out)
         .map(|i| {
             let t = i as f32 / rate_hz;
@@ -535,7 +606,7 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
             f
         })
         .collect();
-    Ok(Imported { frames, rate_hz })
+    Imported::checked(path, frames, rate_hz, bvh.warnings)
 }
 
 #[cfg(test)]

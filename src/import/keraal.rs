@@ -1,7 +1,8 @@
 //! KERAAL Kinect text: one line per frame, 25 × `x y z qx qy qz qw` (camera space metres,
 //! absolute joint orientation, quaternion **x y z w**), no timestamps: frame i is at
 //! i / rate (30 Hz). No tracking states (all joints tracked); an all-zero quaternion
-//! (leaf joints) is "no orientation".
+//! (leaf joints) is "no orientation". A joint with a non-finite coordinate is imported as
+//! not tracked, a non-finite quaternion as no orientation; both are counted in a warning.
 
 use super::{parse_f32, read_text, ImportError, Imported, Result};
 use crate::pose::{PoseFrame, TrackingState};
@@ -18,6 +19,7 @@ pub fn import(path: &Path, rate_hz: f32) -> Result<Imported> {
     }
     let text = read_text(path)?;
     let mut frames = Vec::new();
+    let (mut bad_positions, mut bad_quats) = (0usize, 0usize);
     for (ln, line) in text.lines().enumerate() {
         let line_no = ln + 1;
         let toks: Vec<&str> = line.split_whitespace().collect();
@@ -52,16 +54,32 @@ pub fn import(path: &Path, rate_hz: f32) -> Result<Imported> {
                 *slot = parse_f32(path, line_no, &format!("{name}.{field}"), toks[7 * j + k])?;
             }
             s.position = Vec3::new(v[0], v[1], v[2]);
+            s.state = if s.position.is_finite() {
+                TrackingState::Tracked
+            } else {
+                bad_positions += 1;
+                TrackingState::NotTracked
+            };
             let q = Quat::from_xyzw(v[3], v[4], v[5], v[6]);
-            s.orientation = (q.length_squared() > 1e-8).then_some(q);
-            s.state = TrackingState::Tracked;
+            if !q.is_finite() {
+                bad_quats += 1;
+            }
+            s.orientation = (q.is_finite() && q.length_squared() > 1e-8).then_some(q);
         }
         frames.push(f);
     }
-    if frames.is_empty() {
-        return Err(ImportError::Empty {
-            path: path.to_owned(),
-        });
+    let mut warnings = Vec::new();
+    if bad_positions > 0 {
+        warnings.push(format!(
+            "{}: {bad_positions} joints with a non-finite coordinate, imported as not tracked",
+            path.display()
+        ));
     }
-    Ok(Imported { frames, rate_hz })
+    if bad_quats > 0 {
+        warnings.push(format!(
+            "{}: {bad_quats} non-finite quaternions, imported as no orientation",
+            path.display()
+        ));
+    }
+    Imported::checked(path, frames, rate_hz, warnings)
 }

@@ -1,6 +1,8 @@
 //! Kinect v2 CSV (LabanotationSuite's KinectReader): per line `ticks, 25 × (x, y, z, state),`
 //! (ticks of 100 ns; camera space, metres; state 0 not tracked, 1 inferred, 2 tracked).
-//! Timestamps are made relative to the first line; no orientations.
+//! Timestamps are made relative to the first line; no orientations. A joint with a
+//! non-finite coordinate is imported as not tracked (counted in a warning); a tick count
+//! whose nanoseconds overflow u64, or a file whose every line has one timestamp, is refused.
 
 use super::{parse_f32, read_text, ImportError, Imported, Result};
 use crate::pose::{PoseFrame, TrackingState};
@@ -12,6 +14,7 @@ pub fn import(path: &Path) -> Result<Imported> {
     let text = read_text(path)?;
     let mut frames = Vec::new();
     let mut t0: Option<u64> = None;
+    let (mut bad_positions, mut repeated) = (0usize, 0usize);
     for (ln, line) in text.lines().enumerate() {
         let line_no = ln + 1;
         let line = line.trim();
@@ -42,9 +45,25 @@ pub fn import(path: &Path) -> Result<Imported> {
                 what: format!("timestamp {ticks} is before the first line's {base}"),
             });
         };
+        let Some(timestamp_ns) = rel.checked_mul(100) else {
+            return Err(ImportError::Parse {
+                path: path.to_owned(),
+                line: line_no,
+                what: format!(
+                    "timestamp {ticks} is {rel} ticks after the first line's, past what u64 nanoseconds hold ({} ticks)",
+                    u64::MAX / 100
+                ),
+            });
+        };
+        if frames
+            .last()
+            .is_some_and(|p: &PoseFrame| p.timestamp_ns == timestamp_ns)
+        {
+            repeated += 1;
+        }
         let mut f = PoseFrame {
             seq: frames.len() as u64,
-            timestamp_ns: rel * 100,
+            timestamp_ns,
             body_id: 0,
             ..PoseFrame::default()
         };
@@ -61,14 +80,35 @@ pub fn import(path: &Path) -> Result<Imported> {
                 line: line_no,
                 what: format!("{name}.state `{}` is not 0, 1 or 2", toks[k + 3]),
             })?;
+            if !s.position.is_finite() {
+                bad_positions += 1;
+                s.state = TrackingState::NotTracked;
+            }
         }
         frames.push(f);
     }
-    if frames.is_empty() {
-        return Err(ImportError::Empty {
+    let mut warnings = Vec::new();
+    if frames.len() > 1 && repeated == frames.len() - 1 {
+        return Err(ImportError::Invalid {
             path: path.to_owned(),
+            what: format!(
+                "all {} lines have the same timestamp: no frame rate",
+                frames.len()
+            ),
         });
     }
+    if repeated > 0 {
+        warnings.push(format!(
+            "{}: {repeated} lines repeat the previous line's timestamp (the cleaner drops them)",
+            path.display()
+        ));
+    }
+    if bad_positions > 0 {
+        warnings.push(format!(
+            "{}: {bad_positions} joints with a non-finite coordinate, imported as not tracked",
+            path.display()
+        ));
+    }
     let rate_hz = super::estimate_rate(&frames);
-    Ok(Imported { frames, rate_hz })
+    Imported::checked(path, frames, rate_hz, warnings)
 }

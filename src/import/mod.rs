@@ -38,15 +38,83 @@ pub enum ImportError {
     },
     #[error("{path}: {what}")]
     Invalid { path: PathBuf, what: String },
+    #[error("{path}: none of the {frames} frames is a usable pose (first frame: {why})")]
+    Unusable {
+        path: PathBuf,
+        frames: usize,
+        why: String,
+    },
+    #[error("{path}: {frames} frames to write, at most {MAX_FRAMES} (about 9 hours at 30 Hz)")]
+    TooManyFrames { path: PathBuf, frames: usize },
 }
 
 pub type Result<T> = std::result::Result<T, ImportError>;
 
-/// Imported frames plus their nominal rate.
+/// The most frames an import writes: each frame is ~1 KB in memory, so this bounds an
+/// import to ~1 GB whatever the file's frame time or rate claims.
+pub const MAX_FRAMES: usize = 1_000_000;
+
+/// Imported frames plus their nominal rate, and what was cleaned on the way.
 #[derive(Clone, Debug)]
 pub struct Imported {
     pub frames: Vec<PoseFrame>,
     pub rate_hz: f32,
+    /// One line per kind of input held or cleaned (counted, naming the file); the caller
+    /// prints each as `warning: ...`.
+    pub warnings: Vec<String>,
+}
+
+impl Imported {
+    /// Checks what every importer must hand on: at least one frame, no more than
+    /// [`MAX_FRAMES`], at least one usable pose ([`PoseFrame::unusable`]); counts the
+    /// unusable frames in a warning.
+    pub(crate) fn checked(
+        path: &Path,
+        frames: Vec<PoseFrame>,
+        rate_hz: f32,
+        mut warnings: Vec<String>,
+    ) -> Result<Imported> {
+        if frames.is_empty() {
+            return Err(ImportError::Empty {
+                path: path.to_owned(),
+            });
+        }
+        if frames.len() > MAX_FRAMES {
+            return Err(ImportError::TooManyFrames {
+                path: path.to_owned(),
+                frames: frames.len(),
+            });
+        }
+        let unusable: Vec<String> = frames.iter().filter_map(|f| f.unusable()).collect();
+        if unusable.len() == frames.len() {
+            return Err(ImportError::Unusable {
+                path: path.to_owned(),
+                frames: frames.len(),
+                why: unusable[0].clone(),
+            });
+        }
+        if !unusable.is_empty() {
+            warnings.push(format!(
+                "{}: {} of {} frames are not usable poses (the cleaner drops them; first: {})",
+                path.display(),
+                unusable.len(),
+                frames.len(),
+                unusable[0]
+            ));
+        }
+        Ok(Imported {
+            frames,
+            rate_hz,
+            warnings,
+        })
+    }
+
+    /// Prints the warnings on stderr, each on a line of its own starting `warning:`.
+    pub fn print_warnings(&self) {
+        for w in &self.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
 }
 
 pub(crate) fn read_text(path: &Path) -> Result<String> {
@@ -63,6 +131,19 @@ pub(crate) fn parse_f32(path: &Path, line: usize, field: &str, tok: &str) -> Res
         line,
         what: format!("{field}: `{tok}` is not a number"),
     })
+}
+
+/// As [`parse_f32`], and refuses NaN and infinities (which `f32::from_str` accepts).
+pub(crate) fn parse_finite(path: &Path, line: usize, field: &str, tok: &str) -> Result<f32> {
+    let v = parse_f32(path, line, field, tok)?;
+    if !v.is_finite() {
+        return Err(ImportError::Parse {
+            path: path.to_owned(),
+            line,
+            what: format!("{field}: `{}` is not a finite number", tok.trim()),
+        });
+    }
+    Ok(v)
 }
 
 /// Median frame rate from timestamps (0 when fewer than two frames).

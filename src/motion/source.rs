@@ -175,6 +175,7 @@ impl MotionSpec {
                     MotionFormat::KinectCsv => crate::import::kinect_csv::import(path)?,
                     MotionFormat::Keraal => crate::import::keraal::import(path, IMPORT_RATE_HZ)?,
                 };
+                imported.print_warnings();
                 (
                     imported.frames,
                     format!("{} {}", format.source(), path.display()),

@@ -21,7 +21,7 @@ pub struct ProcessArgs {
     #[arg(long)]
     pub report_out: Option<PathBuf>,
     /// Stop after this many frames.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     pub frames: Option<u64>,
 }
 
@@ -229,7 +229,7 @@ pub struct RenderSpec {
     #[arg(long, default_value_t = 720)]
     pub height: u32,
     /// Headless: write every n-th drawn frame as PNG (0 = only the contact sheet).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::count::<u64, 0, 1000000>)]
     pub png_every: u64,
     /// Plain fabric shading instead of the stress map.
     #[arg(long)]

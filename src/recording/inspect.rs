@@ -29,6 +29,15 @@ pub struct Inspection {
     pub clean: CleanStats,
 }
 
+/// Opens `path`, decompresses and CRC-checks every chunk (pose or not), reads every pose
+/// and summarises them: what `tryon inspect` prints.
+pub fn inspect_file(path: &Path) -> crate::recording::Result<Inspection> {
+    let r = crate::recording::PoseReader::open(path)?;
+    r.verify_chunks()?;
+    let frames = r.read_all()?;
+    Ok(inspect_frames(path, &r.meta().source, &frames))
+}
+
 pub fn inspect_frames(file: &Path, source: &str, frames: &[PoseFrame]) -> Inspection {
     let mut dts: Vec<u64> = frames
         .windows(2)

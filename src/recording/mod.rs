@@ -48,12 +48,20 @@ pub enum RecordingError {
     Corrupt { path: PathBuf, what: String },
     #[error("{path}: no `{POSE_TOPIC}` channel with schema `{POSE_SCHEMA_NAME}` (found: {found})")]
     UnknownSchema { path: PathBuf, found: String },
-    #[error("{path}: pose message {index} (seq {seq:?}): {what}")]
+    #[error("{path}: pose message {index} (seq {seq}): {what}")]
     BadFrame {
         path: PathBuf,
         index: usize,
-        seq: Option<u64>,
+        seq: u64,
         what: String,
+    },
+    #[error("{path}: frame {index} (seq {seq}), joint {joint}: non-finite orientation {value}: not written (the JSON would hold null, which no reader takes back)")]
+    NonFinite {
+        path: PathBuf,
+        index: usize,
+        seq: u64,
+        joint: &'static str,
+        value: String,
     },
     #[error("{path}: cannot write MCAP")]
     Write {
@@ -102,7 +110,13 @@ pub fn frame_to_json(f: &PoseFrame) -> Vec<u8> {
                 finite(s.position.z),
             ]
         }),
-        orientations: f.joints.map(|s| s.orientation.map(|q| q.to_array())),
+        // A non-finite quaternion goes as null ("no orientation"): `[null, ...]` would be
+        // refused by every reader. Recordings refuse it before writing.
+        orientations: f.joints.map(|s| {
+            s.orientation
+                .filter(|q| q.is_finite())
+                .map(|q| q.to_array())
+        }),
         states: f.joints.map(|s| s.state as u8),
     };
     serde_json::to_vec(&w).expect("serialising plain numbers cannot fail")
@@ -263,8 +277,23 @@ pub fn frame_transforms_json(f: &PoseFrame) -> Vec<u8> {
         .expect("serialising plain numbers cannot fail")
 }
 
-/// Writes `frames` to `path` (both topics, zstd chunks, metadata `tryon`).
+/// Writes `frames` to `path` (both topics, zstd chunks, metadata `tryon`). A non-finite
+/// orientation is refused before the file is created (a non-finite position is written
+/// as `null`, the format's "no value", and read back as NaN).
 pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) -> Result<()> {
+    for (index, f) in frames.iter().enumerate() {
+        for (j, s) in f.joints.iter().enumerate() {
+            if let Some(q) = s.orientation.filter(|q| !q.is_finite()) {
+                return Err(RecordingError::NonFinite {
+                    path: path.to_owned(),
+                    index,
+                    seq: f.seq,
+                    joint: JOINT_NAMES[j],
+                    value: format!("[{}, {}, {}, {}]", q.x, q.y, q.z, q.w),
+                });
+            }
+        }
+    }
     let io = |op, source| RecordingError::Io {
         path: path.to_owned(),
         op,
@@ -332,6 +361,9 @@ pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) 
     Ok(())
 }
 
+/// The largest uncompressed chunk read (bytes); the writer's chunks are under 1 MB.
+pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
 /// An opened, validated pose recording (the whole file in memory).
 pub struct PoseReader {
     path: PathBuf,
@@ -340,6 +372,8 @@ pub struct PoseReader {
     pose_channel: u16,
     /// Chunks holding pose messages, in file order.
     pose_chunks: Vec<mcap::records::ChunkIndex>,
+    /// Every chunk the summary lists ([`PoseReader::verify_chunks`]).
+    all_chunks: Vec<mcap::records::ChunkIndex>,
     /// Number of pose messages the summary announces (None without statistics).
     pub announced_frames: Option<u64>,
 }
@@ -445,6 +479,7 @@ impl PoseReader {
             meta,
             pose_channel,
             pose_chunks,
+            all_chunks: summary.chunk_indexes.clone(),
             announced_frames,
         })
     }
@@ -479,11 +514,33 @@ impl PoseReader {
         })
     }
 
+    /// Decompresses and CRC-checks every chunk the summary lists, pose messages or not
+    /// (the reader of poses skips the others); returns how many. `inspect` runs it, so a
+    /// corrupt byte anywhere in the file's chunks is reported.
+    pub fn verify_chunks(&self) -> Result<usize> {
+        for idx in &self.all_chunks {
+            let mut none = 0;
+            self.read_chunk(idx, &mut none, false)?;
+        }
+        Ok(self.all_chunks.len())
+    }
+
     /// Decompresses one chunk (CRC-checked) and decodes its pose messages.
     fn decode_chunk(
         &self,
         idx: &mcap::records::ChunkIndex,
         index: &mut usize,
+    ) -> Result<Vec<Result<PoseFrame>>> {
+        self.read_chunk(idx, index, true)
+    }
+
+    /// Decompresses one chunk, checks its CRC and record framing, and decodes its pose
+    /// messages when `decode` is set.
+    fn read_chunk(
+        &self,
+        idx: &mcap::records::ChunkIndex,
+        index: &mut usize,
+        decode: bool,
     ) -> Result<Vec<Result<PoseFrame>>> {
         let corrupt = |what: String| RecordingError::CorruptChunk {
             path: self.path.clone(),
@@ -506,6 +563,14 @@ impl PoseReader {
         let plain: &[u8] = match header.compression.as_str() {
             "" => &data,
             "zstd" => {
+                // The header's size sizes the buffer: a corrupt one must not abort the
+                // process on a huge allocation.
+                if header.uncompressed_size > MAX_CHUNK_BYTES {
+                    return Err(corrupt(format!(
+                        "header says {} bytes uncompressed, at most {MAX_CHUNK_BYTES} are read",
+                        header.uncompressed_size
+                    )));
+                }
                 owned = zstd::bulk::decompress(&data, header.uncompressed_size as usize)
                     .map_err(|e| corrupt(format!("zstd: {e}")))?;
                 &owned
@@ -518,7 +583,7 @@ impl PoseReader {
                 for r in recs {
                     match r.map_err(|e| corrupt(format!("{other}: {e}")))? {
                         mcap::records::Record::Message { header: h, data }
-                            if h.channel_id == self.pose_channel =>
+                            if decode && h.channel_id == self.pose_channel =>
                         {
                             out.push(self.decode(&data, h.sequence, index));
                         }
@@ -561,7 +626,7 @@ impl PoseReader {
                     return Err(corrupt(format!("message record at byte {at} is too short")));
                 }
                 let ch = u16::from_le_bytes([body[0], body[1]]);
-                if ch == self.pose_channel {
+                if decode && ch == self.pose_channel {
                     let seq = u32::from_le_bytes(body[2..6].try_into().expect("4 bytes"));
                     out.push(self.decode(&body[22..], seq, index));
                 }
@@ -577,7 +642,7 @@ impl PoseReader {
         frame_from_json(data).map_err(|what| RecordingError::BadFrame {
             path: self.path.clone(),
             index: i,
-            seq: Some(sequence as u64),
+            seq: sequence as u64,
             what,
         })
     }
