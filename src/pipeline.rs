@@ -478,12 +478,19 @@ pub fn run_demo(spec: &PipelineSpec, in_process: bool) -> Result<serde_json::Val
     // A run that showed nothing is a failure, whatever each stage thinks of itself.
     let drawn = report["stages"]["render"]["draw"]["frames_drawn"].as_u64();
     if spec.render.is_headless() && drawn == Some(0) {
-        let n = |stage: &str, key: &str| report["stages"][stage][key].to_string();
+        // In-process the stage reports are flat; a process's report nests its own.
+        let published = |stage: &str| {
+            let r = &report["stages"][stage];
+            r["frames_published"]
+                .as_u64()
+                .or(r[stage]["frames_published"].as_u64())
+                .map_or("?".to_string(), |n| n.to_string())
+        };
         return Err(PipelineError::NothingDrawn {
             why: format!(
-                "capture report {}, sim report {}",
-                n("capture", "frames_published"),
-                n("sim", "frames_published")
+                "capture published {} frames, sim {}",
+                published("capture"),
+                published("sim")
             ),
             report: path,
         });

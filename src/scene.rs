@@ -19,15 +19,17 @@ use std::path::{Path, PathBuf};
 /// Why a scene could not be loaded or prepared.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: {source}")]
+    // The cause is in the message, so it is not also a `source` (printed twice by an
+    // error chain).
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Toml {
         path: PathBuf,
-        source: Box<toml::de::Error>,
+        error: Box<toml::de::Error>,
     },
     #[error("unknown built-in scene `{0}` (see `tryon simulate --list-scenes`)")]
     Unknown(String),
@@ -246,13 +248,13 @@ impl Scene {
     }
 
     pub fn from_file(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Io {
             path: path.into(),
-            source,
+            error,
         })?;
-        let toml_err = |source| SceneError::Toml {
+        let toml_err = |error| SceneError::Toml {
             path: path.into(),
-            source: Box::new(source),
+            error: Box::new(error),
         };
         let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
         // A `[solver]` table picks a preset (`preset = "realtime"`, the default; see
@@ -344,14 +346,15 @@ impl Scene {
                 return bad(field, format!("{n} is outside 1..=256"));
             }
         }
-        let g = glam::Vec3::from_array(v.gravity);
-        if !(g.is_finite() && g.length() <= MAX_GRAVITY) {
+        // In f64: the length of [0, -1e30, 0] overflows f32.
+        let g = v.gravity.map(f64::from);
+        let g_len = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(g_len.is_finite() && g_len <= MAX_GRAVITY as f64) {
             return bad(
                 "solver.gravity",
                 format!(
-                    "{:?} m/s² is {} m/s² long, at most {MAX_GRAVITY} (about 10 g)",
-                    v.gravity,
-                    g.length()
+                    "{:?} is {g_len:.3e} m/s² long, at most {MAX_GRAVITY} m/s² (about 10 g)",
+                    v.gravity
                 ),
             );
         }

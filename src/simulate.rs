@@ -411,6 +411,13 @@ pub fn run_scene(
         }
     }
     bar.finish();
+    if p.cloth.nan_rollbacks > 0 {
+        // Held, counted and said: the summary alone reads like a normal run.
+        eprintln!(
+            "warning: scene `{}`: {} solver steps went non-finite and were rolled back to the last good state",
+            scene.name, p.cloth.nan_rollbacks
+        );
+    }
     if !p.strain_map {
         // Strain not tracked per frame: measure the final state once (reported honestly).
         let fit = p.cloth.measure_strain();

@@ -209,7 +209,31 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
         what,
         why,
     };
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| io_err(path, e))?;
+    // gltf reads anything that is not a binary glTF as JSON, so a garbage `.glb` comes
+    // back as "expected value at line 1 column 1": say what the file is not instead.
+    let head = std::fs::File::open(path)
+        .and_then(|mut f| {
+            let mut b = [0u8; 4];
+            std::io::Read::read(&mut f, &mut b).map(|n| b[..n].to_vec())
+        })
+        .map_err(|e| io_err(path, e))?;
+    let binary = head == b"glTF";
+    if ext(path) == "glb" && !binary {
+        return Err(bad(
+            "glTF binary",
+            format!(
+                "the file starts with {:?}, not the `glTF` magic of a .glb",
+                String::from_utf8_lossy(&head)
+            ),
+        ));
+    }
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| {
+        if binary {
+            bad("glTF binary", e.to_string())
+        } else {
+            bad("glTF JSON", e.to_string())
+        }
+    })?;
     let Some(node) = doc
         .nodes()
         .find(|n| n.mesh().is_some() && n.skin().is_some())

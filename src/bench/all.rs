@@ -10,9 +10,9 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn pretty(v: &Value) -> Result<String> {
-    serde_json::to_string_pretty(v).map_err(|source| BenchError::Json {
+    serde_json::to_string_pretty(v).map_err(|error| BenchError::Json {
         what: "a report".into(),
-        source,
+        error,
     })
 }
 

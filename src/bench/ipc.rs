@@ -130,9 +130,9 @@ pub fn run(a: &IpcBenchOptions) -> Result<Value> {
             "the subscriber process failed ({st})"
         )));
     }
-    let sub: Value = serde_json::from_str(text.trim()).map_err(|source| BenchError::Json {
+    let sub: Value = serde_json::from_str(text.trim()).map_err(|error| BenchError::Json {
         what: "the subscriber's output".into(),
-        source,
+        error,
     })?;
     Ok(json!({
         "hops": {"sim->render": sub["hop"]},

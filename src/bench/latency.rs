@@ -51,9 +51,9 @@ pub fn run(o: &LatencyBenchOptions) -> Result<(Value, LatencyReport)> {
     }
     let rec = &runs["recorded_pace"];
     let lat: LatencyReport =
-        serde_json::from_value(rec["latency"].clone()).map_err(|source| BenchError::Json {
+        serde_json::from_value(rec["latency"].clone()).map_err(|error| BenchError::Json {
             what: "the render report's latency".into(),
-            source,
+            error,
         })?;
     let out = json!({
         "hops": lat.hops,

@@ -21,9 +21,9 @@ pub fn write(dir: &Path, name: &str, text: &str) -> Result<()> {
 }
 
 fn pretty(v: &Value) -> Result<String> {
-    serde_json::to_string_pretty(v).map_err(|source| BenchError::Json {
+    serde_json::to_string_pretty(v).map_err(|error| BenchError::Json {
         what: "a report".into(),
-        source,
+        error,
     })
 }
 

@@ -163,6 +163,13 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
         // reference body's rest skeleton. A garment fitted by tryon is on its body already.
         let body = match &r_spec {
             BodySpec::MakeHuman(dir) => Some(dir.join("base.obj")),
+            // The garment library's own message names a scene's `body.file`; here the
+            // way to give the body is a flag.
+            _ if is_mhclo => Some(crate::assets::find("bodies/makehuman/base.obj").ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{garment}: a .mhclo garment is bound to the MakeHuman body: give --reference-body makehuman:DIR (the folder of base.obj), or --assets DIR with bodies/makehuman/base.obj"
+                )
+            })?),
             _ => None,
         };
         let loaded = crate::garment::load_with(

@@ -47,9 +47,9 @@ struct ArcSimMaterial {
 
 impl Fabric {
     pub fn load(path: &Path) -> Result<Fabric> {
-        let text = std::fs::read_to_string(path).map_err(|source| GarmentError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| GarmentError::Io {
             path: path.into(),
-            source,
+            error,
         })?;
         let m: ArcSimMaterial = serde_json::from_str(&text).map_err(|e| GarmentError::Parse {
             path: path.into(),

@@ -20,9 +20,9 @@ pub struct Binding {
 
 /// Reads the bindings of a `.mhclo` file and the name of its OBJ.
 pub fn read_mhclo(path: &Path) -> Result<(Vec<Binding>, String)> {
-    let text = std::fs::read_to_string(path).map_err(|source| GarmentError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| GarmentError::Io {
         path: path.into(),
-        source,
+        error,
     })?;
     let mut obj = None;
     let mut in_verts = false;
@@ -55,14 +55,24 @@ pub fn read_mhclo(path: &Path) -> Result<(Vec<Binding>, String)> {
             in_verts = false;
             continue;
         };
+        // Vertex indices are whole numbers: `-3` or `12.5` cast to u32 would bind to vertex
+        // 0 or 12 without a word.
+        let index = |k: usize| -> Result<u32> {
+            w[k].parse::<u32>().map_err(|_| {
+                parse_err(format!(
+                    "base vertex index `{}` is not a whole number ≥ 0",
+                    w[k]
+                ))
+            })
+        };
         let b = match nums.len() {
             1 => Binding {
-                verts: [nums[0] as u32; 3],
+                verts: [index(0)?; 3],
                 weights: [1.0, 0.0, 0.0],
                 offset: Vec3::ZERO,
             },
             9 => Binding {
-                verts: [nums[0] as u32, nums[1] as u32, nums[2] as u32],
+                verts: [index(0)?, index(1)?, index(2)?],
                 weights: [nums[3] as f32, nums[4] as f32, nums[5] as f32],
                 offset: Vec3::new(nums[6] as f32, nums[7] as f32, nums[8] as f32),
             },

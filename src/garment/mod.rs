@@ -27,10 +27,12 @@ use std::path::{Path, PathBuf};
 /// Why a garment (or fabric) could not be read or built.
 #[derive(Debug, thiserror::Error)]
 pub enum GarmentError {
-    #[error("{path}: {source}")]
+    // The cause is in the message, so it is not also a `source` (printed twice by an
+    // error chain).
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{path}:{line}: {what}")]
     Parse {

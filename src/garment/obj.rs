@@ -25,9 +25,9 @@ pub struct ObjData {
 
 /// Reads an OBJ (v, vt, f with v/vt/vn, negative indices, polygons fan-triangulated, g/o).
 pub fn read_obj(path: &Path) -> Result<ObjData> {
-    let text = std::fs::read_to_string(path).map_err(|source| GarmentError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| GarmentError::Io {
         path: path.into(),
-        source,
+        error,
     })?;
     let mut d = ObjData {
         groups: vec!["default".into()],

@@ -35,6 +35,16 @@ impl ReplaySource {
                 path.display()
             )));
         }
+        // A recording whose every frame the cleaner would drop publishes nothing; say so
+        // here rather than let the demo run and draw no frame.
+        if frames.iter().all(|f| f.unusable().is_some()) {
+            return Err(ProcessError::Setup(format!(
+                "{}: none of the {} frames is a usable pose (first frame: {})",
+                path.display(),
+                frames.len(),
+                frames[0].unusable().unwrap_or_default()
+            )));
+        }
         let replay = Replay::new(frames, Pace::AsFastAsPossible, looping)
             .map_err(|e| ProcessError::Setup(format!("{}: {e}", path.display())))?;
         Ok(Self {

@@ -55,7 +55,8 @@ pub enum RenderError {
     SizeMismatch(u32, u32, u32, u32),
     #[error("window: {0}")]
     Window(String),
-    #[error("the avatar to draw: {0}")]
+    // The cause goes through the error chain only (a `{0}` here would print it twice).
+    #[error("the avatar to draw")]
     Avatar(#[from] crate::avatar::AvatarError),
     #[error("{path}: cannot {op}")]
     Io {
