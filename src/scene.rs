@@ -335,6 +335,14 @@ impl Scene {
         if !(1..=100_000).contains(&self.frames) {
             return bad("frames", format!("{} is outside 1..=100000", self.frames));
         }
+        // Sizes the garment's buffers (a procedural garment is cut at it, a file is
+        // downsampled to it): the procedural garment's own bounds.
+        if !(100..=60_000).contains(&self.garment.vertices) {
+            return bad(
+                "garment.vertices",
+                format!("{} is outside 100..=60000", self.garment.vertices),
+            );
+        }
         if !(v.dt.is_finite() && v.dt > 0.0 && v.dt <= 0.5) {
             return bad("solver.dt", format!("{} s is outside (0, 0.5] s", v.dt));
         }

@@ -152,7 +152,7 @@ fn input(seeds: Vec<Vec<u8>>) -> impl Strategy<Value = Vec<u8>> {
 
 /// How long a target runs: `TRYON_FUZZ_SECONDS` each (random seeds), else
 /// `TRYON_FUZZ_CASES` cases (default [`SMOKE_CASES`]) from a fixed seed.
-const SMOKE_CASES: u32 = 256;
+const SMOKE_CASES: u32 = 512;
 
 fn fuzz<S: Strategy>(target: &str, strategy: S, check: impl Fn(S::Value) -> Result<(), String>)
 where
@@ -172,19 +172,24 @@ where
         max_shrink_iters: 64,
         ..Config::default()
     };
-    let mut runner = match seconds {
-        Some(_) => TestRunner::new(config),
-        None => TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha)),
-    };
     let t0 = Instant::now();
     let deadline = seconds.map(|s| t0 + Duration::from_secs_f64(s));
     let mut ran = 0u64;
     loop {
+        // A runner counts its successes across runs: a fresh one (fresh random seed when
+        // timed) per round of `cases`.
+        let mut runner = match seconds {
+            Some(_) => TestRunner::new(config.clone()),
+            None => TestRunner::new_with_rng(
+                config.clone(),
+                TestRng::deterministic_rng(RngAlgorithm::ChaCha),
+            ),
+        };
         let r = runner.run(&strategy, |v| check(v).map_err(TestCaseError::fail));
         if let Err(e) = r {
             panic!("fuzz target {target}: {e}");
         }
-        ran += runner.config().cases as u64;
+        ran += config.cases as u64;
         if deadline.is_none_or(|d| Instant::now() >= d) {
             break;
         }
