@@ -462,8 +462,10 @@ fn fuzz_the_ipc_payload_validation() {
         proptest::collection::vec(0u8..4, 50),
     )
         .prop_map(|(id, v, t)| {
-            let mut p = PosePayload::default();
-            p.body_id = id;
+            let mut p = PosePayload {
+                body_id: id,
+                ..PosePayload::default()
+            };
             for j in 0..25 {
                 p.positions[j] = [v[7 * j], v[7 * j + 1], v[7 * j + 2]];
                 p.orientations[j] = [v[7 * j + 3], v[7 * j + 4], v[7 * j + 5], v[7 * j + 6]];
@@ -495,11 +497,10 @@ fn fuzz_the_ipc_payload_validation() {
         }
         let bodies: Vec<BodyPayload> = poses
             .iter()
-            .map(|p| {
-                let mut b = BodyPayload::default();
-                b.world_positions = p.positions;
-                b.world_rotations = p.orientations;
-                b
+            .map(|p| BodyPayload {
+                world_positions: p.positions,
+                world_rotations: p.orientations,
+                ..BodyPayload::default()
             })
             .collect();
         let _ = validate::validate_body(&h, &bodies);

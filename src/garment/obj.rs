@@ -432,7 +432,8 @@ pub fn read_body_mesh(path: &Path) -> Result<TriMesh> {
             0.5 * (b - a).cross(c - a).length()
         })
         .sum();
-    if !(area >= MIN_BODY_AREA) {
+    // A NaN area (coordinates so large the cross product overflows) fails too.
+    if area.is_nan() || area < MIN_BODY_AREA {
         return Err(GarmentError::Invalid {
             path: path.into(),
             what: format!(
