@@ -207,16 +207,28 @@ fn seeds_dir(target: &str) -> PathBuf {
         .join(target)
 }
 
-fn seeds(target: &str) -> Vec<Vec<u8>> {
+/// The seed files of `target`: (file name, bytes). A name starting `refused-` is one of
+/// issue 30's cases, which the reader must refuse; the others it must read.
+fn seed_files(target: &str) -> Vec<(String, Vec<u8>)> {
     let dir = seeds_dir(target);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    let v: Vec<Vec<u8>> = files.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    let v: Vec<(String, Vec<u8>)> = files
+        .iter()
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(p).unwrap())
+        })
+        .collect();
     assert!(!v.is_empty(), "no seeds in {}", dir.display());
     v
+}
+
+fn seeds(target: &str) -> Vec<Vec<u8>> {
+    seed_files(target).into_iter().map(|(_, b)| b).collect()
 }
 
 /// Writes `bytes` as `name` in a fresh temporary folder (the readers take paths).
@@ -525,48 +537,68 @@ fn fuzz_the_ipc_payload_validation() {
 // ---------------------------------------------------------------------------------------
 // The corpus
 
-#[test]
-fn every_seed_of_the_corpus_is_read_without_error() {
-    let d = tempfile::tempdir().unwrap();
-    for b in seeds("mcap") {
-        tryon::recording::PoseReader::from_bytes("s.mcap".into(), b)
-            .unwrap()
-            .read_all()
-            .unwrap();
-    }
-    for b in seeds("pose-json") {
-        tryon::recording::frame_from_json(&b).unwrap();
-    }
-    for (target, name) in [
-        ("kinect-csv", "s.csv"),
-        ("keraal", "s.txt"),
-        ("bvh", "s.bvh"),
-    ] {
-        for b in seeds(target) {
-            let (_d, p) = as_file(&b, name);
+/// Reads one seed with `target`'s reader: `Err` where the reader refuses it.
+fn read_seed(target: &str, b: &[u8], dir: &Path) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let file = |name: &str| as_file(b, name);
+    match target {
+        "mcap" => tryon::recording::PoseReader::from_bytes("s.mcap".into(), b.to_vec())
+            .and_then(|r| r.verify_chunks().and(r.read_all()))
+            .map(drop)
+            .map_err(|x| e(&x)),
+        "pose-json" => tryon::recording::frame_from_json(b).map(drop),
+        "kinect-csv" | "keraal" | "bvh" => {
+            let (_d, p) = file("s.in");
             let imp = match target {
                 "kinect-csv" => tryon::import::kinect_csv::import(&p),
                 "keraal" => tryon::import::keraal::import(&p, 30.0),
                 _ => tryon::import::bvh::import(&p, 30.0, None),
             }
-            .unwrap();
-            check_imported(&imp, d.path()).unwrap();
+            .map_err(|x| e(&x))?;
+            check_imported(&imp, dir)
         }
+        "obj" => tryon::garment::obj::read_obj(&file("s.obj").1)
+            .map(drop)
+            .map_err(|x| e(&x)),
+        "mhclo" => tryon::garment::mhclo::read_mhclo(&file("s.mhclo").1)
+            .map(drop)
+            .map_err(|x| e(&x)),
+        "glb" => tryon::avatar::io::load(&file("s.glb").1)
+            .map(drop)
+            .map_err(|x| e(&x)),
+        "scene" => tryon::scene::Scene::from_file(&file("s.toml").1)
+            .map(drop)
+            .map_err(|x| e(&x)),
+        "measurements" => tryon::measurements::Measurements::parse(&String::from_utf8_lossy(b))
+            .map(drop)
+            .map_err(|x| e(&x)),
+        other => panic!("no reader for {other}"),
     }
-    for b in seeds("obj") {
-        tryon::garment::obj::read_obj(&as_file(&b, "s.obj").1).unwrap();
-    }
-    for b in seeds("mhclo") {
-        tryon::garment::mhclo::read_mhclo(&as_file(&b, "s.mhclo").1).unwrap();
-    }
-    for b in seeds("glb") {
-        tryon::avatar::io::load(&as_file(&b, "s.glb").1).unwrap();
-    }
-    for b in seeds("scene") {
-        tryon::scene::Scene::from_file(&as_file(&b, "s.toml").1).unwrap();
-    }
-    for b in seeds("measurements") {
-        tryon::measurements::Measurements::parse(std::str::from_utf8(&b).unwrap()).unwrap();
+}
+
+#[test]
+fn every_seed_is_read_and_every_refused_case_of_the_corpus_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    for target in [
+        "mcap",
+        "pose-json",
+        "kinect-csv",
+        "keraal",
+        "bvh",
+        "obj",
+        "mhclo",
+        "glb",
+        "scene",
+        "measurements",
+    ] {
+        for (name, b) in seed_files(target) {
+            let r = read_seed(target, &b, d.path());
+            if name.starts_with("refused-") {
+                assert!(r.is_err(), "{target}/{name} was accepted");
+            } else {
+                r.unwrap_or_else(|e| panic!("{target}/{name}: {e}"));
+            }
+        }
     }
 }
 
@@ -666,6 +698,78 @@ fn write_the_seed_corpus() {
             toml::to_string(&s).unwrap().as_bytes(),
         );
     }
+    // Issue 30's cases, each of which its reader refuses.
+    let bvh = cmu_like_bvh();
+    put(
+        "bvh",
+        "refused-huge-frame-time.bvh",
+        bvh.replace("Frame Time: 0.04", "Frame Time: 10000")
+            .as_bytes(),
+    );
+    let last = bvh.lines().last().unwrap().to_string();
+    put(
+        "bvh",
+        "refused-nan-rotation.bvh",
+        bvh.replace(&last, &last.replacen(" 0 ", " nan ", 1))
+            .as_bytes(),
+    );
+    let close = bvh[..bvh.find("MOTION").unwrap()].rfind('}').unwrap();
+    put(
+        "bvh",
+        "refused-unbalanced.bvh",
+        format!("{}{}", &bvh[..close], &bvh[close + 1..]).as_bytes(),
+    );
+    let line = |tok: &str| vec![tok; 175].join(" ") + "\n";
+    put(
+        "keraal",
+        "refused-all-zero.txt",
+        line("0").repeat(3).as_bytes(),
+    );
+    put(
+        "keraal",
+        "refused-all-nan.txt",
+        line("nan").repeat(3).as_bytes(),
+    );
+    let first_tick = |t: &str| {
+        csv.lines()
+            .map(|l| format!("{t}{}\n", &l[l.find(',').unwrap()..]))
+            .collect::<String>()
+    };
+    put(
+        "kinect-csv",
+        "refused-equal-times.csv",
+        first_tick("1000").as_bytes(),
+    );
+    let overflow: String = csv
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let t = if i == 0 { 0 } else { u64::MAX - 10 + i as u64 };
+            format!("{t}{}\n", &l[l.find(',').unwrap()..])
+        })
+        .collect();
+    put(
+        "kinect-csv",
+        "refused-tick-overflow.csv",
+        overflow.as_bytes(),
+    );
+    put(
+        "scene",
+        "refused-gravity.toml",
+        b"[solver]\ngravity = [0.0, -1e30, 0.0]\n",
+    );
+    put(
+        "mhclo",
+        "refused-negative-index.mhclo",
+        b"obj_file seed.obj\nverts 0\n-3 1 2 0.3 0.3 0.4 0.0 0.1 0.0\n",
+    );
+    put("measurements", "refused-height-nan.txt", b"height=nan");
+    // Found by the fuzzer: gltf 1.4 panics on a POSITION accessor the file lacks.
+    put(
+        "glb",
+        "refused-missing-accessor.glb",
+        &glb_container(MISSING_ACCESSOR),
+    );
     put("measurements", "preset.txt", b"slim");
     put(
         "measurements",
@@ -745,4 +849,23 @@ fn cmu_like_bvh() -> String {
         s.push('\n');
     }
     s
+}
+
+/// A mesh whose POSITION names accessor 0 of none.
+const MISSING_ACCESSOR: &str =
+    r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
+
+/// A binary glTF of one JSON chunk (no binary chunk).
+fn glb_container(json: &str) -> Vec<u8> {
+    let mut j = json.as_bytes().to_vec();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let mut b = b"glTF".to_vec();
+    b.extend(2u32.to_le_bytes());
+    b.extend(((12 + 8 + j.len()) as u32).to_le_bytes());
+    b.extend((j.len() as u32).to_le_bytes());
+    b.extend(b"JSON");
+    b.extend(j);
+    b
 }

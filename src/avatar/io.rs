@@ -201,6 +201,36 @@ pub fn save_glb(avatar: &Avatar, path: &Path) -> Result<()> {
     std::fs::write(path, out).map_err(|e| io_err(path, e))
 }
 
+/// A mesh primitive whose `POSITION` names an accessor the file does not have: gltf 1.4's
+/// validation indexes the accessors with it unchecked and panics (found by the fuzzer),
+/// so it is looked for first. `None` also where the JSON does not parse: gltf says why.
+fn position_accessor_out_of_range(bytes: &[u8], binary: bool) -> Option<String> {
+    let json: std::borrow::Cow<[u8]> = if binary {
+        gltf::binary::Glb::from_slice(bytes).ok()?.json
+    } else {
+        bytes.into()
+    };
+    let root: serde_json::Value = serde_json::from_slice(&json).ok()?;
+    let accessors = root["accessors"].as_array().map_or(0, Vec::len);
+    let meshes = root["meshes"].as_array()?;
+    for (m, mesh) in meshes.iter().enumerate() {
+        let Some(primitives) = mesh["primitives"].as_array() else {
+            continue;
+        };
+        for (k, p) in primitives.iter().enumerate() {
+            let Some(i) = p["attributes"]["POSITION"].as_u64() else {
+                continue;
+            };
+            if i as usize >= accessors {
+                return Some(format!(
+                    "meshes[{m}].primitives[{k}] POSITION names accessor {i} of {accessors}"
+                ));
+            }
+        }
+    }
+    None
+}
+
 /// Loads the first skinned mesh of a glTF file. Bone names decide the Kinect mapping
 /// (parametric / cmu_mb / game_engine); a rig with other names loads without a mapping.
 pub fn load_gltf(path: &Path) -> Result<Avatar> {
@@ -211,21 +241,38 @@ pub fn load_gltf(path: &Path) -> Result<Avatar> {
     };
     // gltf reads anything that is not a binary glTF as JSON, so a garbage `.glb` comes
     // back as "expected value at line 1 column 1": say what the file is not instead.
-    let head = std::fs::File::open(path)
-        .and_then(|mut f| {
-            let mut b = [0u8; 4];
-            std::io::Read::read(&mut f, &mut b).map(|n| b[..n].to_vec())
-        })
-        .map_err(|e| io_err(path, e))?;
-    let binary = head == b"glTF";
+    let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
+    let binary = bytes.starts_with(b"glTF");
     if ext(path) == "glb" && !binary {
         return Err(bad(
             "glTF binary",
             format!(
                 "the file starts with {:?}, not the `glTF` magic of a .glb",
-                String::from_utf8_lossy(&head)
+                String::from_utf8_lossy(&bytes[..bytes.len().min(4)])
             ),
         ));
+    }
+    // The header's length sizes gltf's read buffer, and gltf reads only that much of the
+    // file (the rest unchecked): it must lie within the file.
+    let bytes = if binary {
+        let declared = bytes
+            .get(8..12)
+            .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+        if !(12..=bytes.len()).contains(&declared) {
+            return Err(bad(
+                "glTF binary",
+                format!(
+                    "the header says {declared} bytes, the file has {}",
+                    bytes.len()
+                ),
+            ));
+        }
+        &bytes[..declared]
+    } else {
+        &bytes[..]
+    };
+    if let Some(why) = position_accessor_out_of_range(bytes, binary) {
+        return Err(bad("glTF mesh", why));
     }
     let (doc, buffers, _) = gltf::import(path).map_err(|e| {
         if binary {
