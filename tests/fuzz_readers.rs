@@ -858,7 +858,7 @@ const MISSING_ACCESSOR: &str =
 /// A binary glTF of one JSON chunk (no binary chunk).
 fn glb_container(json: &str) -> Vec<u8> {
     let mut j = json.as_bytes().to_vec();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut b = b"glTF".to_vec();
