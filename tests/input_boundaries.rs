@@ -499,6 +499,25 @@ fn a_flipped_byte_in_any_chunk_is_found_by_inspect_even_one_without_pose_message
 }
 
 #[test]
+fn a_chunk_that_claims_a_terabyte_uncompressed_is_refused_not_allocated() {
+    let d = tempfile::tempdir().unwrap();
+    let src = d.path().join("walk.mcap");
+    write_recording(&src, &walk(0.2), &RecordingMeta::default()).unwrap();
+    let mut data = std::fs::read(&src).unwrap();
+    let (_, start, _) = records(&data)
+        .into_iter()
+        .find(|r| r.0 == 0x06)
+        .expect("a chunk");
+    // Chunk body: start time, end time, then the uncompressed size (u64 each).
+    let at = start + 9 + 16;
+    data[at..at + 8].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    let p = d.path().join("huge.mcap");
+    std::fs::write(&p, &data).unwrap();
+    let e = read_recording(&p).unwrap_err().to_string();
+    assert!(e.contains("huge.mcap") && e.contains("uncompressed"), "{e}");
+}
+
+#[test]
 fn a_bad_pose_message_names_its_seq_as_a_number() {
     let d = tempfile::tempdir().unwrap();
     let src = d.path().join("good.mcap");

@@ -559,18 +559,18 @@ impl PoseReader {
             mcap::records::Record::Chunk { header, data } => (header, data),
             _ => return Err(corrupt("not a chunk record".into())),
         };
+        // The header's size sizes the decompression buffer (zstd here, lz4 in mcap): a
+        // corrupt one must not abort the process on a huge allocation.
+        if header.uncompressed_size > MAX_CHUNK_BYTES {
+            return Err(corrupt(format!(
+                "header says {} bytes uncompressed, at most {MAX_CHUNK_BYTES} are read",
+                header.uncompressed_size
+            )));
+        }
         let owned;
         let plain: &[u8] = match header.compression.as_str() {
             "" => &data,
             "zstd" => {
-                // The header's size sizes the buffer: a corrupt one must not abort the
-                // process on a huge allocation.
-                if header.uncompressed_size > MAX_CHUNK_BYTES {
-                    return Err(corrupt(format!(
-                        "header says {} bytes uncompressed, at most {MAX_CHUNK_BYTES} are read",
-                        header.uncompressed_size
-                    )));
-                }
                 owned = zstd::bulk::decompress(&data, header.uncompressed_size as usize)
                     .map_err(|e| corrupt(format!("zstd: {e}")))?;
                 &owned
