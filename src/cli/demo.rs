@@ -166,7 +166,7 @@ fn print_hops(r: &LatencyReport) {
 #[command(about = "IPC hop of a garment frame between two processes (iceoryx2)")]
 struct BenchIpcArgs {
     /// Garment vertices per frame.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = crate::cli::count::<usize, 3, 200_000>)]
     vertices: usize,
     /// Triangles per frame (strain values); default ≈ 1.9 × vertices, as a grid has.
     #[arg(long, value_parser = crate::cli::count::<usize, 1, 1000000>)]
@@ -192,6 +192,11 @@ struct BenchIpcArgs {
 /// `tryon bench ipc`
 pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchIpcArgs = crate::cli::parse(argv)?;
+    anyhow::ensure!(
+        a.rate.is_finite() && (1.0..=100_000.0).contains(&a.rate),
+        "--rate {} is outside 1..=100000 frames per second",
+        a.rate
+    );
     let triangles = a.triangles.unwrap_or(a.vertices * 19 / 10);
     if a.role.as_deref() == Some("subscriber") {
         let session = a
