@@ -19,15 +19,17 @@ use std::path::{Path, PathBuf};
 /// Why a scene could not be loaded or prepared.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: {source}")]
+    // The cause is in the message, so it is not also a `source` (printed twice by an
+    // error chain).
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Toml {
         path: PathBuf,
-        source: Box<toml::de::Error>,
+        error: Box<toml::de::Error>,
     },
     #[error("unknown built-in scene `{0}` (see `tryon simulate --list-scenes`)")]
     Unknown(String),
@@ -193,6 +195,9 @@ impl Default for Scene {
     }
 }
 
+/// The longest gravity vector a scene may ask for (m/s²), about 10 g.
+pub const MAX_GRAVITY: f32 = 100.0;
+
 /// Names of the built-in scenes.
 pub const BUILTIN: &[&str] = &[
     "tshirt-walk",
@@ -243,13 +248,13 @@ impl Scene {
     }
 
     pub fn from_file(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Io {
             path: path.into(),
-            source,
+            error,
         })?;
-        let toml_err = |source| SceneError::Toml {
+        let toml_err = |error| SceneError::Toml {
             path: path.into(),
-            source: Box::new(source),
+            error: Box::new(error),
         };
         let mut table: toml::Table = toml::from_str(&text).map_err(toml_err)?;
         // A `[solver]` table picks a preset (`preset = "realtime"`, the default; see
@@ -308,7 +313,82 @@ impl Scene {
         }
         s.solver.self_collision |= s.features.self_collision;
         s.features.self_collision = s.solver.self_collision;
+        // Named by its file, which the user can open (the `name` field may be anything).
+        s.validate().map_err(|e| match e {
+            SceneError::Field { field, what, .. } => SceneError::Field {
+                scene: path.display().to_string(),
+                field,
+                what,
+            },
+            e => e,
+        })?;
         Ok(s)
+    }
+
+    /// Refuses numbers no run can use, naming the field and its bound: a gravity of 1e30
+    /// would step to NaN and roll back every frame, and the solver would otherwise reset
+    /// an out-of-range setting to its default with no more than a note in the report.
+    pub fn validate(&self) -> Result<()> {
+        let v = &self.solver;
+        let bad = |field: &'static str, what: String| Err(self.field_error(field, what));
+        let within = |x: f32, lo: f32, hi: f32| x.is_finite() && (lo..=hi).contains(&x);
+        if !(1..=100_000).contains(&self.frames) {
+            return bad("frames", format!("{} is outside 1..=100000", self.frames));
+        }
+        // Sizes the garment's buffers (a procedural garment is cut at it, a file is
+        // downsampled to it): the procedural garment's own bounds.
+        if !(100..=60_000).contains(&self.garment.vertices) {
+            return bad(
+                "garment.vertices",
+                format!("{} is outside 100..=60000", self.garment.vertices),
+            );
+        }
+        if !(v.dt.is_finite() && v.dt > 0.0 && v.dt <= 0.5) {
+            return bad("solver.dt", format!("{} s is outside (0, 0.5] s", v.dt));
+        }
+        for (field, n) in [
+            ("solver.substeps", v.substeps),
+            ("solver.iterations", v.iterations),
+        ] {
+            if !(1..=256).contains(&n) {
+                return bad(field, format!("{n} is outside 1..=256"));
+            }
+        }
+        // In f64: the length of [0, -1e30, 0] overflows f32.
+        let g = v.gravity.map(f64::from);
+        let g_len = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(g_len.is_finite() && g_len <= MAX_GRAVITY as f64) {
+            return bad(
+                "solver.gravity",
+                format!(
+                    "{:?} is {g_len:.3e} m/s² long, at most {MAX_GRAVITY} m/s² (about 10 g)",
+                    v.gravity
+                ),
+            );
+        }
+        let [lo, hi] = v.strain_limit;
+        if !(lo.is_finite() && hi.is_finite() && lo > -0.9 && lo < 0.0 && hi > 0.0 && hi < 10.0) {
+            return bad(
+                "solver.strain_limit",
+                format!("[{lo}, {hi}] is not [lo, hi] with -0.9 < lo < 0 < hi < 10"),
+            );
+        }
+        for (field, x, lo, hi) in [
+            ("solver.bending", v.bending, 0.0, 1.0),
+            ("solver.damping", v.damping, 0.0, 1000.0),
+            ("solver.friction", v.friction, 0.0, 10.0),
+        ] {
+            if !within(x, lo, hi) {
+                return bad(field, format!("{x} is outside {lo}..={hi}"));
+            }
+        }
+        if !(v.thickness.is_finite() && (0.0..0.1).contains(&v.thickness)) {
+            return bad(
+                "solver.thickness",
+                format!("{} m is outside 0..0.1 m", v.thickness),
+            );
+        }
+        Ok(())
     }
 
     /// A built-in name or a `.toml` path; `tshirt` and `default` are `tshirt-walk`.
@@ -594,13 +674,24 @@ impl Scene {
                 format!("{} is outside 1..8", self.garment.refine),
             ));
         }
-        if self.garment.refine == 1 {
+        let (g, c) = if self.garment.refine == 1 {
             let c = Cloth::new(&g, fabric.density, settings);
-            return Ok((g, c));
+            (g, c)
+        } else {
+            let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
+            let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
+            (fine, c)
+        };
+        // Settings the solver reset (a fabric's bending out of range, say): said here as
+        // well as in the run's report.
+        if !c.clamped_settings.is_empty() {
+            eprintln!(
+                "warning: scene `{}`: solver settings {} out of their safe range, reset to the defaults",
+                self.name,
+                c.clamped_settings.join(", ")
+            );
         }
-        let (fine, emb) = crate::garment::resample::subdivide(&g, self.garment.refine);
-        let c = Cloth::embedded(&fine, g, emb, fabric.density, settings);
-        Ok((fine, c))
+        Ok((g, c))
     }
 }
 

@@ -63,7 +63,7 @@ struct DemoArgs {
     #[arg(long)]
     session: Option<String>,
     /// Stop after this many frames.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: Option<u64>,
     /// Write what the sim produced to this MCAP file.
     #[arg(long)]
@@ -83,7 +83,7 @@ struct DemoArgs {
     #[arg(long, default_value_t = 720)]
     height: u32,
     /// Write every n-th drawn frame as PNG (0 = only the contact sheet).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::count::<u64, 0, 1000000>)]
     png_every: u64,
 }
 
@@ -119,7 +119,7 @@ struct BenchLatencyArgs {
     #[command(flatten)]
     inputs: Inputs,
     /// Frames per run.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: u64,
     /// Output folder for the JSON and histograms.
     #[arg(long, default_value = "bench-out/latency")]
@@ -170,13 +170,13 @@ fn print_hops(r: &LatencyReport) {
 #[command(about = "IPC hop of a garment frame between two processes (iceoryx2)")]
 struct BenchIpcArgs {
     /// Garment vertices per frame.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = crate::cli::count::<usize, 3, 200_000>)]
     vertices: usize,
     /// Triangles per frame (strain values); default ≈ 1.9 × vertices, as a grid has.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::count::<usize, 1, 1000000>)]
     triangles: Option<usize>,
     /// Frames to send.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = crate::cli::count::<u64, 1, 1000000>)]
     frames: u64,
     /// Send rate (frames per second).
     #[arg(long, default_value_t = 500.0)]
@@ -196,6 +196,11 @@ struct BenchIpcArgs {
 /// `tryon bench ipc`
 pub fn bench_ipc(argv: Vec<String>) -> anyhow::Result<()> {
     let a: BenchIpcArgs = crate::cli::parse(argv)?;
+    anyhow::ensure!(
+        a.rate.is_finite() && (1.0..=100_000.0).contains(&a.rate),
+        "--rate {} is outside 1..=100000 frames per second",
+        a.rate
+    );
     let triangles = a.triangles.unwrap_or(a.vertices * 19 / 10);
     if a.role.as_deref() == Some("subscriber") {
         let session = a

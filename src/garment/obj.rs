@@ -25,9 +25,9 @@ pub struct ObjData {
 
 /// Reads an OBJ (v, vt, f with v/vt/vn, negative indices, polygons fan-triangulated, g/o).
 pub fn read_obj(path: &Path) -> Result<ObjData> {
-    let text = std::fs::read_to_string(path).map_err(|source| GarmentError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| GarmentError::Io {
         path: path.into(),
-        source,
+        error,
     })?;
     let mut d = ObjData {
         groups: vec!["default".into()],
@@ -422,5 +422,28 @@ pub fn read_body_mesh(path: &Path) -> Result<TriMesh> {
         std::mem::take(&mut tris),
     );
     g.drop_unused_vertices();
-    Ok(g.to_trimesh())
+    let mesh = g.to_trimesh();
+    // A collider of no area collides with nothing: the garment would just fall.
+    let area: f32 = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    // A NaN area (coordinates so large the cross product overflows) fails too.
+    if area.is_nan() || area < MIN_BODY_AREA {
+        return Err(GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "a body mesh of {} triangles and {area:.2e} m² of surface: a body collider needs at least {MIN_BODY_AREA} m²",
+                mesh.triangles.len()
+            ),
+        });
+    }
+    Ok(mesh)
 }
+
+/// The least surface a body mesh collider has (m²); a person has about 1.8.
+pub const MIN_BODY_AREA: f32 = 0.01;
