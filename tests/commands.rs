@@ -562,3 +562,45 @@ fn demo_no_twist_retargets_the_stream_by_swing_alone() {
     assert!(o.status.success(), "{stderr}");
     assert!(stderr.contains("retargeting by swing alone"), "{stderr}");
 }
+
+#[test]
+fn bench_load_and_bench_soak_report_memory_latency_and_drift_over_the_run() {
+    for (name, speed) in [("load", 10.0), ("soak", 1.0)] {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join(name);
+        let j = tryon_json(
+            d.path(),
+            &[
+                "bench",
+                name,
+                "--seconds",
+                "3",
+                "--json",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(out.join(format!("{name}.json")).is_file());
+        has(
+            &j,
+            &[
+                "rss_mb",
+                "rss_growth_mb",
+                "end_to_end",
+                "end_to_end_window_p50_us",
+                "garment_drift_max_m",
+                "nan_rollbacks",
+                "poses_drained_unread",
+                "passed",
+                "misses",
+            ],
+        );
+        assert_eq!(j["run"], name);
+        assert_eq!(j["speed"].as_f64(), Some(speed), "{j}");
+        // A sample a second, of this process's resident memory.
+        let rss = j["rss_mb"].as_array().unwrap();
+        assert!(rss.len() >= 3, "{j}");
+        assert!(rss.iter().all(|s| s[1].as_f64().unwrap() > 1.0), "{j}");
+        assert!(j["garment_drift_max_m"].as_f64().unwrap().is_finite());
+    }
+}

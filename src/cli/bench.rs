@@ -221,30 +221,36 @@ pub fn all(argv: Vec<String>) -> anyhow::Result<()> {
     about = "The pipeline in one process with the recording looped at 10x its pace into a sim that cannot keep up: RSS over time, latency, the garment's drift"
 )]
 struct LoadArgs {
-    /// Replay speed (times the recorded pace).
-    #[arg(long, default_value_t = 10.0)]
-    speed: f64,
-    /// Length of the run (s).
-    #[arg(long, default_value_t = 60.0)]
-    seconds: f64,
+    /// Replay speed, times the recorded pace (load: 10, soak: 1).
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Length of the run, s (load: 60, soak: 600).
+    #[arg(long)]
+    seconds: Option<f64>,
     /// Scene: a built-in name or a TOML file.
     #[arg(long, default_value = "tshirt")]
     scene: String,
-    /// Output folder (load.json or soak.json, and the renderer's contact sheet).
-    #[arg(long, default_value = "bench-out/load")]
-    out: std::path::PathBuf,
+    /// Output folder for load.json or soak.json and the renderer's contact sheet
+    /// (default: bench-out/load or bench-out/soak).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
     /// Print one JSON object on stdout.
     #[arg(long)]
     json: bool,
 }
 
 fn load_or_soak(name: &'static str, a: LoadArgs) -> anyhow::Result<()> {
+    let (speed, seconds) = if name == "soak" {
+        (1.0, 600.0)
+    } else {
+        (10.0, 60.0)
+    };
     let out = crate::bench::load::run(&crate::bench::load::LoadOptions {
         name,
-        speed: a.speed,
-        seconds: a.seconds,
+        speed: a.speed.unwrap_or(speed),
+        seconds: a.seconds.unwrap_or(seconds),
         scene: a.scene,
-        out: a.out,
+        out: a.out.unwrap_or_else(|| format!("bench-out/{name}").into()),
     })?;
     if a.json {
         println!("{out}");
@@ -269,17 +275,6 @@ pub fn load(argv: Vec<String>) -> anyhow::Result<()> {
 }
 
 /// `tryon bench soak`: the same at the recorded pace, ten minutes by default.
-pub fn soak(mut argv: Vec<String>) -> anyhow::Result<()> {
-    // Its own defaults: speed 1, 600 s (flags given later override them).
-    let defaults = [
-        "--speed",
-        "1",
-        "--seconds",
-        "600",
-        "--out",
-        "bench-out/soak",
-    ];
-    let at = 1.min(argv.len());
-    argv.splice(at..at, defaults.iter().map(|s| s.to_string()));
+pub fn soak(argv: Vec<String>) -> anyhow::Result<()> {
     load_or_soak("soak", super::parse(argv)?)
 }
