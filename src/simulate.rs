@@ -322,6 +322,17 @@ impl Prepared {
     }
 }
 
+/// The garment `g` at positions `x` as OBJ: with its pattern `vt` and panels
+/// ([`crate::fit::output::write_obj`]) where the cloth is `g`'s own mesh, else (a coarse
+/// or refined simulation mesh, which has no pattern of its own) positions and triangles.
+pub fn write_garment_obj(path: &Path, g: &Garment, x: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
+    if g.positions.len() != x.len() || g.triangles != tris {
+        return write_obj(path, x, tris);
+    }
+    crate::fit::output::write_obj(&g.moved_to(x.to_vec()), path)
+        .map_err(|e| io(path, "write", std::io::Error::other(e.to_string())))
+}
+
 /// The garment as a plain OBJ (positions and triangles only).
 pub fn write_obj(path: &Path, x: &[Vec3], tris: &[[u32; 3]]) -> Result<()> {
     let mut s = String::with_capacity(x.len() * 40 + tris.len() * 24);
@@ -357,7 +368,12 @@ pub fn run_scene(
     let mut bin = match out {
         Some(dir) => {
             std::fs::create_dir_all(dir).map_err(|e| io(dir, "create", e))?;
-            write_obj(&dir.join("first.obj"), &p.cloth.x, &p.cloth.tris)?;
+            write_garment_obj(
+                &dir.join("first.obj"),
+                &p.garment,
+                &p.cloth.x,
+                &p.cloth.tris,
+            )?;
             Some(GarmentBin::create(
                 &dir.join("garment.bin"),
                 &p.cloth.tris,
@@ -414,7 +430,7 @@ pub fn run_scene(
         w.finish()?;
     }
     if let Some(dir) = out {
-        write_obj(&dir.join("last.obj"), &p.cloth.x, &p.cloth.tris)?;
+        write_garment_obj(&dir.join("last.obj"), &p.garment, &p.cloth.x, &p.cloth.tris)?;
     }
     let pen = p.cloth.penetrating_vertices(&p.cur, 0.001);
     let metrics = p.finish_meter(meter);

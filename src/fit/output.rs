@@ -7,13 +7,21 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Writes `g` as OBJ: `v` world positions (metres, Y up), `#b` its built shape where it
-/// has been moved from it, `vt` material coordinates of each triangle corner (metres),
-/// faces `v/vt`, one group per panel.
+/// has been moved from it, `vt` per vertex and panel ([`Garment::obj_uv`]: the pattern's
+/// (u, v) in metres, a MakeHuman garment's texture coordinates), faces `v/vt`, one group
+/// per panel. A vertex gets one `vt` per distinct coordinate it has, so it is split only
+/// where the pattern is cut (the seams) and other tools load one piece per panel. `#r`
+/// lines hold the rest shape of the triangles whose rest is not their `vt` (eased yokes
+/// and sleeve caps, MakeHuman garments), so [`crate::garment::obj::load_tryon`] reads back
+/// the garment exactly.
+///
+/// [`Garment::obj_uv`]: crate::garment::Garment::obj_uv
 pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
-    let mut s = String::with_capacity(g.positions.len() * 40 + g.triangles.len() * 90);
+    let (vt, corners) = vertex_uvs(g);
+    let mut s = String::with_capacity(g.positions.len() * 40 + g.triangles.len() * 60);
     let _ = writeln!(
         s,
-        "{} `{}`: v = world (m, Y up), #b = built shape (m), vt = material (pattern) coordinates (m)",
+        "{} `{}`: v = world (m, Y up), #b = built shape (m), vt = material (pattern) coordinates (m), #r = rest shape where not vt",
         crate::garment::obj::TRYON_OBJ_HEADER,
         g.name
     );
@@ -25,9 +33,17 @@ pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
     for p in &g.built {
         let _ = writeln!(s, "#b {:.6} {:.6} {:.6}", p.x, p.y, p.z);
     }
-    for uv in &g.tri_uv {
-        for c in uv {
-            let _ = writeln!(s, "vt {:.6} {:.6}", c.x, c.y);
+    for c in &vt {
+        let _ = writeln!(s, "vt {:.6} {:.6}", c.x, c.y);
+    }
+    let uv = g.obj_uv();
+    for (t, rest) in g.tri_uv.iter().enumerate() {
+        if rest.iter().zip(&uv[t]).any(|(a, b)| a.distance(*b) > 1e-6) {
+            let _ = write!(s, "#r {}", t + 1);
+            for c in rest {
+                let _ = write!(s, " {:.6} {:.6}", c.x, c.y);
+            }
+            s.push('\n');
         }
     }
     let mut panel = u16::MAX;
@@ -42,22 +58,52 @@ pub fn write_obj(g: &crate::garment::Garment, path: &Path) -> Result<()> {
                 .unwrap_or("panel");
             let _ = writeln!(s, "g {name}");
         }
-        let k = 3 * t + 1;
+        let k = corners[t];
         let _ = writeln!(
             s,
             "f {}/{} {}/{} {}/{}",
             tri[0] + 1,
-            k,
+            k[0] + 1,
             tri[1] + 1,
-            k + 1,
+            k[1] + 1,
             tri[2] + 1,
-            k + 2
+            k[2] + 1
         );
     }
     std::fs::write(path, s).map_err(|e| FitError::Output {
         path: path.display().to_string(),
         what: e.to_string(),
     })
+}
+
+/// One texture coordinate per distinct (vertex, panel, coordinate) of `g`'s corners, and
+/// each triangle's three indices into them. Coordinates equal to 1 µm are one.
+fn vertex_uvs(g: &crate::garment::Garment) -> (Vec<glam::Vec2>, Vec<[u32; 3]>) {
+    let uv = g.obj_uv();
+    let mut index: std::collections::HashMap<(u32, u16, i64, i64), u32> = Default::default();
+    let mut vt = Vec::new();
+    let corners = g
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri)| {
+            let p = g.tri_panel.get(t).copied().unwrap_or(0);
+            std::array::from_fn(|c| {
+                let u = uv[t][c];
+                let key = (
+                    tri[c],
+                    p,
+                    (u.x as f64 * 1e6).round() as i64,
+                    (u.y as f64 * 1e6).round() as i64,
+                );
+                *index.entry(key).or_insert_with(|| {
+                    vt.push(u);
+                    vt.len() as u32 - 1
+                })
+            })
+        })
+        .collect();
+    (vt, corners)
 }
 
 /// Renders the stress map of a fit (headless) to `path`; `acknowledgment` is stamped

@@ -96,7 +96,10 @@ pub fn load(path: &Path, base: &ObjData) -> Result<Garment> {
     let (bind, obj_name) = read_mhclo(path)?;
     let obj_path = path.with_file_name(&obj_name);
     let ObjData {
-        faces, positions, ..
+        faces,
+        positions,
+        uvs,
+        ..
     } = read_obj(&obj_path)?;
     if bind.len() != positions.len() {
         return Err(GarmentError::Invalid {
@@ -136,6 +139,10 @@ pub fn load(path: &Path, base: &ObjData) -> Result<Garment> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let mut g = Garment::from_rest_shape(&name, p, tris);
+    // Its texture coordinates, for the OBJ a fit writes (the rest state stays its shape).
+    if faces.iter().flatten().all(|c| (c.1 as usize) < uvs.len()) {
+        g.texture_uv = faces.iter().map(|f| f.map(|c| uvs[c.1 as usize])).collect();
+    }
     g.drop_degenerate();
     g.validate()?;
     Ok(g)

@@ -86,6 +86,12 @@ pub struct Garment {
     pub triangles: Vec<[u32; 3]>,
     /// Material coordinates of each triangle's corners (metres, pattern space).
     pub tri_uv: Vec<[Vec2; 3]>,
+    /// What an OBJ writes as `vt`, per corner and the same for every corner of a vertex
+    /// within a panel (so a file splits vertices only along seams): the pattern's (u, v)
+    /// in metres for a garment with a pattern, the source's texture coordinates for a
+    /// MakeHuman garment. It differs from `tri_uv` where the rest shape is not the flat
+    /// pattern (an eased yoke or sleeve cap keeps its placed shape). Empty: `tri_uv`.
+    pub texture_uv: Vec<[Vec2; 3]>,
     /// Panel index of each triangle (into `panels`).
     pub tri_panel: Vec<u16>,
     /// Panel names (front, back, sleeve-left, ...).
@@ -112,6 +118,7 @@ impl Garment {
             positions,
             triangles,
             tri_uv,
+            texture_uv: Vec::new(),
             tri_panel: vec![0; n],
             panels: vec!["surface".into()],
             built: Vec::new(),
@@ -135,6 +142,7 @@ impl Garment {
             positions,
             triangles: self.triangles.clone(),
             tri_uv: self.tri_uv.clone(),
+            texture_uv: self.texture_uv.clone(),
             tri_panel: self.tri_panel.clone(),
             panels: self.panels.clone(),
             built: self.built_shape().to_vec(),
@@ -238,6 +246,21 @@ impl Garment {
         self.tri_uv.retain(|_| *k.next().unwrap());
         let mut k = keep.iter();
         self.tri_panel.retain(|_| *k.next().unwrap());
+        if self.texture_uv.len() == keep.len() {
+            let mut k = keep.iter();
+            self.texture_uv.retain(|_| *k.next().unwrap());
+        } else {
+            self.texture_uv.clear();
+        }
+    }
+
+    /// The `vt` of each corner ([`Garment::texture_uv`], else `tri_uv`).
+    pub fn obj_uv(&self) -> &[[Vec2; 3]] {
+        if self.texture_uv.len() == self.triangles.len() {
+            &self.texture_uv
+        } else {
+            &self.tri_uv
+        }
     }
 
     /// Removes vertices no triangle uses (keeps order).

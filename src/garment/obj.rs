@@ -21,6 +21,9 @@ pub struct ObjData {
     /// tryon's `#b x y z` lines: the garment's built shape ([`Garment::built`]), one per
     /// vertex (a comment to other readers).
     pub built: Vec<Vec3>,
+    /// tryon's `#r FACE u v u v u v` lines: a face's rest shape where it is not its `vt`
+    /// (face index from 0).
+    pub rest: Vec<(usize, [Vec2; 3])>,
 }
 
 /// Reads an OBJ (v, vt, f with v/vt/vn, negative indices, polygons fan-triangulated, g/o).
@@ -67,6 +70,19 @@ pub fn read_obj(path: &Path) -> Result<ObjData> {
                     return Err(err("a built-shape point needs 3 coordinates".into()));
                 }
                 d.built.push(Vec3::new(v[0], v[1], v[2]));
+            }
+            "#r" => {
+                let face: usize = w
+                    .next()
+                    .and_then(|f| f.parse().ok())
+                    .filter(|&f: &usize| f >= 1)
+                    .ok_or_else(|| err("a rest-shape line needs a face number from 1".into()))?;
+                let v = nums(w, 6)?;
+                if v.len() < 6 {
+                    return Err(err("a rest-shape line needs 6 coordinates".into()));
+                }
+                let c = |k: usize| Vec2::new(v[2 * k], v[2 * k + 1]);
+                d.rest.push((face - 1, [c(0), c(1), c(2)]));
             }
             "vt" => {
                 let v = nums(w, 2)?;
@@ -196,7 +212,8 @@ pub fn has_material_uv(d: &ObjData) -> bool {
 }
 
 /// First line of a garment OBJ written by tryon (`tryon fit`): positions in metres, Y up,
-/// and `vt` per corner = material (pattern) coordinates in metres, `g` per panel.
+/// `vt` per vertex and panel = material (pattern) coordinates in metres, `#r` rest shapes
+/// where they differ, `g` per panel.
 pub const TRYON_OBJ_HEADER: &str = "# tryon fitted garment";
 
 /// Whether `path` is a garment OBJ written by tryon (already on a tryon body, in its
@@ -214,7 +231,18 @@ pub fn is_tryon_obj(path: &Path) -> bool {
 /// its grade (a plain OBJ would take the draped shape as its rest state).
 pub fn load_tryon(path: &Path) -> Result<Garment> {
     let d = read_obj(path)?;
-    let tri_uv = corner_material(&d, path)?;
+    let texture_uv = corner_material(&d, path)?;
+    let mut tri_uv = texture_uv.clone();
+    for &(f, rest) in &d.rest {
+        *tri_uv.get_mut(f).ok_or_else(|| GarmentError::Invalid {
+            path: path.into(),
+            what: format!(
+                "a rest shape (#r) for face {} of {}",
+                f + 1,
+                texture_uv.len()
+            ),
+        })? = rest;
+    }
     // Panels: the groups that hold faces, in their order (the default group only when a
     // face is outside every named one).
     let mut used: Vec<u16> = d.face_group.clone();
@@ -225,6 +253,7 @@ pub fn load_tryon(path: &Path) -> Result<Garment> {
         positions: d.positions.clone(),
         triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
         tri_uv,
+        texture_uv,
         tri_panel: d
             .face_group
             .iter()
@@ -254,6 +283,7 @@ pub(super) fn berkeley_combined_raw(path: &Path, d: &ObjData) -> Result<Garment>
         triangles: d.faces.iter().map(|f| f.map(|c| c.0)).collect(),
         tri_panel: vec![0; tri_uv.len()],
         tri_uv,
+        texture_uv: Vec::new(),
         panels: vec!["pattern".into()],
         built: Vec::new(),
     };

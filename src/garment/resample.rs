@@ -45,6 +45,7 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
         positions: g.positions.clone(),
         triangles: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
         tri_uv: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
+        texture_uv: Vec::new(),
         tri_panel: Vec::with_capacity(g.triangles.len() * (k * k) as usize),
         panels: g.panels.clone(),
         built: Vec::new(),
@@ -69,6 +70,7 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
     for (t, tri) in g.triangles.iter().enumerate() {
         let [pa, pb, pc] = tri.map(|i| g.positions[i as usize]);
         let [ua, ub, uc] = g.tri_uv[t];
+        let [ta, tb, tc] = g.obj_uv()[t];
         // Lattice point (i, j): bary ((k-i-j)/k, i/k, j/k).
         let bary = |i: u32, j: u32| {
             let kf = k as f32;
@@ -125,6 +127,10 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
             let w = bary(i, j);
             ua * w[0] + ub * w[1] + uc * w[2]
         };
+        let tex = |i: u32, j: u32| {
+            let w = bary(i, j);
+            ta * w[0] + tb * w[1] + tc * w[2]
+        };
         let mut push = |a: (u32, u32), b: (u32, u32), c: (u32, u32)| {
             fine.triangles.push([
                 index[slot(a.0, a.1)],
@@ -132,6 +138,8 @@ pub fn subdivide(g: &Garment, k: u32) -> (Garment, Embedding) {
                 index[slot(c.0, c.1)],
             ]);
             fine.tri_uv.push([uv(a.0, a.1), uv(b.0, b.1), uv(c.0, c.1)]);
+            fine.texture_uv
+                .push([tex(a.0, a.1), tex(b.0, b.1), tex(c.0, c.1)]);
             fine.tri_panel.push(g.tri_panel[t]);
         };
         for i in 0..k {

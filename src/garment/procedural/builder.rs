@@ -107,6 +107,7 @@ impl Builder {
     pub(super) fn tri(&mut self, t: [u32; 3], uv: [Vec2; 3], panel: u16) {
         self.g.triangles.push(t);
         self.g.tri_uv.push(uv);
+        self.g.texture_uv.push(uv);
         self.g.tri_panel.push(panel);
     }
 
@@ -124,11 +125,15 @@ impl Builder {
             if score < 0.0 {
                 self.g.triangles[t].swap(1, 2);
                 self.g.tri_uv[t].swap(1, 2);
+                self.g.texture_uv[t].swap(1, 2);
             }
-            let [a, b, c] = self.g.tri_uv[t];
-            if (b - a).perp_dot(c - a) < 0.0 {
-                // Mirror the chart: same rest shape, counter-clockwise orientation.
-                self.g.tri_uv[t] = [a, b, c].map(|p| Vec2::new(-p.x, p.y));
+            // Mirror a chart: same rest shape, counter-clockwise orientation. The pattern
+            // chart turns the same way over a whole panel, so it mirrors whole.
+            for uv in [&mut self.g.tri_uv[t], &mut self.g.texture_uv[t]] {
+                let [a, b, c] = *uv;
+                if (b - a).perp_dot(c - a) < 0.0 {
+                    *uv = [a, b, c].map(|p| Vec2::new(-p.x, p.y));
+                }
             }
         }
     }

@@ -537,6 +537,7 @@ pub fn sheet(n: usize, size: f32, centre: Vec3) -> Garment {
             g.tri_uv[t] = [a, bb, c].map(|p| Vec2::new(-p.x, p.y));
         }
     }
+    g.texture_uv.clone_from(&g.tri_uv);
     g
 }
 
