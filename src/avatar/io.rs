@@ -79,8 +79,33 @@ fn pad4(v: &mut Vec<u8>, byte: u8) {
     }
 }
 
-/// Writes a skinned glTF binary.
+/// The avatar moved up or down so its lowest point is at y = 0: viewers put their ground
+/// at y = 0, and the MakeHuman body is loaded centred (feet at y ≈ −0.82 m) so its
+/// garments line up. `None` where it already stands there (within 0.1 mm).
+pub fn on_ground(avatar: &Avatar) -> Option<Avatar> {
+    let lo = avatar
+        .mesh
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::INFINITY, f32::min);
+    if !lo.is_finite() || lo.abs() < 1e-4 {
+        return None;
+    }
+    let up = Vec3::new(0.0, -lo, 0.0);
+    let mut a = avatar.clone();
+    a.mesh.positions.iter_mut().for_each(|p| *p += up);
+    for b in &mut a.rig.bones {
+        b.head += up;
+        b.tail += up;
+    }
+    Some(a)
+}
+
+/// Writes a skinned glTF binary, standing on y = 0 ([`on_ground`]).
 pub fn save_glb(avatar: &Avatar, path: &Path) -> Result<()> {
+    let lifted = on_ground(avatar);
+    let avatar = lifted.as_ref().unwrap_or(avatar);
     avatar.check()?;
     let mesh = &avatar.mesh;
     let n = mesh.positions.len();
