@@ -94,7 +94,23 @@ fn a_cmu_bvh_walk_imports_at_30_hz_as_a_person_sized_skeleton_facing_the_camera(
         "feet on the floor 1 m below the camera: {foot}"
     );
     assert!(f.joint(Joint::ShoulderLeft).position.x < f.joint(Joint::ShoulderRight).position.x);
-    assert!((f.joint(Joint::SpineBase).position.z - 2.5).abs() < 1e-3);
+    // The whole walk in front of the sensor (it walks 4 m towards it).
+    let near = imp
+        .frames
+        .iter()
+        .flat_map(|f| f.joints.iter().map(|s| s.position.z))
+        .fold(f32::MAX, f32::min);
+    assert!(near > 0.5, "a joint at z = {near} m");
+    // Placed by its first frame instead: the root starts 2.5 m in front.
+    let o = import::bvh::BvhOptions {
+        rate_hz: 30.0,
+        unit: None,
+        placement: import::bvh::Placement::FirstFrame,
+    };
+    let first = import::bvh::import_with(&p, &o).unwrap();
+    assert_eq!(first.naming, "CMU/3ds Max");
+    let root = first.imported.frames[0].joint(Joint::SpineBase).position;
+    assert!((root.z - 2.5).abs() < 1e-3, "{root}");
     // Orientations follow the bone ending at the joint.
     for f in imp.frames.iter().step_by(40) {
         let e = f.joint(Joint::ElbowLeft).position;

@@ -104,25 +104,45 @@ struct ImportArgs {
     /// BVH only: metres per file unit (default: guessed from the skeleton's height).
     #[arg(long)]
     unit: Option<f32>,
+    /// BVH only: where the motion goes in camera space: in-view (the whole motion in
+    /// front of the sensor, every joint at least 1 m away) or first-frame (the first
+    /// frame's root 2.5 m in front, the rest following it).
+    #[arg(long, value_enum, default_value_t = import::bvh::Placement::InView)]
+    placement: import::bvh::Placement,
 }
 
 pub fn import(argv: Vec<String>) -> anyhow::Result<()> {
     let a: ImportArgs = super::parse(argv)?;
     check_range("rate", a.rate, 1.0, 1000.0)?;
+    let mut naming = None;
     let imp = match a.format {
         Format::KinectCsv => import::kinect_csv::import(&a.input)?,
         Format::Keraal => import::keraal::import(&a.input, a.rate)?,
-        Format::Bvh => import::bvh::import(&a.input, a.rate, a.unit)?,
+        Format::Bvh => {
+            let o = import::bvh::BvhOptions {
+                rate_hz: a.rate,
+                unit: a.unit,
+                placement: a.placement,
+            };
+            let b = import::bvh::import_with(&a.input, &o)?;
+            eprintln!("BVH joint naming: {}", b.naming);
+            naming = Some(b.naming);
+            b.imported
+        }
     };
+    let mut source = format!(
+        "{} {}",
+        a.format
+            .to_possible_value()
+            .map(|v| v.get_name().to_string())
+            .unwrap_or_default(),
+        a.input.display()
+    );
+    if let Some(n) = naming {
+        source.push_str(&format!(" ({n} joint names)"));
+    }
     let meta = RecordingMeta {
-        source: format!(
-            "{} {}",
-            a.format
-                .to_possible_value()
-                .map(|v| v.get_name().to_string())
-                .unwrap_or_default(),
-            a.input.display()
-        ),
+        source,
         rate_hz: imp.rate_hz,
     };
     write_recording(&a.out, &imp.frames, &meta)?;
@@ -159,6 +179,9 @@ pub fn inspect(argv: Vec<String>) -> anyhow::Result<()> {
         println!("  duration          {:.3} s", i.duration_s);
         println!("  rate              {:.2} Hz", i.rate_hz);
         println!("  joints            {}", i.joints);
+        if let Some(z) = i.min_z {
+            println!("  nearest joint     z = {z:.2} m");
+        }
         println!(
             "  orientations      {} ({} frames)",
             if i.has_orientations { "yes" } else { "no" },

@@ -5,8 +5,10 @@
 //! lists them (R = R_first · R_second · R_third, intrinsic), Y up, the character facing +Z
 //! with its left at +X (CMU, MakeHuman). Units are guessed from the rest skeleton's height
 //! (see [`guess_unit`]) unless given. The body is placed in Kinect camera space like the
-//! synthetic motions: turned 180° about Y to face the camera, the first frame's root at
-//! x = 0, z = 2.5 m, the first frame's lowest foot on y = −1 m. Orientations follow the
+//! synthetic motions: turned 180° about Y to face the camera, the first frame's lowest
+//! foot on y = −1 m, and the whole motion in view ([`Placement`]). Joints are found by
+//! name in one of the namings exporters use ([`NAMINGS`]: CMU/3ds Max, MotionBuilder/ASF,
+//! Mixamo, Blender/Rigify, MakeHuman). Orientations follow the
 //! `pose` convention (bone ending at the joint, +Y along it): `G(parent) · B` with G the BVH
 //! joint's world rotation relative to its rest pose and B the bind frame of the rest bone.
 
@@ -16,127 +18,239 @@ use crate::skeleton::{Joint, JOINT_COUNT};
 use glam::{Quat, Vec3};
 use std::path::Path;
 
-/// Candidate BVH joint names per Kinect joint (CMU/cgspeed, Mixamo-style, MakeHuman).
-/// `true` = take the joint's end site (or the end of its first child chain) if it has one.
-pub const JOINT_MAP: [(Joint, &[&str], bool); JOINT_COUNT] = [
-    (
-        Joint::SpineBase,
-        &["Hips", "hips", "pelvis", "Pelvis", "root"],
-        false,
+/// A joint naming that BVH exporters use: per Kinect joint, candidate BVH joint names
+/// (compared without case, after a `prefix:` such as Mixamo's `mixamorig:` and Rigify's
+/// `DEF-`) and whether to take the joint's end site where it has one.
+pub struct Naming {
+    pub name: &'static str,
+    pub joints: [(Joint, &'static [&'static str], bool); JOINT_COUNT],
+}
+
+/// One naming's table from its names in Kinect joint order (SpineBase, SpineMid, Neck,
+/// Head, ShoulderLeft, ElbowLeft, WristLeft, HandLeft, the right arm, the left leg, the
+/// right leg, SpineShoulder, HandTipLeft, ThumbLeft, HandTipRight, ThumbRight).
+const fn naming(name: &'static str, names: [&'static [&'static str]; JOINT_COUNT]) -> Naming {
+    let mut joints = [(Joint::SpineBase, names[0], false); JOINT_COUNT];
+    let mut k = 0;
+    while k < JOINT_COUNT {
+        let j = Joint::ALL[k];
+        let end = matches!(
+            j,
+            Joint::Head
+                | Joint::HandTipLeft
+                | Joint::ThumbLeft
+                | Joint::HandTipRight
+                | Joint::ThumbRight
+        );
+        joints[k] = (j, names[k], end);
+        k += 1;
+    }
+    Naming { name, joints }
+}
+
+/// The namings tried, in this order; the first that names all 25 Kinect joints is used.
+pub const NAMINGS: [Naming; 5] = [
+    // CMU as converted for 3ds Max (cgspeed's "Daz/3dsMax-friendly" files).
+    naming(
+        "CMU/3ds Max",
+        [
+            &["Hips"],
+            &["Chest"],
+            &["Neck"],
+            &["Head"],
+            &["LeftShoulder"],
+            &["LeftElbow"],
+            &["LeftWrist"],
+            &["lhand"],
+            &["RightShoulder"],
+            &["RightElbow"],
+            &["RightWrist"],
+            &["rhand"],
+            &["LeftHip"],
+            &["LeftKnee"],
+            &["LeftAnkle"],
+            &["LeftToe"],
+            &["RightHip"],
+            &["RightKnee"],
+            &["RightAnkle"],
+            &["RightToe"],
+            &["lowerneck"],
+            &["LFingers"],
+            &["LThumb"],
+            &["RFingers"],
+            &["RThumb"],
+        ],
     ),
-    (
-        Joint::SpineMid,
-        &["Chest", "Spine1", "spine03", "Spine", "spine"],
-        false,
+    // CMU's ASF skeleton with MotionBuilder names (cgspeed's MotionBuilder-friendly files):
+    // LowerBack, Spine, Spine1 for the back, Neck, Neck1 for the neck, LeftFingerBase.
+    naming(
+        "MotionBuilder/ASF",
+        [
+            &["Hips"],
+            &["Spine"],
+            &["Neck1"],
+            &["Head"],
+            &["LeftArm"],
+            &["LeftForeArm"],
+            &["LeftHand"],
+            &["LeftFingerBase"],
+            &["RightArm"],
+            &["RightForeArm"],
+            &["RightHand"],
+            &["RightFingerBase"],
+            &["LeftUpLeg"],
+            &["LeftLeg"],
+            &["LeftFoot"],
+            &["LeftToeBase"],
+            &["RightUpLeg"],
+            &["RightLeg"],
+            &["RightFoot"],
+            &["RightToeBase"],
+            &["Neck"],
+            &["LeftHandIndex1", "LFingers"],
+            &["LThumb", "LeftHandThumb1"],
+            &["RightHandIndex1", "RFingers"],
+            &["RThumb", "RightHandThumb1"],
+        ],
     ),
-    (Joint::Neck, &["Neck", "neck01", "neck"], false),
-    (Joint::Head, &["Head", "head"], true),
-    (
-        Joint::ShoulderLeft,
-        &["LeftShoulder", "LeftArm", "upperarm01.L"],
-        false,
+    // Mixamo (`mixamorig:` prefix, stripped): Spine, Spine1, Spine2 up the back.
+    naming(
+        "Mixamo",
+        [
+            &["Hips"],
+            &["Spine1"],
+            &["Neck"],
+            &["Head"],
+            &["LeftArm"],
+            &["LeftForeArm"],
+            &["LeftHand"],
+            &["LeftHandMiddle1", "LeftHandIndex1"],
+            &["RightArm"],
+            &["RightForeArm"],
+            &["RightHand"],
+            &["RightHandMiddle1", "RightHandIndex1"],
+            &["LeftUpLeg"],
+            &["LeftLeg"],
+            &["LeftFoot"],
+            &["LeftToeBase"],
+            &["RightUpLeg"],
+            &["RightLeg"],
+            &["RightFoot"],
+            &["RightToeBase"],
+            &["Spine2"],
+            &[
+                "LeftHandMiddle3",
+                "LeftHandIndex3",
+                "LeftHandMiddle2",
+                "LeftHandIndex2",
+            ],
+            &["LeftHandThumb2", "LeftHandThumb1"],
+            &[
+                "RightHandMiddle3",
+                "RightHandIndex3",
+                "RightHandMiddle2",
+                "RightHandIndex2",
+            ],
+            &["RightHandThumb2", "RightHandThumb1"],
+        ],
     ),
-    (
-        Joint::ElbowLeft,
-        &["LeftElbow", "LeftForeArm", "lowerarm01.L"],
-        false,
+    // Blender's Rigify (deform bones `DEF-…`, prefix stripped, or the metarig's names).
+    naming(
+        "Blender/Rigify",
+        [
+            &["spine"],
+            &["spine.002", "spine.001"],
+            &["spine.004", "neck"],
+            &["spine.006", "head", "spine.005"],
+            &["upper_arm.L"],
+            &["forearm.L"],
+            &["hand.L"],
+            &["f_middle.01.L", "f_index.01.L"],
+            &["upper_arm.R"],
+            &["forearm.R"],
+            &["hand.R"],
+            &["f_middle.01.R", "f_index.01.R"],
+            &["thigh.L"],
+            &["shin.L"],
+            &["foot.L"],
+            &["toe.L"],
+            &["thigh.R"],
+            &["shin.R"],
+            &["foot.R"],
+            &["toe.R"],
+            &["spine.003"],
+            &["f_middle.03.L", "f_index.03.L"],
+            &["thumb.03.L", "thumb.02.L"],
+            &["f_middle.03.R", "f_index.03.R"],
+            &["thumb.03.R", "thumb.02.R"],
+        ],
     ),
-    (
-        Joint::WristLeft,
-        &["LeftWrist", "LeftHand", "wrist.L"],
-        false,
-    ),
-    (
-        Joint::HandLeft,
-        &["lhand", "LeftHandMiddle1", "finger3-1.L"],
-        false,
-    ),
-    (
-        Joint::ShoulderRight,
-        &["RightShoulder", "RightArm", "upperarm01.R"],
-        false,
-    ),
-    (
-        Joint::ElbowRight,
-        &["RightElbow", "RightForeArm", "lowerarm01.R"],
-        false,
-    ),
-    (
-        Joint::WristRight,
-        &["RightWrist", "RightHand", "wrist.R"],
-        false,
-    ),
-    (
-        Joint::HandRight,
-        &["rhand", "RightHandMiddle1", "finger3-1.R"],
-        false,
-    ),
-    (
-        Joint::HipLeft,
-        &["LeftHip", "LeftUpLeg", "upperleg01.L"],
-        false,
-    ),
-    (
-        Joint::KneeLeft,
-        &["LeftKnee", "LeftLeg", "lowerleg01.L"],
-        false,
-    ),
-    (
-        Joint::AnkleLeft,
-        &["LeftAnkle", "LeftFoot", "foot.L"],
-        false,
-    ),
-    (
-        Joint::FootLeft,
-        &["LeftToe", "LeftToeBase", "toe3-1.L"],
-        false,
-    ),
-    (
-        Joint::HipRight,
-        &["RightHip", "RightUpLeg", "upperleg01.R"],
-        false,
-    ),
-    (
-        Joint::KneeRight,
-        &["RightKnee", "RightLeg", "lowerleg01.R"],
-        false,
-    ),
-    (
-        Joint::AnkleRight,
-        &["RightAnkle", "RightFoot", "foot.R"],
-        false,
-    ),
-    (
-        Joint::FootRight,
-        &["RightToe", "RightToeBase", "toe3-1.R"],
-        false,
-    ),
-    (
-        Joint::SpineShoulder,
-        &["lowerneck", "Spine2", "spine01", "Chest2"],
-        false,
-    ),
-    (
-        Joint::HandTipLeft,
-        &["LFingers", "LeftHandMiddle3", "finger3-3.L"],
-        true,
-    ),
-    (
-        Joint::ThumbLeft,
-        &["LThumb", "LeftHandThumb2", "finger1-3.L"],
-        true,
-    ),
-    (
-        Joint::HandTipRight,
-        &["RFingers", "RightHandMiddle3", "finger3-3.R"],
-        true,
-    ),
-    (
-        Joint::ThumbRight,
-        &["RThumb", "RightHandThumb2", "finger1-3.R"],
-        true,
+    // MakeHuman / MPFB's default skeleton.
+    naming(
+        "MakeHuman",
+        [
+            &["root"],
+            &["spine03"],
+            &["neck01"],
+            &["head"],
+            &["upperarm01.L"],
+            &["lowerarm01.L"],
+            &["wrist.L"],
+            &["finger3-1.L"],
+            &["upperarm01.R"],
+            &["lowerarm01.R"],
+            &["wrist.R"],
+            &["finger3-1.R"],
+            &["upperleg01.L"],
+            &["lowerleg01.L"],
+            &["foot.L"],
+            &["toe3-1.L"],
+            &["upperleg01.R"],
+            &["lowerleg01.R"],
+            &["foot.R"],
+            &["toe3-1.R"],
+            &["spine01"],
+            &["finger3-3.L"],
+            &["finger1-3.L"],
+            &["finger3-3.R"],
+            &["finger1-3.R"],
+        ],
     ),
 ];
+
+/// A BVH joint's name without an exporter's prefix (`mixamorig:`, `Armature|`, `DEF-`).
+fn bare(name: &str) -> &str {
+    let n = name.rsplit([':', '|']).next().unwrap_or(name);
+    n.strip_prefix("DEF-").unwrap_or(n)
+}
+
+/// Where an imported motion is put in Kinect camera space.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Placement {
+    /// The whole motion in front of the sensor: its path centred on x = 0 and z = 2.5 m,
+    /// pushed back until every joint of every frame is at least 1 m away.
+    #[default]
+    InView,
+    /// The first frame's root at x = 0, z = 2.5 m, the rest following it (a walk may
+    /// leave the view, even pass behind the sensor).
+    FirstFrame,
+}
+
+/// How to import a BVH file.
+#[derive(Clone, Copy, Debug)]
+pub struct BvhOptions {
+    /// Output rate, Hz.
+    pub rate_hz: f32,
+    /// Metres per file unit (None: guessed).
+    pub unit: Option<f32>,
+    pub placement: Placement,
+}
+
+/// An imported BVH file and the joint naming that matched ([`NAMINGS`]).
+pub struct BvhImport {
+    pub imported: Imported,
+    pub naming: &'static str,
+}
 
 #[derive(Clone, Copy, Debug)]
 enum Channel {
@@ -396,6 +510,17 @@ impl Bvh {
 
 /// Imports a BVH file, resampled to `rate_hz`; `unit` = metres per file unit (None: guess).
 pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> {
+    let o = BvhOptions {
+        rate_hz,
+        unit,
+        placement: Placement::default(),
+    };
+    Ok(import_with(path, &o)?.imported)
+}
+
+/// Imports `path` (module docs), trying each of [`NAMINGS`].
+pub fn import_with(path: &Path, o: &BvhOptions) -> Result<BvhImport> {
+    let (rate_hz, unit) = (o.rate_hz, o.unit);
     if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 1000.0) {
         return Err(ImportError::Invalid {
             path: path.to_owned(),
@@ -404,26 +529,53 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     }
     let text = read_text(path)?;
     let bvh = parse(path, &text)?;
-    // Resolve the mapping.
-    let mut map = [(0usize, false); JOINT_COUNT];
-    let mut missing = Vec::new();
-    for (kj, names, use_end) in JOINT_MAP {
-        match names
-            .iter()
-            .find_map(|n| bvh.joints.iter().position(|j| j.name == *n))
-        {
-            Some(i) => map[kj.index()] = (i, use_end),
-            None => missing.push(kj.name()),
+    // Resolve the mapping: the first naming that has every joint; else the error lists
+    // what the closest one lacks.
+    let find = |names: &[&str]| {
+        names.iter().find_map(|n| {
+            bvh.joints
+                .iter()
+                .position(|j| bare(&j.name).eq_ignore_ascii_case(n))
+        })
+    };
+    let mut best: Option<(usize, &Naming, Vec<&str>)> = None;
+    let mut chosen = None;
+    for nm in &NAMINGS {
+        let mut map = [(0usize, false); JOINT_COUNT];
+        let mut missing = Vec::new();
+        for (kj, names, use_end) in nm.joints {
+            match find(names) {
+                Some(i) => map[kj.index()] = (i, use_end),
+                None => missing.push(kj.name()),
+            }
+        }
+        if missing.is_empty() {
+            chosen = Some((map, nm.name));
+            break;
+        }
+        if best.as_ref().is_none_or(|b| missing.len() < b.0) {
+            best = Some((missing.len(), nm, missing));
         }
     }
-    if !missing.is_empty() {
+    let Some((mut map, naming)) = chosen else {
+        let (_, nm, missing) = best.expect("at least one naming");
         let found: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
         return Err(ImportError::MissingJoints {
             path: path.to_owned(),
-            missing: missing.join(", "),
+            missing: format!(
+                "{} (closest naming: {}; also tried {})",
+                missing.join(", "),
+                nm.name,
+                NAMINGS
+                    .iter()
+                    .filter(|n| n.name != nm.name)
+                    .map(|n| n.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             found: found.join(", "),
         });
-    }
+    };
     // A joint that sits on its Kinect parent's joint (CMU's `lhand` is on the wrist) stands
     // for nothing of its own: take its first child instead.
     let (rp, rr, re) = bvh.fk(None);
@@ -491,7 +643,8 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
             (pos, ori)
         })
         .collect();
-    // Placement in camera space from the first frame.
+    // Placement in camera space: turned to face the camera, the first frame's lowest foot
+    // on the floor, then by `o.placement`.
     let turn = Quat::from_rotation_y(std::f32::consts::PI);
     let first = &src[0].0;
     let floor = [
@@ -504,10 +657,27 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
     .map(|j| first[j.index()].y)
     .fold(f32::MAX, f32::min);
     let root0 = first[0];
-    let place = |p: Vec3| {
-        let q = (p - Vec3::new(root0.x, floor, root0.z)) * unit;
-        turn * q + crate::synth::CAMERA_OFFSET
+    let turned = |p: Vec3| turn * ((p - Vec3::new(root0.x, floor, root0.z)) * unit);
+    let shift = match o.placement {
+        Placement::FirstFrame => Vec3::ZERO,
+        Placement::InView => {
+            let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+            for p in src.iter().flat_map(|f| f.0.iter()) {
+                let q = turned(*p);
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+            let centre = 0.5 * (lo + hi);
+            let mut d = Vec3::new(-centre.x, 0.0, -centre.z);
+            // Kinect sees from 0.5 m; 1 m keeps a margin for every joint.
+            let near = lo.z + d.z + crate::synth::CAMERA_OFFSET.z;
+            if near < 1.0 {
+                d.z += 1.0 - near;
+            }
+            d
+        }
     };
+    let place = |p: Vec3| turned(p) + shift + crate::synth::CAMERA_OFFSET;
     let duration = (src.len() - 1) as f32 * bvh.frame_time;
     let n_out = (duration * rate_hz).floor() as usize + 1;
     let frames = (0..n_out)
@@ -535,7 +705,10 @@ pub fn import(path: &Path, rate_hz: f32, unit: Option<f32>) -> Result<Imported> 
             f
         })
         .collect();
-    Ok(Imported { frames, rate_hz })
+    Ok(BvhImport {
+        imported: Imported { frames, rate_hz },
+        naming,
+    })
 }
 
 #[cfg(test)]

@@ -21,6 +21,9 @@ pub struct Inspection {
     pub inferred: u64,
     pub not_tracked: u64,
     pub non_finite_values: u64,
+    /// The lowest z (distance in front of the sensor, m) of any finite joint over the
+    /// recording: below 0.5 m a Kinect would not see it, below 0 it is behind the camera.
+    pub min_z: Option<f64>,
     /// Intervals longer than 1.5 × the median frame interval.
     pub gaps: usize,
     pub longest_gap_s: f64,
@@ -56,6 +59,12 @@ pub fn inspect_frames(file: &Path, source: &str, frames: &[PoseFrame]) -> Inspec
             }
         }
     }
+    let min_z = frames
+        .iter()
+        .flat_map(|f| f.joints.iter())
+        .filter(|s| s.position.is_finite())
+        .map(|s| s.position.z as f64)
+        .reduce(f64::min);
     let mut c = Cleaner::new(CleanConfig::default());
     for f in frames {
         c.clean(*f);
@@ -74,6 +83,7 @@ pub fn inspect_frames(file: &Path, source: &str, frames: &[PoseFrame]) -> Inspec
         inferred,
         not_tracked,
         non_finite_values: nonfinite,
+        min_z,
         gaps: dts.len(),
         longest_gap_s: dts.iter().max().copied().unwrap_or(0) as f64 * 1e-9,
         rejected_frames: c.stats.dropped(),
