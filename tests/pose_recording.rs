@@ -77,12 +77,15 @@ fn the_file_is_chunked_and_zstd_compressed_with_both_topics_and_json_schemas() {
         .find(|m| m.channel.topic == "/tf")
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
-    assert_eq!(v["transforms"].as_array().unwrap().len(), 25);
-    assert_eq!(v["transforms"][0]["parent_frame_id"], "kinect_camera");
+    // The fixed transform from the Z-up root to the camera, then one per joint.
+    assert_eq!(v["transforms"].as_array().unwrap().len(), 26);
+    assert_eq!(v["transforms"][0]["parent_frame_id"], "ground");
+    assert_eq!(v["transforms"][0]["child_frame_id"], "kinect_camera");
+    assert_eq!(v["transforms"][1]["parent_frame_id"], "kinect_camera");
     let raw: usize = frames
         .iter()
         .map(|f| {
-            tryon::recording::frame_to_json(f).len()
+            tryon::recording::frame_to_record_json(f).len()
                 + tryon::recording::frame_transforms_json(f).len()
         })
         .sum();

@@ -1,19 +1,24 @@
 //! Pose recordings as MCAP files (crate `mcap`), chunked and zstd-compressed.
 //!
-//! Topics (both `json` message encoding with `jsonschema` schemas, so Foxglove opens them):
+//! Topics (both `json` message encoding with `jsonschema` schemas that the Foxglove app
+//! parses; docs/interchange.md):
 //! - [`POSE_TOPIC`] `/pose`, schema [`POSE_SCHEMA_NAME`] `tryon.PoseFrame`: one message per
-//!   frame, `{"seq", "timestamp_ns", "body_id", "positions": [25 × [x,y,z]],
-//!   "orientations": [25 × ([x,y,z,w] | null)], "states": [25 × 0|1|2]}` in Kinect v2 joint
-//!   order, camera space, metres, quaternion order **x y z w**, states as Kinect's numbers
-//!   (0 not tracked, 1 inferred, 2 tracked). A non-finite coordinate is written as `null`
-//!   and read back as NaN (the cleaner deals with it).
-//! - [`TRANSFORMS_TOPIC`] `/tf`, schema `foxglove.FrameTransforms`: per joint a transform
-//!   from the parent joint's frame (root: `kinect_camera`) to the joint's frame; a joint's
+//!   frame, `{"seq", "timestamp_ns", "body_id", "joints": [25 × {"name", "state",
+//!   "position": {"x","y","z"}, "orientation"?: {"x","y","z","w"}}]}` in Kinect v2 joint
+//!   order, camera space, metres, states as Kinect's numbers (0 not tracked, 1 inferred,
+//!   2 tracked). A non-finite coordinate is left out and read back as NaN (the cleaner
+//!   deals with it); a joint without orientation has none. Files written before this
+//!   format (arrays per field, `[x,y,z,w] | null`) are still read.
+//! - [`TRANSFORMS_TOPIC`] `/tf`, schema `foxglove.FrameTransforms` (official): the fixed
+//!   transform from the Z-up [`foxglove::ROOT_FRAME`] to `kinect_camera` (the floor 1 m
+//!   below the sensor, as the synthetic motions stand), then per joint a transform from
+//!   the parent joint's frame (root: `kinect_camera`) to the joint's frame; a joint's
 //!   frame is at its position, rotated by its orientation (identity when it has none).
 //!
 //! Message log/publish time = the frame's `timestamp_ns`. The reader accepts only the pose
 //! schema it knows and reports truncated files and corrupt chunks as [`RecordingError`]s that name
-//! the file; it never panics.
+//! the file; it never panics. The UDP datagrams keep the compact array form
+//! ([`frame_to_json`]).
 
 use crate::pose::{JointSample, PoseFrame, TrackingState};
 use crate::skeleton::{Joint, JOINT_COUNT, JOINT_NAMES};
@@ -137,9 +142,116 @@ pub fn frame_from_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
     Ok(f)
 }
 
-/// A fast path for the `/pose` JSON (what recordings hold), ~3× quicker than serde: it
-/// accepts only well-formed messages of exactly this shape and returns `None` for
-/// anything else, which then goes through serde_json (and its error messages).
+/// A recorded joint ([`POSE_TOPIC`] in a file): objects, so that the Foxglove app can
+/// show them (its schema parser takes no nested arrays and no `null` unions).
+#[derive(Serialize, Deserialize)]
+struct RecJoint {
+    #[serde(default)]
+    name: String,
+    state: u8,
+    position: RecXyz,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    orientation: Option<RecQuat>,
+}
+
+#[derive(Serialize, Deserialize, Default)]
+struct RecXyz {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    x: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    y: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    z: Option<f32>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RecQuat {
+    x: f32,
+    y: f32,
+    z: f32,
+    w: f32,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RecFrame {
+    seq: u64,
+    timestamp_ns: u64,
+    body_id: u64,
+    joints: Vec<RecJoint>,
+}
+
+/// The JSON of a frame as a recording holds it on [`POSE_TOPIC`] (module docs).
+pub fn frame_to_record_json(f: &PoseFrame) -> Vec<u8> {
+    let w = RecFrame {
+        seq: f.seq,
+        timestamp_ns: f.timestamp_ns,
+        body_id: f.body_id,
+        joints: f
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, s)| RecJoint {
+                name: JOINT_NAMES[i].to_string(),
+                state: s.state as u8,
+                position: RecXyz {
+                    x: finite(s.position.x),
+                    y: finite(s.position.y),
+                    z: finite(s.position.z),
+                },
+                orientation: s.orientation.filter(|q| q.is_finite()).map(|q| RecQuat {
+                    x: q.x,
+                    y: q.y,
+                    z: q.z,
+                    w: q.w,
+                }),
+            })
+            .collect(),
+    };
+    serde_json::to_vec(&w).expect("serialising plain numbers cannot fail")
+}
+
+/// Parses one recorded frame ([`frame_to_record_json`]); the error says what is wrong.
+pub fn frame_from_record_json(data: &[u8]) -> std::result::Result<PoseFrame, String> {
+    let w: RecFrame = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+    if w.joints.len() != JOINT_COUNT {
+        return Err(format!("{} joints, {JOINT_COUNT} expected", w.joints.len()));
+    }
+    let mut f = PoseFrame {
+        seq: w.seq,
+        timestamp_ns: w.timestamp_ns,
+        body_id: w.body_id,
+        ..PoseFrame::default()
+    };
+    let c = |v: Option<f32>| v.unwrap_or(f32::NAN);
+    for (i, (s, j)) in f.joints.iter_mut().zip(&w.joints).enumerate() {
+        if !j.name.is_empty() && j.name != JOINT_NAMES[i] {
+            return Err(format!(
+                "joints[{i}] is `{}`, `{}` expected (Kinect v2 order)",
+                j.name, JOINT_NAMES[i]
+            ));
+        }
+        *s = JointSample {
+            position: Vec3::new(c(j.position.x), c(j.position.y), c(j.position.z)),
+            orientation: j
+                .orientation
+                .as_ref()
+                .map(|q| Quat::from_xyzw(q.x, q.y, q.z, q.w)),
+            state: TrackingState::from_kinect(j.state as i64).ok_or_else(|| {
+                format!(
+                    "joints[{i}] ({}) state {} is not 0, 1 or 2",
+                    JOINT_NAMES[i], j.state
+                )
+            })?,
+        };
+    }
+    Ok(f)
+}
+
+/// A fast path for the array form of `/pose` (UDP datagrams, older recordings), ~3×
+/// quicker than serde: it accepts only well-formed messages of exactly this shape and
+/// returns `None` for anything else, which then goes through serde_json (and its error
+/// messages).
+pub mod foxglove;
 pub mod inspect;
 pub mod sim_output;
 
@@ -173,57 +285,42 @@ fn recording(name: &str) -> PathBuf {
 
 mod fast;
 
-fn pose_schema() -> String {
+/// The JSON schema of [`POSE_TOPIC`] in a recording (module docs).
+pub fn pose_schema() -> String {
+    let num = |d: &str| serde_json::json!({"type": "number", "description": d});
     serde_json::json!({
         "title": POSE_SCHEMA_NAME,
-        "description": "Kinect v2 skeleton frame: 25 joints in SDK order, camera space (metres, Y up, Z away from the sensor), orientation quaternion x y z w of the bone ending at the joint",
+        "description": "Kinect v2 skeleton frame: 25 joints in SDK order, camera space (metres, Y up, Z away from the sensor)",
         "type": "object",
         "properties": {
             "seq": {"type": "integer", "minimum": 0},
             "timestamp_ns": {"type": "integer", "minimum": 0},
             "body_id": {"type": "integer", "minimum": 0},
-            "positions": {
-                "description": format!("[x, y, z] metres per joint, in order: {}", JOINT_NAMES.join(", ")),
+            "joints": {
+                "description": format!("In order: {}", JOINT_NAMES.join(", ")),
                 "type": "array", "minItems": 25, "maxItems": 25,
-                "items": {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3}
-            },
-            "orientations": {
-                "description": "[x, y, z, w] absolute orientation of the bone ending at each joint, or null",
-                "type": "array", "minItems": 25, "maxItems": 25,
-                "items": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
-            },
-            "states": {
-                "description": "0 not tracked, 1 inferred, 2 tracked (Kinect TrackingState)",
-                "type": "array", "minItems": 25, "maxItems": 25,
-                "items": {"type": "integer", "minimum": 0, "maximum": 2}
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "name": {"type": "string"},
+                        "state": {"type": "integer", "minimum": 0, "maximum": 2, "description": "0 not tracked, 1 inferred, 2 tracked (Kinect TrackingState)"},
+                        "position": {
+                            "type": "object",
+                            "description": "metres; a coordinate that was not finite is left out",
+                            "properties": {"x": num("m"), "y": num("m"), "z": num("m")}
+                        },
+                        "orientation": {
+                            "type": "object",
+                            "description": "absolute orientation of the bone ending at the joint; absent when none",
+                            "properties": {"x": num(""), "y": num(""), "z": num(""), "w": num("")},
+                            "required": ["x", "y", "z", "w"]
+                        }
+                    },
+                    "required": ["state", "position"]
+                }
             }
         },
-        "required": ["seq", "timestamp_ns", "body_id", "positions", "orientations", "states"]
-    })
-    .to_string()
-}
-
-fn transforms_schema() -> String {
-    let vec3 = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}});
-    let quat = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}});
-    let time = serde_json::json!({"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}});
-    serde_json::json!({
-        "title": TRANSFORMS_SCHEMA_NAME,
-        "description": "An array of FrameTransform messages",
-        "type": "object",
-        "properties": {
-            "transforms": {"type": "array", "items": {
-                "title": "foxglove.FrameTransform",
-                "type": "object",
-                "properties": {
-                    "timestamp": time,
-                    "parent_frame_id": {"type": "string"},
-                    "child_frame_id": {"type": "string"},
-                    "translation": vec3,
-                    "rotation": quat
-                }
-            }}
-        }
+        "required": ["seq", "timestamp_ns", "body_id", "joints"]
     })
     .to_string()
 }
@@ -240,9 +337,10 @@ pub fn frame_transforms_json(f: &PoseFrame) -> Vec<u8> {
     };
     let sec = f.timestamp_ns / 1_000_000_000;
     let nsec = f.timestamp_ns % 1_000_000_000;
-    let transforms: Vec<serde_json::Value> = Joint::ALL
-        .iter()
-        .map(|&j| {
+    let root =
+        foxglove::root_transform_json(f.timestamp_ns, CAMERA_FRAME, crate::synth::CAMERA_OFFSET.y);
+    let transforms: Vec<serde_json::Value> = std::iter::once(root)
+        .chain(Joint::ALL.iter().map(|&j| {
             let p = sane(f.joint(j).position);
             let (parent, pp, pq) = match j.parent() {
                 Some(pj) => (pj.name(), sane(f.joint(pj).position), rot(pj)),
@@ -257,7 +355,7 @@ pub fn frame_transforms_json(f: &PoseFrame) -> Vec<u8> {
                 "translation": {"x": t.x, "y": t.y, "z": t.z},
                 "rotation": {"x": r.x, "y": r.y, "z": r.z, "w": r.w},
             })
-        })
+        }))
         .collect();
     serde_json::to_vec(&serde_json::json!({ "transforms": transforms }))
         .expect("serialising plain numbers cannot fail")
@@ -287,7 +385,7 @@ pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) 
         .add_schema(
             TRANSFORMS_SCHEMA_NAME,
             "jsonschema",
-            transforms_schema().as_bytes(),
+            foxglove::FRAME_TRANSFORMS_SCHEMA.as_bytes(),
         )
         .map_err(we)?;
     let none = BTreeMap::new();
@@ -300,7 +398,7 @@ pub fn write_recording(path: &Path, frames: &[PoseFrame], meta: &RecordingMeta) 
     // Pose messages first, then transforms, in chunks of their own: a reader of poses
     // decompresses only the pose chunks (the transforms are 2.5× larger).
     for (ch, encode) in [
-        (pose_ch, frame_to_json as fn(&PoseFrame) -> Vec<u8>),
+        (pose_ch, frame_to_record_json as fn(&PoseFrame) -> Vec<u8>),
         (tf_ch, frame_transforms_json),
     ] {
         for (i, f) in frames.iter().enumerate() {
@@ -338,6 +436,9 @@ pub struct PoseReader {
     bytes: Vec<u8>,
     meta: RecordingMeta,
     pose_channel: u16,
+    /// The channel's messages are the array form of files written before the Foxglove
+    /// shape ([`frame_to_json`]), not [`frame_to_record_json`]'s.
+    arrays: bool,
     /// Chunks holding pose messages, in file order.
     pose_chunks: Vec<mcap::records::ChunkIndex>,
     /// Number of pose messages the summary announces (None without statistics).
@@ -408,6 +509,12 @@ impl PoseReader {
             });
         };
         let pose_channel = pose.id;
+        // The schema says which message form: the current one has `joints`.
+        let arrays = pose.schema.as_ref().is_some_and(|s| {
+            serde_json::from_slice::<serde_json::Value>(&s.data)
+                .ok()
+                .is_some_and(|v| v["properties"].get("joints").is_none())
+        });
         let announced_frames = summary
             .stats
             .as_ref()
@@ -444,6 +551,7 @@ impl PoseReader {
             bytes,
             meta,
             pose_channel,
+            arrays,
             pose_chunks,
             announced_frames,
         })
@@ -574,7 +682,12 @@ impl PoseReader {
     fn decode(&self, data: &[u8], sequence: u32, index: &mut usize) -> Result<PoseFrame> {
         let i = *index;
         *index += 1;
-        frame_from_json(data).map_err(|what| RecordingError::BadFrame {
+        let parsed = if self.arrays {
+            frame_from_json(data)
+        } else {
+            frame_from_record_json(data)
+        };
+        parsed.map_err(|what| RecordingError::BadFrame {
             path: self.path.clone(),
             index: i,
             seq: Some(sequence as u64),

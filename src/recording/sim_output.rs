@@ -1,16 +1,28 @@
 //! What a sim produced, as MCAP: the writer behind `--record-out FILE.mcap` of `tryon sim`
 //! / `tryon demo`, and its reader behind `tryon render --replay FILE.mcap`.
 //!
-//! Channels (JSON encoding, jsonschema schemas, zstd chunks; log time = the sim's stream
-//! time in ns from the first step):
+//! Channels (JSON encoding, jsonschema schemas the Foxglove app parses, zstd chunks; log
+//! time = the sim's stream time in ns from the first step; docs/interchange.md):
 //! * `/pose` (`tryon.PoseFrame`, the `recording` module's format): the poses the sim used;
-//! * `/avatar/tf` (`foxglove.FrameTransforms`): each avatar joint's world transform,
-//!   parent frame `world`, rotation = the joint-frame rotation (rest → posed);
-//! * `/garment` (`foxglove.SceneUpdate`): entity `garment` with one triangle list: the
-//!   vertex positions, the triangle indices and a colour per vertex (the stress-map colour
-//!   of its triangles, area-unweighted mean), for Foxglove's 3D panel;
-//! * `/garment/strain` (`tryon.GarmentStrain`): the exact per-triangle (η1, η2), so a
-//!   replay draws the same stress map as the live run.
+//! * `/avatar/tf` (`foxglove.FrameTransforms`, official schema): the fixed transform from
+//!   the Z-up root frame `ground` to the Y-up `world` (the avatar's feet on y = 0), then
+//!   each avatar joint's world transform, parent frame `world`, rotation = the joint-frame
+//!   rotation (rest → posed);
+//! * `/garment` (`foxglove.SceneUpdate`, the official schema with `ModelPrimitive.data` a
+//!   plain string): entity `garment` in frame `ground` with one `ModelPrimitive` whose
+//!   `url` is a `data:` URL of a binary glTF of the garment (float32 positions in
+//!   `world` coordinates, glTF's Y up, which the app turns Z up; 16-bit indices; the
+//!   stress-map colour of each vertex as 8-bit RGBA, the area-unweighted mean of its
+//!   triangles'). A scene update replaces an entity whole, so every frame carries the
+//!   mesh: the glTF is the compact form (the official `TriangleListPrimitive` has float64
+//!   points and colours, 378 KB of JSON for a 2K-vertex shirt);
+//! * `/garment/strain` (`tryon.GarmentStrain`): the per-triangle (η1, η2) as base64
+//!   float16 pairs stored byte plane by byte plane (they compress better so), so a replay
+//!   draws the stress map of the live run: float16 rounds a strain by at most 0.05%, well
+//!   under one step of the map's 8-bit colours. Float32 took 22 of the 58 KB per frame.
+//!
+//! Files written before this layout (`/garment` as a `TriangleListPrimitive`, strain as
+//! arrays of pairs) are still read.
 //!
 //! Writing runs on a thread of its own ([`SimOutputWriter`]): the sim only copies the
 //! step's output into a channel, serialisation and compression never delay the next step.
@@ -145,42 +157,14 @@ impl Drop for SimOutputWriter {
     }
 }
 
-fn time_json(ns: u64) -> serde_json::Value {
-    serde_json::json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
-}
+use super::foxglove;
 
-fn schemas() -> [(&'static str, serde_json::Value); 3] {
-    let vec3 = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}});
-    let quat = serde_json::json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}});
-    let time = serde_json::json!({"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}});
-    let color = serde_json::json!({"type": "object", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}});
-    let pose = serde_json::json!({"type": "object", "properties": {"position": vec3, "orientation": quat}});
-    [
-        (
-            "foxglove.FrameTransforms",
-            serde_json::json!({"title": "foxglove.FrameTransforms", "type": "object", "properties": {
-                "transforms": {"type": "array", "items": {"title": "foxglove.FrameTransform", "type": "object", "properties": {
-                    "timestamp": time, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-                    "translation": vec3, "rotation": quat}}}}}),
-        ),
-        (
-            "foxglove.SceneUpdate",
-            serde_json::json!({"title": "foxglove.SceneUpdate", "type": "object", "properties": {
-                "deletions": {"type": "array"},
-                "entities": {"type": "array", "items": {"title": "foxglove.SceneEntity", "type": "object", "properties": {
-                    "timestamp": time, "frame_id": {"type": "string"}, "id": {"type": "string"},
-                    "lifetime": time, "frame_locked": {"type": "boolean"},
-                    "triangles": {"type": "array", "items": {"title": "foxglove.TriangleListPrimitive", "type": "object", "properties": {
-                        "pose": pose, "points": {"type": "array", "items": vec3}, "color": color,
-                        "colors": {"type": "array", "items": color}, "indices": {"type": "array", "items": {"type": "integer"}}}}}}}}}}),
-        ),
-        (
-            "tryon.GarmentStrain",
-            serde_json::json!({"title": "tryon.GarmentStrain", "description": "Per-triangle principal strains (eta1 stretch, eta2 compression) of the garment, in /garment's triangle order", "type": "object", "properties": {
-                "seq": {"type": "integer"}, "limit": {"type": "number"},
-                "eta": {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}}}}),
-        ),
-    ]
+fn strain_schema() -> serde_json::Value {
+    serde_json::json!({"title": "tryon.GarmentStrain", "description": "Per-triangle principal strains of the garment, in /garment's triangle order", "type": "object", "properties": {
+        "seq": {"type": "integer", "minimum": 0}, "limit": {"type": "number"},
+        "triangles": {"type": "integer", "minimum": 0},
+        "eta": {"type": "string", "contentEncoding": "base64", "description": "IEEE float16 little-endian pairs (eta1 stretch, eta2 compression), one per triangle, stored byte plane by byte plane: every value's low byte, then every high byte"}},
+        "required": ["seq", "limit", "triangles", "eta"]})
 }
 
 fn write_all(
@@ -198,8 +182,11 @@ fn write_all(
         what: e.to_string(),
     };
     let limit = layout.avatar.strain_limit[1];
+    // Chunks of 4 MB: the triangle indices, the same in every frame's glTF, are
+    // compressed once per chunk (about 30 frames of the 2K shirt).
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(4 << 20))
         .profile("")
         .create(std::io::BufWriter::new(file))
         .map_err(ctx)?;
@@ -222,48 +209,65 @@ fn write_all(
     })
     .map_err(ctx)?;
     let none = BTreeMap::new();
-    let [tf_s, scene_s, strain_s] = schemas();
     let pose_schema = w
         .add_schema(
             crate::recording::POSE_SCHEMA_NAME,
             "jsonschema",
-            br#"{"title":"tryon.PoseFrame","type":"object"}"#,
+            crate::recording::pose_schema().as_bytes(),
         )
         .map_err(ctx)?;
     let pose_ch = w
         .add_channel(pose_schema, crate::recording::POSE_TOPIC, "json", &none)
         .map_err(ctx)?;
     let mut ch = Vec::new();
-    for (topic, (name, schema)) in [AVATAR_TF_TOPIC, GARMENT_TOPIC, STRAIN_TOPIC]
-        .into_iter()
-        .zip([tf_s, scene_s, strain_s])
-    {
+    for (topic, name, schema) in [
+        (
+            AVATAR_TF_TOPIC,
+            "foxglove.FrameTransforms",
+            foxglove::FRAME_TRANSFORMS_SCHEMA.to_string(),
+        ),
+        (
+            GARMENT_TOPIC,
+            "foxglove.SceneUpdate",
+            foxglove::scene_update_schema(),
+        ),
+        (
+            STRAIN_TOPIC,
+            "tryon.GarmentStrain",
+            strain_schema().to_string(),
+        ),
+    ] {
         let s = w
-            .add_schema(name, "jsonschema", schema.to_string().as_bytes())
+            .add_schema(name, "jsonschema", schema.as_bytes())
             .map_err(ctx)?;
         ch.push(w.add_channel(s, topic, "json", &none).map_err(ctx)?);
     }
-    let indices: Vec<u32> = layout.triangles.iter().flatten().copied().collect();
     let mut n = 0u64;
     let mut colors = vec![[0.0f32; 4]; layout.vertex_count];
     for s in rx {
         let frame = crate::drive::pose_frame_from_payload(&s.pose, s.seq, s.time_ns);
         let msgs: [(u16, Vec<u8>); 4] = [
-            (pose_ch, crate::recording::frame_to_json(&frame)),
+            (pose_ch, crate::recording::frame_to_record_json(&frame)),
             (
                 ch[0],
                 serde_json::to_vec(&transforms_json(&s.body, s.time_ns)).map_err(json)?,
             ),
             (
                 ch[1],
-                serde_json::to_vec(&scene_json(&s, &indices, layout, limit, &mut colors))
-                    .map_err(json)?,
+                serde_json::to_vec(&scene_json(&s, layout, limit, &mut colors)).map_err(json)?,
             ),
             (
                 ch[2],
                 serde_json::to_vec(&serde_json::json!({
-                    "seq": s.seq, "limit": limit,
-                    "eta": s.strain.iter().map(|e| [e.x, e.y]).collect::<Vec<_>>(),
+                    "seq": s.seq, "limit": limit, "triangles": s.strain.len(),
+                    "eta": foxglove::base64_encode(&foxglove::byte_planes(
+                        &s.strain
+                            .iter()
+                            .flat_map(|e| [e.x, e.y])
+                            .flat_map(|x| half::f16::from_f32(x).to_le_bytes())
+                            .collect::<Vec<u8>>(),
+                        2,
+                    )),
                 }))
                 .map_err(json)?,
             ),
@@ -284,25 +288,18 @@ fn write_all(
 }
 
 fn transforms_json(b: &BodyPayload, ns: u64) -> serde_json::Value {
-    let t: Vec<serde_json::Value> = Joint::ALL
-        .iter()
-        .map(|&j| {
-            let p = b.position(j.index());
-            let q = b.rotation(j.index());
-            serde_json::json!({
-                "timestamp": time_json(ns), "parent_frame_id": WORLD_FRAME,
-                "child_frame_id": j.name(),
-                "translation": {"x": p.x, "y": p.y, "z": p.z},
-                "rotation": {"x": q.x, "y": q.y, "z": q.z, "w": q.w},
-            })
-        })
-        .collect();
+    let t: Vec<serde_json::Value> =
+        std::iter::once(foxglove::root_transform_json(ns, WORLD_FRAME, 0.0))
+            .chain(Joint::ALL.iter().map(|&j| {
+                let (p, q) = (b.position(j.index()), b.rotation(j.index()));
+                foxglove::transform_json(ns, WORLD_FRAME, j.name(), p, q)
+            }))
+            .collect();
     serde_json::json!({ "transforms": t })
 }
 
 fn scene_json(
     s: &Step,
-    indices: &[u32],
     layout: &SimOutputLayout,
     limit: f32,
     colors: &mut [[f32; 4]],
@@ -318,30 +315,19 @@ fn scene_json(
             d[3] += 1.0;
         }
     }
-    let points: Vec<serde_json::Value> = s
-        .positions
-        .iter()
-        .map(|p| serde_json::json!({"x": p.x, "y": p.y, "z": p.z}))
-        .collect();
-    let cols: Vec<serde_json::Value> = colors
+    let rgba: Vec<[u8; 4]> = colors
         .iter()
         .map(|c| {
             let k = c[3].max(1.0);
-            serde_json::json!({"r": c[0] / k, "g": c[1] / k, "b": c[2] / k, "a": 1.0})
+            let b = |x: f32| (x / k * 255.0).round().clamp(0.0, 255.0) as u8;
+            [b(c[0]), b(c[1]), b(c[2]), 255]
         })
         .collect();
-    serde_json::json!({
-        "deletions": [],
-        "entities": [{
-            "timestamp": time_json(s.time_ns), "frame_id": WORLD_FRAME, "id": "garment",
-            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": false,
-            "triangles": [{
-                "pose": {"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                "points": points, "color": {"r": 0.8, "g": 0.8, "b": 0.8, "a": 1.0},
-                "colors": cols, "indices": indices,
-            }],
-        }],
-    })
+    let glb = foxglove::mesh_glb(&s.positions, &layout.triangles, &rgba);
+    // The glTF is Y up, which the app turns Z up itself: the entity sits in the Z-up root.
+    let mut e = foxglove::scene_entity(s.time_ns, foxglove::ROOT_FRAME, "garment");
+    e["models"] = serde_json::json!([foxglove::glb_model(&glb)]);
+    serde_json::json!({"deletions": [], "entities": [e]})
 }
 
 /// One recorded step read back.
@@ -397,6 +383,9 @@ pub fn read_steps(path: &Path) -> Result<Vec<RecordedStep>> {
                     .ok_or_else(|| bad("no transforms"))?;
                 for t in list {
                     let name = t["child_frame_id"].as_str().unwrap_or("");
+                    if name == WORLD_FRAME {
+                        continue; // the fixed transform from the Z-up root
+                    }
                     let Some(j) = Joint::ALL.iter().find(|j| j.name() == name) else {
                         return Err(bad(&format!("unknown joint frame `{name}`")));
                     };
@@ -407,7 +396,14 @@ pub fn read_steps(path: &Path) -> Result<Vec<RecordedStep>> {
                 }
                 s.joints = Some((p, q));
             }
+            GARMENT_TOPIC if v["entities"][0]["models"][0].is_object() => {
+                let glb = foxglove::model_glb(&v["entities"][0]["models"][0])
+                    .map_err(|e| bad(&format!("garment model: {e}")))?;
+                (s.positions, s.triangles) = foxglove::read_mesh_glb(&glb)
+                    .map_err(|e| bad(&format!("garment model: {e}")))?;
+            }
             GARMENT_TOPIC => {
+                // Files before the glTF model: a TriangleListPrimitive.
                 let tri = &v["entities"][0]["triangles"][0];
                 let pts = tri["points"].as_array().ok_or_else(|| bad("no points"))?;
                 s.positions = pts
@@ -426,6 +422,17 @@ pub fn read_steps(path: &Path) -> Result<Vec<RecordedStep>> {
                     return Err(bad("triangle indices out of range"));
                 }
                 s.triangles = idx.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+            }
+            _ if v["eta"].is_string() => {
+                s.limit = v["limit"].as_f64().unwrap_or(0.1) as f32;
+                let b = foxglove::base64_decode(v["eta"].as_str().unwrap_or(""))
+                    .map_err(|e| bad(&e))?;
+                let b = foxglove::from_byte_planes(&b, 2);
+                if !b.len().is_multiple_of(4) {
+                    return Err(bad("eta is not float16 pairs"));
+                }
+                let f = |c: &[u8]| half::f16::from_le_bytes([c[0], c[1]]).to_f32();
+                s.eta = b.chunks(4).map(|c| [f(&c[..2]), f(&c[2..])]).collect();
             }
             _ => {
                 s.limit = v["limit"].as_f64().unwrap_or(0.1) as f32;
