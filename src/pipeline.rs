@@ -209,17 +209,118 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
     }
 }
 
-/// The sim stages of `spec`: the scene's, recording when asked.
+/// Sim stages that also serve every step live to the Foxglove app (`--foxglove-ws`).
+#[cfg(feature = "foxglove-ws")]
+pub struct LiveStages<S: SimStages> {
+    pub inner: S,
+    server: crate::recording::live::LiveServer,
+    encoder: crate::recording::sim_output::StepEncoder,
+    clock_ns: u64,
+    seq: u64,
+}
+
+#[cfg(feature = "foxglove-ws")]
+impl<S: SimStages> LiveStages<S> {
+    pub fn create(inner: S, addr: &str) -> Result<Self> {
+        use crate::recording::live::{parse_addr, LiveChannel, LiveServer};
+        let a = parse_addr(addr).map_err(PipelineError::Invalid)?;
+        let channels = crate::recording::sim_output::channels()
+            .into_iter()
+            .map(|(topic, name, schema)| LiveChannel {
+                topic: topic.into(),
+                schema_name: name.into(),
+                schema,
+            })
+            .collect();
+        let server = LiveServer::start(a, channels).map_err(|e| {
+            PipelineError::Invalid(format!("--foxglove-ws {addr}: cannot listen: {e}"))
+        })?;
+        eprintln!(
+            "sim: Foxglove WebSocket on ws://{} (Foxglove: Open connection)",
+            server.addr
+        );
+        let l = inner.layout();
+        let encoder = crate::recording::sim_output::StepEncoder::new(&SimOutputLayout {
+            vertex_count: l.vertex_count,
+            triangles: l.triangles,
+            avatar: l.avatar,
+        });
+        Ok(Self {
+            inner,
+            server,
+            encoder,
+            clock_ns: 0,
+            seq: 0,
+        })
+    }
+}
+
+#[cfg(feature = "foxglove-ws")]
+impl<S: SimStages> SimStages for LiveStages<S> {
+    fn layout(&self) -> GarmentLayout {
+        self.inner.layout()
+    }
+
+    fn stage_ms(&self) -> Vec<(String, f64)> {
+        self.inner.stage_ms()
+    }
+
+    fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
+        self.step_poses(std::slice::from_ref(pose), dt)
+    }
+
+    fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
+        if self.seq > 0 {
+            self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
+        }
+        let (time_ns, seq) = (self.clock_ns, self.seq);
+        self.seq += 1;
+        let out = self.inner.step_poses(poses, dt);
+        // Nobody watching: one atomic load, nothing encoded.
+        if self.server.wanted() {
+            let step = Step {
+                time_ns,
+                seq,
+                pose: poses.last().copied().unwrap_or_default(),
+                body: out.body,
+                positions: out.positions.to_vec(),
+                strain: out.strain.to_vec(),
+            };
+            for (i, m) in self.encoder.encode(&step).iter().enumerate() {
+                self.server.publish(i, time_ns, m);
+            }
+        }
+        out
+    }
+}
+
+/// `inner`, served live when `spec` asks for `--foxglove-ws`.
+fn live_stages<S: SimStages + Send + 'static>(
+    spec: &SimSpec,
+    inner: S,
+) -> Result<Box<dyn SimStages + Send>> {
+    match &spec.foxglove_ws {
+        #[cfg(feature = "foxglove-ws")]
+        Some(a) => Ok(Box::new(LiveStages::create(inner, a)?)),
+        #[cfg(not(feature = "foxglove-ws"))]
+        Some(_) => Err(PipelineError::Invalid(
+            "--foxglove-ws: this tryon was built without the `foxglove-ws` feature".into(),
+        )),
+        None => Ok(Box::new(inner)),
+    }
+}
+
+/// The sim stages of `spec`: the scene's, recording and served live when asked.
 fn sim_stages(spec: &SimSpec) -> Result<Box<dyn SimStages + Send>> {
     let sim = build_scene_sim_with(
         &spec.scene,
         spec.measurements.as_deref(),
         spec.garment.as_deref(),
     )?;
-    Ok(match &spec.record_out {
-        Some(f) => Box::new(RecordingStages::create(sim, f)?),
-        None => Box::new(sim),
-    })
+    match &spec.record_out {
+        Some(f) => live_stages(spec, RecordingStages::create(sim, f)?),
+        None => live_stages(spec, sim),
+    }
 }
 
 /// `tryon capture`: publishes `source` on the session until it ends or Ctrl-C.

@@ -499,3 +499,112 @@ fn foxglove_check_accepts_every_recording_and_a_demo_recording() {
     );
     assert!(out.lines().last().unwrap_or("").starts_with("ok:"), "{out}");
 }
+
+/// A Python with `websockets` (`TRYON_WS_PYTHON`, else the checks' venv), or `None` after
+/// saying why the test skips.
+fn ws_python() -> Option<PathBuf> {
+    let py = std::env::var_os("TRYON_WS_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            let cache = std::env::var_os("XDG_CACHE_HOME")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| {
+                    PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache")
+                });
+            cache.join("tryon-checks-venv/bin/python")
+        });
+    let ok = Command::new(&py)
+        .args(["-c", "import websockets"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        return gate::skip(
+            "TRYON_REQUIRE_WS_CLIENT",
+            &format!(
+                "no Python with `websockets` at {} (set TRYON_WS_PYTHON)",
+                py.display()
+            ),
+        );
+    }
+    Some(py)
+}
+
+/// Connects as a Foxglove client, subscribes to every channel and decodes what comes:
+/// prints one JSON line of topics and messages per topic, the garment's glTF checked.
+const WS_CLIENT: &str = r#"
+import asyncio, base64, json, sys, time
+import websockets
+async def main(port):
+    ws = None
+    for _ in range(240):
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.websocket.v1"], max_size=None); break
+        except Exception:
+            await asyncio.sleep(0.25)
+    if ws is None:
+        print(json.dumps({"error": "no server"})); return
+    chans, got, glb = {}, {}, 0
+    t = time.time()
+    while time.time() - t < 60 and min([got.get(c, 0) for c in chans] or [0]) < 3:
+        m = await asyncio.wait_for(ws.recv(), timeout=20)
+        if isinstance(m, str):
+            j = json.loads(m)
+            if j["op"] == "advertise":
+                for c in j["channels"]:
+                    chans[c["id"]] = c["topic"]; json.loads(c["schema"])
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 100 + i, "channelId": i} for i in chans]}))
+        elif m[0] == 1:
+            ch = int.from_bytes(m[1:5], "little") - 100
+            v = json.loads(m[13:])
+            if chans[ch] == "/garment":
+                url = v["entities"][0]["models"][0]["url"]
+                glb += base64.b64decode(url.split(",", 1)[1])[:4] == b"glTF"
+            got[ch] = got.get(ch, 0) + 1
+    print(json.dumps({"topics": sorted(chans.values()), "messages": {chans[c]: n for c, n in got.items()}, "glb": glb}))
+asyncio.run(main(int(sys.argv[1])))
+"#;
+
+#[test]
+fn a_foxglove_client_subscribes_to_the_live_demo_and_decodes_every_channel() {
+    let Some(py) = ws_python() else {
+        return;
+    };
+    if !gate::adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A free port: bind one, let it go, give it to the demo.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut demo = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["demo", "--in-process", "--headless", "--png-every", "0"])
+        .args(["--width", "160", "--height", "90", "--frames", "900"])
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .args(["--foxglove-ws", &port.to_string()])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let o = Command::new(&py)
+        .args(["-c", WS_CLIENT, &port.to_string()])
+        .output()
+        .unwrap();
+    let _ = demo.kill();
+    let _ = demo.wait();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let v: serde_json::Value = serde_json::from_str(out.trim())
+        .unwrap_or_else(|_| panic!("{out}{}", String::from_utf8_lossy(&o.stderr)));
+    assert_eq!(
+        v["topics"],
+        serde_json::json!(["/avatar/tf", "/garment", "/garment/strain", "/pose"]),
+        "{v}"
+    );
+    for t in ["/avatar/tf", "/garment", "/garment/strain", "/pose"] {
+        assert!(v["messages"][t].as_u64().unwrap_or(0) >= 3, "{t}: {v}");
+    }
+    assert!(v["glb"].as_u64().unwrap_or(0) >= 3, "{v}");
+}

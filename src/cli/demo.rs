@@ -68,6 +68,10 @@ struct DemoArgs {
     /// Write what the sim produced to this MCAP file.
     #[arg(long)]
     record_out: Option<PathBuf>,
+    /// Serve what the sim produces live to the Foxglove app (Foxglove WebSocket protocol)
+    /// on ADDR:PORT, or on loopback given only PORT.
+    #[arg(long, value_name = "ADDR:PORT")]
+    foxglove_ws: Option<String>,
     /// The sim steps every pose in order (deterministic: same garment in both modes).
     #[arg(long)]
     every_pose: bool,
@@ -100,6 +104,7 @@ pub fn demo(argv: Vec<String>) -> anyhow::Result<()> {
     spec.every_pose = a.every_pose;
     spec.realtime = a.realtime;
     spec.record_out = a.record_out;
+    spec.foxglove_ws = a.foxglove_ws;
     spec.render.headless = a.headless;
     spec.render.window = a.window;
     spec.render.width = a.width;

@@ -153,6 +153,10 @@ pub struct SimSpec {
     /// Write the poses used, joint transforms and garment to this MCAP file.
     #[arg(long)]
     pub record_out: Option<PathBuf>,
+    /// Serve the same channels live to the Foxglove app (Foxglove WebSocket protocol) on
+    /// ADDR:PORT, or on loopback given only PORT.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub foxglove_ws: Option<String>,
     /// Real-time scheduling (SCHED_FIFO) for the sim's loop on its own core, where the
     /// OS permits it and the machine has a core to spare (a kiosk; `bench latency`).
     #[arg(long)]
@@ -170,6 +174,7 @@ impl Default for SimSpec {
             rate: None,
             no_wait_for_render: false,
             record_out: None,
+            foxglove_ws: None,
             realtime: false,
         }
     }
@@ -198,6 +203,9 @@ impl SimSpec {
         }
         if let Some(f) = &self.record_out {
             v.extend(["--record-out".into(), f.display().to_string()]);
+        }
+        if let Some(a) = &self.foxglove_ws {
+            v.extend(["--foxglove-ws".into(), a.clone()]);
         }
         if self.realtime {
             v.push("--realtime".into());
@@ -329,6 +337,8 @@ pub struct PipelineSpec {
     pub realtime: bool,
     /// Write what the sim produced to this MCAP file.
     pub record_out: Option<PathBuf>,
+    /// Serve it live to the Foxglove app on this address (`SimSpec::foxglove_ws`).
+    pub foxglove_ws: Option<String>,
     /// How the renderer draws (its `out` and `process` are set from the above).
     pub render: RenderSpec,
 }
@@ -348,6 +358,7 @@ impl PipelineSpec {
             every_pose: false,
             realtime: false,
             record_out: None,
+            foxglove_ws: None,
             render: RenderSpec {
                 headless: true,
                 ..RenderSpec::default()
@@ -397,6 +408,7 @@ impl PipelineSpec {
             garment: self.garment.clone(),
             every_pose: self.every_pose,
             record_out: self.record_out.clone(),
+            foxglove_ws: self.foxglove_ws.clone(),
             realtime: self.realtime,
             ..SimSpec::default()
         }
@@ -509,6 +521,7 @@ mod tests {
             rate: Some(60.0),
             no_wait_for_render: true,
             record_out: Some("o.mcap".into()),
+            foxglove_ws: Some("127.0.0.1:8765".into()),
             realtime: true,
         };
         assert_eq!(Sim::parse_from(argv("sim", s.to_args())).s, s);

@@ -253,6 +253,8 @@ pub fn frame_from_record_json(data: &[u8]) -> std::result::Result<PoseFrame, Str
 /// messages).
 pub mod foxglove;
 pub mod inspect;
+#[cfg(feature = "foxglove-ws")]
+pub mod live;
 pub mod sim_output;
 
 /// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).

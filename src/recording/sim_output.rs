@@ -167,6 +167,71 @@ fn strain_schema() -> serde_json::Value {
         "required": ["seq", "limit", "triangles", "eta"]})
 }
 
+/// The channels of a sim's output, in [`StepEncoder::encode`]'s order: topic, schema
+/// name, JSON schema (what a file and the live Foxglove view carry).
+pub fn channels() -> [(&'static str, &'static str, String); 4] {
+    [
+        (
+            crate::recording::POSE_TOPIC,
+            crate::recording::POSE_SCHEMA_NAME,
+            crate::recording::pose_schema(),
+        ),
+        (
+            AVATAR_TF_TOPIC,
+            "foxglove.FrameTransforms",
+            foxglove::FRAME_TRANSFORMS_SCHEMA.to_string(),
+        ),
+        (
+            GARMENT_TOPIC,
+            "foxglove.SceneUpdate",
+            foxglove::scene_update_schema(),
+        ),
+        (
+            STRAIN_TOPIC,
+            "tryon.GarmentStrain",
+            strain_schema().to_string(),
+        ),
+    ]
+}
+
+/// Turns a step into its four JSON messages ([`channels`]).
+pub struct StepEncoder {
+    triangles: Vec<[u32; 3]>,
+    limit: f32,
+    colors: Vec<[f32; 4]>,
+}
+
+impl StepEncoder {
+    pub fn new(layout: &SimOutputLayout) -> Self {
+        Self {
+            triangles: layout.triangles.clone(),
+            limit: layout.avatar.strain_limit[1],
+            colors: vec![[0.0; 4]; layout.vertex_count],
+        }
+    }
+
+    /// `/pose`, `/avatar/tf`, `/garment`, `/garment/strain` of `s`.
+    pub fn encode(&mut self, s: &Step) -> [Vec<u8>; 4] {
+        let frame = crate::drive::pose_frame_from_payload(&s.pose, s.seq, s.time_ns);
+        let json = |v: serde_json::Value| serde_json::to_vec(&v).expect("plain JSON");
+        let eta: Vec<u8> = s
+            .strain
+            .iter()
+            .flat_map(|e| [e.x, e.y])
+            .flat_map(|x| half::f16::from_f32(x).to_le_bytes())
+            .collect();
+        [
+            crate::recording::frame_to_record_json(&frame),
+            json(transforms_json(&s.body, s.time_ns)),
+            json(scene_json(s, &self.triangles, self.limit, &mut self.colors)),
+            json(serde_json::json!({
+                "seq": s.seq, "limit": self.limit, "triangles": s.strain.len(),
+                "eta": foxglove::base64_encode(&foxglove::byte_planes(&eta, 2)),
+            })),
+        ]
+    }
+}
+
 fn write_all(
     file: std::fs::File,
     path: &Path,
@@ -181,7 +246,6 @@ fn write_all(
         path: path.to_path_buf(),
         what: e.to_string(),
     };
-    let limit = layout.avatar.strain_limit[1];
     // Chunks of 4 MB: the triangle indices, the same in every frame's glTF, are
     // compressed once per chunk (about 30 frames of the 2K shirt).
     let mut w = mcap::WriteOptions::new()
@@ -209,72 +273,19 @@ fn write_all(
     })
     .map_err(ctx)?;
     let none = BTreeMap::new();
-    let pose_schema = w
-        .add_schema(
-            crate::recording::POSE_SCHEMA_NAME,
-            "jsonschema",
-            crate::recording::pose_schema().as_bytes(),
-        )
-        .map_err(ctx)?;
-    let pose_ch = w
-        .add_channel(pose_schema, crate::recording::POSE_TOPIC, "json", &none)
-        .map_err(ctx)?;
     let mut ch = Vec::new();
-    for (topic, name, schema) in [
-        (
-            AVATAR_TF_TOPIC,
-            "foxglove.FrameTransforms",
-            foxglove::FRAME_TRANSFORMS_SCHEMA.to_string(),
-        ),
-        (
-            GARMENT_TOPIC,
-            "foxglove.SceneUpdate",
-            foxglove::scene_update_schema(),
-        ),
-        (
-            STRAIN_TOPIC,
-            "tryon.GarmentStrain",
-            strain_schema().to_string(),
-        ),
-    ] {
+    for (topic, name, schema) in channels() {
         let s = w
             .add_schema(name, "jsonschema", schema.as_bytes())
             .map_err(ctx)?;
         ch.push(w.add_channel(s, topic, "json", &none).map_err(ctx)?);
     }
     let mut n = 0u64;
-    let mut colors = vec![[0.0f32; 4]; layout.vertex_count];
+    let mut enc = StepEncoder::new(layout);
     for s in rx {
-        let frame = crate::drive::pose_frame_from_payload(&s.pose, s.seq, s.time_ns);
-        let msgs: [(u16, Vec<u8>); 4] = [
-            (pose_ch, crate::recording::frame_to_record_json(&frame)),
-            (
-                ch[0],
-                serde_json::to_vec(&transforms_json(&s.body, s.time_ns)).map_err(json)?,
-            ),
-            (
-                ch[1],
-                serde_json::to_vec(&scene_json(&s, layout, limit, &mut colors)).map_err(json)?,
-            ),
-            (
-                ch[2],
-                serde_json::to_vec(&serde_json::json!({
-                    "seq": s.seq, "limit": limit, "triangles": s.strain.len(),
-                    "eta": foxglove::base64_encode(&foxglove::byte_planes(
-                        &s.strain
-                            .iter()
-                            .flat_map(|e| [e.x, e.y])
-                            .flat_map(|x| half::f16::from_f32(x).to_le_bytes())
-                            .collect::<Vec<u8>>(),
-                        2,
-                    )),
-                }))
-                .map_err(json)?,
-            ),
-        ];
-        for (c, data) in msgs {
+        for (c, data) in ch.iter().zip(enc.encode(&s)) {
             let header = mcap::records::MessageHeader {
-                channel_id: c,
+                channel_id: *c,
                 sequence: s.seq as u32,
                 log_time: s.time_ns,
                 publish_time: s.time_ns,
@@ -300,12 +311,12 @@ fn transforms_json(b: &BodyPayload, ns: u64) -> serde_json::Value {
 
 fn scene_json(
     s: &Step,
-    layout: &SimOutputLayout,
+    triangles: &[[u32; 3]],
     limit: f32,
     colors: &mut [[f32; 4]],
 ) -> serde_json::Value {
     colors.iter_mut().for_each(|c| *c = [0.0; 4]);
-    for (t, e) in layout.triangles.iter().zip(&s.strain) {
+    for (t, e) in triangles.iter().zip(&s.strain) {
         let c = crate::stress_map::stress_color(e.x, e.y, limit);
         for &i in t {
             let d = &mut colors[i as usize];
@@ -323,7 +334,7 @@ fn scene_json(
             [b(c[0]), b(c[1]), b(c[2]), 255]
         })
         .collect();
-    let glb = foxglove::mesh_glb(&s.positions, &layout.triangles, &rgba);
+    let glb = foxglove::mesh_glb(&s.positions, triangles, &rgba);
     // The glTF is Y up, which the app turns Z up itself: the entity sits in the Z-up root.
     let mut e = foxglove::scene_entity(s.time_ns, foxglove::ROOT_FRAME, "garment");
     e["models"] = serde_json::json!([foxglove::glb_model(&glb)]);
