@@ -73,8 +73,9 @@ fn simulate_writes_its_garment_frames_and_a_summary_with_the_run_fields() {
     assert_eq!(bin.len(), 16 + 12 * t + 3 * (4 + 12 * v + 8 * t));
 }
 
-/// A BVH with the CMU joint names, about 160 units (centimetres) tall, 4 frames at 25 Hz.
-fn cmu_like_bvh() -> String {
+/// A BVH with Mixamo-style joint names (no prefix), about 160 units (centimetres) tall, 4
+/// frames at 25 Hz.
+fn mixamo_like_bvh() -> String {
     // (name, parent, offset)
     let j: &[(&str, Option<usize>, [f32; 3])] = &[
         ("Hips", None, [0.0, 95.0, 0.0]),
@@ -150,7 +151,7 @@ fn cmu_like_bvh() -> String {
 fn import_turns_a_bvh_capture_into_a_recording_that_inspect_reads_back() {
     let d = tempfile::tempdir().unwrap();
     let bvh = d.path().join("walk.bvh");
-    std::fs::write(&bvh, cmu_like_bvh()).unwrap();
+    std::fs::write(&bvh, mixamo_like_bvh()).unwrap();
     let mcap = d.path().join("walk.mcap");
     let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
         .args([
@@ -159,18 +160,24 @@ fn import_turns_a_bvh_capture_into_a_recording_that_inspect_reads_back() {
             bvh.to_str().unwrap(),
             "--out",
             mcap.to_str().unwrap(),
+            "--placement",
+            "first-frame",
         ])
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("BVH joint naming: Mixamo"), "{stderr}");
     let j = tryon_json(d.path(), &["inspect", mcap.to_str().unwrap(), "--json"]);
     // Four frames at 25 Hz (0.12 s), resampled at 30 Hz: 0, 1/30, 2/30 and 3/30 s.
     assert_eq!(j["frames"], 4, "{j}");
+    assert!(j["min_z"].as_f64().unwrap() > 2.0, "{j}");
+    assert!(j["source"].as_str().unwrap().contains("Mixamo"), "{j}");
     let (frames, _) = tryon::recording::read_recording(&mcap).unwrap();
     use tryon::skeleton::Joint;
     let at = |f: usize, j: Joint| frames[f].joints[j.index()].position;
     // Person-sized in metres (the file is in centimetres, found from the skeleton's size),
-    // feet on the floor 1 m below the camera, 2.5 m in front of it, as imports are placed.
+    // feet on the floor 1 m below the camera, the first frame 2.5 m in front of it.
     let h = at(0, Joint::Head).y - at(0, Joint::FootLeft).y;
     assert!((1.5..1.65).contains(&h), "head above toe {h} m");
     assert!(
