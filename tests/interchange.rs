@@ -608,3 +608,31 @@ fn a_foxglove_client_subscribes_to_the_live_demo_and_decodes_every_channel() {
     }
     assert!(v["glb"].as_u64().unwrap_or(0) >= 3, "{v}");
 }
+
+#[test]
+fn a_makehuman_garment_obj_keeps_the_garments_texture_uvs() {
+    let Some(p) = gate::asset("garments/makehuman/male_casualsuit02/male_casualsuit02.mhclo")
+    else {
+        return;
+    };
+    let g = tryon::garment::load(&p, None).unwrap();
+    let src = tryon::garment::obj::read_obj(&p.with_extension("obj")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("mh.obj");
+    tryon::fit::output::write_obj(&g, &out).unwrap();
+    let back = tryon::garment::obj::load_tryon(&out).unwrap();
+    // Every vt written is one of the source's texture coordinates (0..1, not metres).
+    let known: Vec<glam::Vec2> = src.uvs.clone();
+    for uv in back.obj_uv().iter().flatten() {
+        assert!(
+            known.iter().any(|k| k.distance(*uv) < 1e-5),
+            "vt {uv} is not a texture coordinate of the source"
+        );
+    }
+    // The rest state comes back as it was (its own shape, the #r lines).
+    for (a, b) in g.tri_uv.iter().zip(&back.tri_uv) {
+        for k in 0..3 {
+            assert!(a[k].distance(b[k]) < 1e-5);
+        }
+    }
+}
