@@ -133,12 +133,13 @@ pub fn run(o: &LoadOptions) -> Result<Value> {
     let rollbacks = sim["nan_rollbacks"].as_u64().unwrap_or(0);
     let oldest_ms = lat["end_to_end"]["max_us"].as_f64().unwrap_or(f64::NAN) / 1e3;
     let mut misses = Vec::new();
-    if !(growth <= RSS_GROWTH_MAX_MB) {
+    // NaN (no samples) counts as a miss.
+    if growth.is_nan() || growth > RSS_GROWTH_MAX_MB {
         misses.push(format!(
             "RSS grew {growth:.1} MB (at most {RSS_GROWTH_MAX_MB} asked)"
         ));
     }
-    if !(drift <= DRIFT_MAX_M) {
+    if drift.is_nan() || drift > DRIFT_MAX_M {
         misses.push(format!(
             "the garment drifted {drift:.3} m on the body (at most {DRIFT_MAX_M})"
         ));
@@ -151,7 +152,7 @@ pub fn run(o: &LoadOptions) -> Result<Value> {
     if rollbacks > 0 {
         misses.push(format!("{rollbacks} NaN rollbacks"));
     }
-    if o.name == "soak" && !(oldest_ms <= SOAK_AGE_MAX_MS) {
+    if o.name == "soak" && (oldest_ms.is_nan() || oldest_ms > SOAK_AGE_MAX_MS) {
         misses.push(format!(
             "a frame {oldest_ms:.1} ms old was shown (at most {SOAK_AGE_MAX_MS} asked)"
         ));
