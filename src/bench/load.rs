@@ -125,9 +125,26 @@ pub fn run(o: &LoadOptions) -> Result<Value> {
         .as_array()
         .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
         .unwrap_or_default();
-    let window_growth = match (windows.first(), windows.last()) {
-        (Some(a), Some(b)) if *a > 0.0 => b / a,
-        _ => 1.0,
+    // The last quarter of the windows against the first (the first window left out: it
+    // starts before the garment settles), each by its median: one slow window on a
+    // shared machine is not a trend.
+    let window_growth = {
+        let w = windows.get(1..).unwrap_or(&[]);
+        let q = (w.len() / 4).max(1);
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
+        };
+        let (a, b) = (
+            median(&w[..q.min(w.len())]),
+            median(&w[w.len().saturating_sub(q)..]),
+        );
+        if a > 0.0 {
+            b / a
+        } else {
+            1.0
+        }
     };
     let drift = sim["garment_drift_max_m"].as_f64().unwrap_or(f64::NAN);
     let rollbacks = sim["nan_rollbacks"].as_u64().unwrap_or(0);
@@ -146,7 +163,7 @@ pub fn run(o: &LoadOptions) -> Result<Value> {
     }
     if window_growth > WINDOW_GROWTH_MAX {
         misses.push(format!(
-            "the median latency grew {window_growth:.2}x from the first window to the last"
+            "the median latency grew {window_growth:.2}x from the first quarter of the run to the last"
         ));
     }
     if rollbacks > 0 {
