@@ -22,18 +22,8 @@ pub fn parse<P: clap::Parser>(argv: Vec<String>) -> anyhow::Result<P> {
     Ok(P::from_arg_matches_mut(&mut m)?)
 }
 
-/// A clap value parser for a count-like flag: a whole number in `LO..=HI`. A value beyond
-/// the bound is refused with the bound named, never clamped into a long run.
-pub fn count<T: TryFrom<u64>, const LO: u64, const HI: u64>(s: &str) -> Result<T, String> {
-    let v: u64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a whole number in {LO}..={HI}"))?;
-    if !(LO..=HI).contains(&v) {
-        return Err(format!("{v} is outside {LO}..={HI}"));
-    }
-    T::try_from(v).map_err(|_| format!("{v} does not fit this flag's type"))
-}
+/// The count-flag parser (in `process::spec`, whose process flags use it too).
+pub use crate::process::spec::count;
 
 #[cfg(test)]
 mod tests {

@@ -16,6 +16,7 @@ pub mod fabric;
 pub mod frame;
 pub mod mhclo;
 pub mod obj;
+pub mod place;
 pub mod procedural;
 pub mod resample;
 

@@ -8,6 +8,7 @@
 //! - [`bvh`]: BVH (forward kinematics, mapped onto the 25 joints by name, resampled).
 
 pub mod bvh;
+pub mod bvh_naming;
 pub mod keraal;
 pub mod kinect_csv;
 

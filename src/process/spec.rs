@@ -21,7 +21,7 @@ pub struct ProcessArgs {
     #[arg(long)]
     pub report_out: Option<PathBuf>,
     /// Stop after this many frames.
-    #[arg(long, value_parser = crate::cli::count::<u64, 1, 1000000>)]
+    #[arg(long, value_parser = count::<u64, 1, 1000000>)]
     pub frames: Option<u64>,
 }
 
@@ -245,7 +245,7 @@ pub struct RenderSpec {
     #[arg(long, default_value_t = 720)]
     pub height: u32,
     /// Headless: write every n-th drawn frame as PNG (0 = only the contact sheet).
-    #[arg(long, default_value_t = 1, value_parser = crate::cli::count::<u64, 0, 1000000>)]
+    #[arg(long, default_value_t = 1, value_parser = count::<u64, 0, 1000000>)]
     pub png_every: u64,
     /// Plain fabric shading instead of the stress map.
     #[arg(long)]
@@ -450,6 +450,19 @@ impl PipelineSpec {
         };
         file.as_deref().and_then(crate::render::acknowledgment_for)
     }
+}
+
+/// A clap value parser for a count-like flag: a whole number in `LO..=HI`. A value beyond
+/// the bound is refused with the bound named, never clamped into a long run.
+pub fn count<T: TryFrom<u64>, const LO: u64, const HI: u64>(s: &str) -> Result<T, String> {
+    let v: u64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number in {LO}..={HI}"))?;
+    if !(LO..=HI).contains(&v) {
+        return Err(format!("{v} is outside {LO}..={HI}"));
+    }
+    T::try_from(v).map_err(|_| format!("{v} does not fit this flag's type"))
 }
 
 #[cfg(test)]
