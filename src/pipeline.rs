@@ -146,12 +146,30 @@ pub fn build_scene_sim_with(
     Ok(sim)
 }
 
+/// The stream time and sequence number of each step a wrapper of the sim stages sees:
+/// time advances by each step's `dt` from 0 at the first.
+#[derive(Default)]
+struct StepClock {
+    clock_ns: u64,
+    seq: u64,
+}
+
+impl StepClock {
+    /// (time ns, sequence) of the step about to run.
+    fn tick(&mut self, dt: f32) -> (u64, u64) {
+        if self.seq > 0 {
+            self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
+        }
+        self.seq += 1;
+        (self.clock_ns, self.seq - 1)
+    }
+}
+
 /// Sim stages that also record every step they produce (`--record-out FILE.mcap`).
 pub struct RecordingStages<S: SimStages> {
     pub inner: S,
     writer: SimOutputWriter,
-    clock_ns: u64,
-    seq: u64,
+    clock: StepClock,
 }
 
 impl<S: SimStages> RecordingStages<S> {
@@ -168,8 +186,7 @@ impl<S: SimStages> RecordingStages<S> {
         Ok(Self {
             inner,
             writer,
-            clock_ns: 0,
-            seq: 0,
+            clock: StepClock::default(),
         })
     }
 
@@ -197,11 +214,7 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
     }
 
     fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
-        if self.seq > 0 {
-            self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
-        }
-        let (time_ns, seq) = (self.clock_ns, self.seq);
-        self.seq += 1;
+        let (time_ns, seq) = self.clock.tick(dt);
         let out = self.inner.step_poses(poses, dt);
         self.writer.push(Step {
             time_ns,
@@ -221,8 +234,7 @@ pub struct LiveStages<S: SimStages> {
     pub inner: S,
     server: crate::recording::live::LiveServer,
     encoder: crate::recording::sim_output::StepEncoder,
-    clock_ns: u64,
-    seq: u64,
+    clock: StepClock,
 }
 
 #[cfg(feature = "foxglove-ws")]
@@ -255,8 +267,7 @@ impl<S: SimStages> LiveStages<S> {
             inner,
             server,
             encoder,
-            clock_ns: 0,
-            seq: 0,
+            clock: StepClock::default(),
         })
     }
 }
@@ -271,16 +282,16 @@ impl<S: SimStages> SimStages for LiveStages<S> {
         self.inner.stage_ms()
     }
 
+    fn nan_rollbacks(&self) -> u64 {
+        self.inner.nan_rollbacks()
+    }
+
     fn step(&mut self, pose: &PosePayload, dt: f32) -> StepOutput<'_> {
         self.step_poses(std::slice::from_ref(pose), dt)
     }
 
     fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
-        if self.seq > 0 {
-            self.clock_ns += (dt.max(0.0) as f64 * 1e9) as u64;
-        }
-        let (time_ns, seq) = (self.clock_ns, self.seq);
-        self.seq += 1;
+        let (time_ns, seq) = self.clock.tick(dt);
         let out = self.inner.step_poses(poses, dt);
         // Nobody watching: one atomic load, nothing encoded.
         if self.server.wanted() {

@@ -1,6 +1,7 @@
 //! Every command no other test runs, through the binary as a user runs it, on tiny inputs:
 //! its exit status, its output files and the keys of its JSON.
 
+mod bvh_text;
 mod gate;
 
 use std::path::Path;
@@ -73,78 +74,10 @@ fn simulate_writes_its_garment_frames_and_a_summary_with_the_run_fields() {
     assert_eq!(bin.len(), 16 + 12 * t + 3 * (4 + 12 * v + 8 * t));
 }
 
-/// A BVH with Mixamo-style joint names (no prefix), about 160 units (centimetres) tall, 4
-/// frames at 25 Hz.
+/// The test BVH (`tests/bvh_text`: Mixamo-style names, about 160 units, centimetres), 4
+/// frames at 25 Hz, the root walking 1 cm a frame.
 fn mixamo_like_bvh() -> String {
-    // (name, parent, offset)
-    let j: &[(&str, Option<usize>, [f32; 3])] = &[
-        ("Hips", None, [0.0, 95.0, 0.0]),
-        ("Spine", Some(0), [0.0, 10.0, 0.0]),
-        ("Spine1", Some(1), [0.0, 15.0, 0.0]),
-        ("Spine2", Some(2), [0.0, 15.0, 0.0]),
-        ("Neck", Some(3), [0.0, 10.0, 0.0]),
-        ("Head", Some(4), [0.0, 10.0, 0.0]),
-        ("LeftShoulder", Some(3), [4.0, 7.0, 0.0]),
-        ("LeftArm", Some(6), [14.0, 0.0, 0.0]),
-        ("LeftForeArm", Some(7), [28.0, 0.0, 0.0]),
-        ("LeftHand", Some(8), [25.0, 0.0, 0.0]),
-        ("LeftHandMiddle1", Some(9), [4.0, 0.0, 0.0]),
-        ("LeftHandMiddle3", Some(10), [4.0, 0.0, 0.0]),
-        ("LeftHandThumb2", Some(9), [3.0, 0.0, 3.0]),
-        ("RightShoulder", Some(3), [-4.0, 7.0, 0.0]),
-        ("RightArm", Some(13), [-14.0, 0.0, 0.0]),
-        ("RightForeArm", Some(14), [-28.0, 0.0, 0.0]),
-        ("RightHand", Some(15), [-25.0, 0.0, 0.0]),
-        ("RightHandMiddle1", Some(16), [-4.0, 0.0, 0.0]),
-        ("RightHandMiddle3", Some(17), [-4.0, 0.0, 0.0]),
-        ("RightHandThumb2", Some(16), [-3.0, 0.0, 3.0]),
-        ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
-        ("LeftLeg", Some(20), [0.0, -42.0, 0.0]),
-        ("LeftFoot", Some(21), [0.0, -42.0, 0.0]),
-        ("LeftToeBase", Some(22), [0.0, -5.0, 12.0]),
-        ("RightUpLeg", Some(0), [-9.0, -5.0, 0.0]),
-        ("RightLeg", Some(24), [0.0, -42.0, 0.0]),
-        ("RightFoot", Some(25), [0.0, -42.0, 0.0]),
-        ("RightToeBase", Some(26), [0.0, -5.0, 12.0]),
-    ];
-    fn emit(j: &[(&str, Option<usize>, [f32; 3])], i: usize, depth: usize, s: &mut String) {
-        let pad = "  ".repeat(depth);
-        let (name, parent, o) = j[i];
-        let kind = if parent.is_none() { "ROOT" } else { "JOINT" };
-        s.push_str(&format!("{pad}{kind} {name}\n{pad}{{\n"));
-        s.push_str(&format!("{pad}  OFFSET {} {} {}\n", o[0], o[1], o[2]));
-        s.push_str(&format!(
-            "{pad}  CHANNELS {}\n",
-            if parent.is_none() {
-                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
-            } else {
-                "3 Zrotation Xrotation Yrotation"
-            }
-        ));
-        let children: Vec<usize> = (0..j.len()).filter(|&c| j[c].1 == Some(i)).collect();
-        if children.is_empty() {
-            s.push_str(&format!(
-                "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET 0 5 0\n{pad}  }}\n"
-            ));
-        }
-        for c in children {
-            emit(j, c, depth + 1, s);
-        }
-        s.push_str(&format!("{pad}}}\n"));
-    }
-    let mut s = String::from("HIERARCHY\n");
-    emit(j, 0, 0, &mut s);
-    let channels = 6 + 3 * (j.len() - 1);
-    s.push_str("MOTION\nFrames: 4\nFrame Time: 0.04\n");
-    for f in 0..4 {
-        let mut v = vec![0.0f32; channels];
-        v[1] = 95.0;
-        v[2] = f as f32; // walks 1 cm a frame
-        let line: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-        s.push_str(&line.join(" "));
-        s.push('\n');
-    }
-    s
+    bvh_text::text("0.04", &bvh_text::walking(4))
 }
 
 #[test]

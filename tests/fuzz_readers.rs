@@ -9,6 +9,8 @@
 //! (`TRYON_FUZZ_SECONDS`, random seeds) and prints how many cases each target ran. The
 //! corpus is rewritten by `cargo test --test fuzz_readers -- --ignored write_the_seed_corpus`.
 
+mod bvh_text;
+
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -778,77 +780,16 @@ fn write_the_seed_corpus() {
     );
 }
 
-/// A BVH with CMU-like joint names, centimetres, 3 frames at 25 Hz.
+/// The test BVH (`tests/bvh_text`), 3 frames at 25 Hz: the root walking 1 cm a frame and
+/// one joint turning 10 degrees a frame.
 fn cmu_like_bvh() -> String {
-    let joints: &[(&str, Option<usize>, [f32; 3])] = &[
-        ("Hips", None, [0.0, 95.0, 0.0]),
-        ("Spine", Some(0), [0.0, 10.0, 0.0]),
-        ("Spine1", Some(1), [0.0, 15.0, 0.0]),
-        ("Spine2", Some(2), [0.0, 15.0, 0.0]),
-        ("Neck", Some(3), [0.0, 10.0, 0.0]),
-        ("Head", Some(4), [0.0, 10.0, 0.0]),
-        ("LeftShoulder", Some(3), [4.0, 7.0, 0.0]),
-        ("LeftArm", Some(6), [14.0, 0.0, 0.0]),
-        ("LeftForeArm", Some(7), [28.0, 0.0, 0.0]),
-        ("LeftHand", Some(8), [25.0, 0.0, 0.0]),
-        ("LeftHandMiddle1", Some(9), [4.0, 0.0, 0.0]),
-        ("LeftHandMiddle3", Some(10), [4.0, 0.0, 0.0]),
-        ("LeftHandThumb2", Some(9), [3.0, 0.0, 3.0]),
-        ("RightShoulder", Some(3), [-4.0, 7.0, 0.0]),
-        ("RightArm", Some(13), [-14.0, 0.0, 0.0]),
-        ("RightForeArm", Some(14), [-28.0, 0.0, 0.0]),
-        ("RightHand", Some(15), [-25.0, 0.0, 0.0]),
-        ("RightHandMiddle1", Some(16), [-4.0, 0.0, 0.0]),
-        ("RightHandMiddle3", Some(17), [-4.0, 0.0, 0.0]),
-        ("RightHandThumb2", Some(16), [-3.0, 0.0, 3.0]),
-        ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
-        ("LeftLeg", Some(20), [0.0, -42.0, 0.0]),
-        ("LeftFoot", Some(21), [0.0, -42.0, 0.0]),
-        ("LeftToeBase", Some(22), [0.0, -5.0, 12.0]),
-        ("RightUpLeg", Some(0), [-9.0, -5.0, 0.0]),
-        ("RightLeg", Some(24), [0.0, -42.0, 0.0]),
-        ("RightFoot", Some(25), [0.0, -42.0, 0.0]),
-        ("RightToeBase", Some(26), [0.0, -5.0, 12.0]),
-    ];
-    fn emit(j: &[(&str, Option<usize>, [f32; 3])], i: usize, depth: usize, s: &mut String) {
-        let pad = "  ".repeat(depth);
-        let (name, parent, o) = j[i];
-        let kind = if parent.is_none() { "ROOT" } else { "JOINT" };
-        s.push_str(&format!("{pad}{kind} {name}\n{pad}{{\n"));
-        s.push_str(&format!("{pad}  OFFSET {} {} {}\n", o[0], o[1], o[2]));
-        s.push_str(&format!(
-            "{pad}  CHANNELS {}\n",
-            if parent.is_none() {
-                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
-            } else {
-                "3 Zrotation Xrotation Yrotation"
-            }
-        ));
-        let children: Vec<usize> = (0..j.len()).filter(|&c| j[c].1 == Some(i)).collect();
-        if children.is_empty() {
-            s.push_str(&format!(
-                "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET 0 5 0\n{pad}  }}\n"
-            ));
-        }
-        for c in children {
-            emit(j, c, depth + 1, s);
-        }
-        s.push_str(&format!("{pad}}}\n"));
-    }
-    let mut s = String::from("HIERARCHY\n");
-    emit(joints, 0, 0, &mut s);
-    let channels = 6 + 3 * (joints.len() - 1);
-    s.push_str("MOTION\nFrames: 3\nFrame Time: 0.04\n");
-    for f in 0..3 {
-        let mut v = vec![0.0f32; channels];
-        v[1] = 95.0;
-        v[2] = f as f32;
-        v[8 + 3 * f] = 10.0 * f as f32;
-        let line: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-        s.push_str(&line.join(" "));
-        s.push('\n');
-    }
-    s
+    let rows: Vec<String> = (0..3usize)
+        .map(|f| {
+            let turn = (10 * f).to_string();
+            bvh_text::row(&[(2, &f.to_string()), (8 + 3 * f, &turn)])
+        })
+        .collect();
+    bvh_text::text("0.04", &rows)
 }
 
 /// A mesh whose POSITION names accessor 0 of none.

@@ -3,6 +3,7 @@
 //! aborts, hangs or writes a file tryon cannot read back. The inputs are written here by
 //! the test (or by the project's own writers), so no asset is needed.
 
+mod bvh_text;
 mod gate;
 
 use std::path::{Path, PathBuf};
@@ -17,99 +18,17 @@ use tryon::synth::{synthesize, Motion, SynthOptions};
 // ---------------------------------------------------------------------------------------
 // Inputs
 
-/// A BVH with CMU-like joint names (every Kinect joint maps), centimetres; `rows` motion
-/// lines of zeros (root at 95 cm), `frame_time` as given.
+/// The test BVH (`tests/bvh_text`): `rows` motion lines of zeros (root at 95 cm),
+/// `frame_time` as given.
 fn bvh(frame_time: &str, rows: usize) -> String {
-    let mut s = bvh_hierarchy();
-    s.push_str(&format!(
-        "MOTION\nFrames: {rows}\nFrame Time: {frame_time}\n"
-    ));
-    for _ in 0..rows {
-        s.push_str(&bvh_row(&[]));
-    }
-    s
+    bvh_text::text(frame_time, &vec![bvh_text::row(&[]); rows])
 }
 
-const BVH_JOINTS: &[(&str, Option<usize>, [f32; 3])] = &[
-    ("Hips", None, [0.0, 95.0, 0.0]),
-    ("Spine", Some(0), [0.0, 10.0, 0.0]),
-    ("Spine1", Some(1), [0.0, 15.0, 0.0]),
-    ("Spine2", Some(2), [0.0, 15.0, 0.0]),
-    ("Neck", Some(3), [0.0, 10.0, 0.0]),
-    ("Head", Some(4), [0.0, 10.0, 0.0]),
-    ("LeftShoulder", Some(3), [4.0, 7.0, 0.0]),
-    ("LeftArm", Some(6), [14.0, 0.0, 0.0]),
-    ("LeftForeArm", Some(7), [28.0, 0.0, 0.0]),
-    ("LeftHand", Some(8), [25.0, 0.0, 0.0]),
-    ("LeftHandMiddle1", Some(9), [4.0, 0.0, 0.0]),
-    ("LeftHandMiddle3", Some(10), [4.0, 0.0, 0.0]),
-    ("LeftHandThumb2", Some(9), [3.0, 0.0, 3.0]),
-    ("RightShoulder", Some(3), [-4.0, 7.0, 0.0]),
-    ("RightArm", Some(13), [-14.0, 0.0, 0.0]),
-    ("RightForeArm", Some(14), [-28.0, 0.0, 0.0]),
-    ("RightHand", Some(15), [-25.0, 0.0, 0.0]),
-    ("RightHandMiddle1", Some(16), [-4.0, 0.0, 0.0]),
-    ("RightHandMiddle3", Some(17), [-4.0, 0.0, 0.0]),
-    ("RightHandThumb2", Some(16), [-3.0, 0.0, 3.0]),
-    ("LeftUpLeg", Some(0), [9.0, -5.0, 0.0]),
-    ("LeftLeg", Some(20), [0.0, -42.0, 0.0]),
-    ("LeftFoot", Some(21), [0.0, -42.0, 0.0]),
-    ("LeftToeBase", Some(22), [0.0, -5.0, 12.0]),
-    ("RightUpLeg", Some(0), [-9.0, -5.0, 0.0]),
-    ("RightLeg", Some(24), [0.0, -42.0, 0.0]),
-    ("RightFoot", Some(25), [0.0, -42.0, 0.0]),
-    ("RightToeBase", Some(26), [0.0, -5.0, 12.0]),
-];
-
-/// Channels per motion row: 6 on the root, 3 (Z X Y rotation) on every other joint.
-const BVH_CHANNELS: usize = 6 + 3 * (BVH_JOINTS.len() - 1);
-
-fn bvh_hierarchy() -> String {
-    fn emit(i: usize, depth: usize, s: &mut String) {
-        let pad = "  ".repeat(depth);
-        let (name, parent, o) = BVH_JOINTS[i];
-        let kind = if parent.is_none() { "ROOT" } else { "JOINT" };
-        s.push_str(&format!("{pad}{kind} {name}\n{pad}{{\n"));
-        s.push_str(&format!("{pad}  OFFSET {} {} {}\n", o[0], o[1], o[2]));
-        s.push_str(&format!(
-            "{pad}  CHANNELS {}\n",
-            if parent.is_none() {
-                "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
-            } else {
-                "3 Zrotation Xrotation Yrotation"
-            }
-        ));
-        let children: Vec<usize> = (0..BVH_JOINTS.len())
-            .filter(|&c| BVH_JOINTS[c].1 == Some(i))
-            .collect();
-        if children.is_empty() {
-            s.push_str(&format!(
-                "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET 0 5 0\n{pad}  }}\n"
-            ));
-        }
-        for c in children {
-            emit(c, depth + 1, s);
-        }
-        s.push_str(&format!("{pad}}}\n"));
-    }
-    let mut s = String::from("HIERARCHY\n");
-    emit(0, 0, &mut s);
-    s
-}
-
-/// One motion row: zeros, the root at 95 cm, `set` = (channel index, token) replaced.
-fn bvh_row(set: &[(usize, &str)]) -> String {
-    let mut v: Vec<String> = (0..BVH_CHANNELS).map(|_| "0".to_string()).collect();
-    v[1] = "95".into();
-    for (k, t) in set {
-        v[*k] = t.to_string();
-    }
-    v.join(" ") + "\n"
-}
+use bvh_text::row as bvh_row;
 
 /// The line (1-based) of the `n`-th motion row of [`bvh`]'s text.
 fn bvh_row_line(n: usize) -> usize {
-    bvh_hierarchy().lines().count() + 3 + n + 1
+    bvh_text::hierarchy().lines().count() + 3 + n + 1
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -207,7 +126,7 @@ fn a_bvh_with_a_huge_frame_time_is_refused_naming_the_field_its_line_and_the_bou
     let d = tempfile::tempdir().unwrap();
     let p = write(d.path(), "slow.bvh", &bvh("10000", 3));
     let e = import::bvh::import(&p, 30.0, None).unwrap_err().to_string();
-    let line = bvh_hierarchy().lines().count() + 3;
+    let line = bvh_text::hierarchy().lines().count() + 3;
     assert!(e.contains(&format!("slow.bvh:{line}:")), "{e}");
     assert!(e.contains("Frame Time") && e.contains("0.0001..=1"), "{e}");
 }

@@ -132,7 +132,8 @@ pub fn perimeter(poly: &[Vec2]) -> f32 {
         .sum()
 }
 
-fn contains(poly: &[Vec2], p: Vec2) -> bool {
+/// Whether `p` is inside the closed polyline `poly` (even-odd rule).
+pub fn contains(poly: &[Vec2], p: Vec2) -> bool {
     let mut inside = false;
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);

@@ -13,7 +13,7 @@
 #![allow(dead_code)]
 
 use glam::Vec2;
-use tryon::avatar::measure::{cross_section, perimeter};
+use tryon::avatar::measure::{contains, cross_section, perimeter};
 use tryon::geometry::TriMesh;
 
 #[derive(Debug)]
@@ -25,17 +25,6 @@ pub struct Tailored {
     pub waist: f32,
     pub hip: f32,
     pub neck: f32,
-}
-
-fn contains(poly: &[Vec2], p: Vec2) -> bool {
-    let mut inside = false;
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-        if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) {
-            inside = !inside;
-        }
-    }
-    inside
 }
 
 pub fn tailor(mesh: &TriMesh) -> Tailored {
