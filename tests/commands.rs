@@ -478,6 +478,9 @@ fn bench_all_quick_fills_one_folder_with_every_benchmark_and_a_summary() {
 
 #[test]
 fn demo_no_twist_retargets_the_stream_by_swing_alone() {
+    // Every pose stepped: without it a loaded machine's sim may take the last poses in one
+    // step and end before the renderer draws (the demo then fails, rightly, having drawn
+    // nothing).
     let d = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
         .args([
@@ -485,7 +488,8 @@ fn demo_no_twist_retargets_the_stream_by_swing_alone() {
             "--in-process",
             "--headless",
             "--frames",
-            "3",
+            "6",
+            "--every-pose",
             "--width",
             "64",
             "--height",
