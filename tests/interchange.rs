@@ -415,7 +415,17 @@ fn demo_recording(dir: &Path, frames: u32) -> Option<PathBuf> {
     let rec = dir.join("demo.mcap");
     let out = dir.join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_tryon"))
-        .args(["demo", "--in-process", "--headless", "--png-every", "0"])
+        // Every pose stepped: a loaded machine's sim may otherwise take the last poses in
+        // one step and end before the renderer draws (the demo then fails, having drawn
+        // nothing).
+        .args([
+            "demo",
+            "--in-process",
+            "--headless",
+            "--png-every",
+            "0",
+            "--every-pose",
+        ])
         .args(["--width", "160", "--height", "90", "--frames"])
         .arg(frames.to_string())
         .arg("--record-out")
