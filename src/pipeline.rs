@@ -610,24 +610,56 @@ pub fn run_demo(spec: &PipelineSpec, in_process: bool) -> Result<serde_json::Val
     write_json(&path, &report)?;
     eprintln!("demo: wrote {}", path.display());
     // A run that showed nothing is a failure, whatever each stage thinks of itself.
-    let drawn = report["stages"]["render"]["draw"]["frames_drawn"].as_u64();
-    if spec.render.is_headless() && drawn == Some(0) {
-        // In-process the stage reports are flat; a process's report nests its own.
-        let published = |stage: &str| {
-            let r = &report["stages"][stage];
-            r["frames_published"]
-                .as_u64()
-                .or(r[stage]["frames_published"].as_u64())
-                .map_or("?".to_string(), |n| n.to_string())
-        };
-        return Err(PipelineError::NothingDrawn {
-            why: format!(
-                "capture published {} frames, sim {}",
-                published("capture"),
-                published("sim")
-            ),
-            report: path,
-        });
+    if spec.render.is_headless() {
+        if let Some(why) = nothing_drawn(&report) {
+            return Err(PipelineError::NothingDrawn { why, report: path });
+        }
     }
     Ok(report)
+}
+
+/// Why a headless demo's report shows no frame drawn ("capture published N frames, sim
+/// M"), or None where the renderer drew one.
+fn nothing_drawn(report: &serde_json::Value) -> Option<String> {
+    let drawn = report["stages"]["render"]["draw"]["frames_drawn"].as_u64();
+    if drawn != Some(0) {
+        return None;
+    }
+    // In-process the stage reports are flat; a process's report nests its own.
+    let published = |stage: &str| {
+        let r = &report["stages"][stage];
+        r["frames_published"]
+            .as_u64()
+            .or(r[stage]["frames_published"].as_u64())
+            .map_or("?".to_string(), |n| n.to_string())
+    };
+    Some(format!(
+        "capture published {} frames, sim {}",
+        published("capture"),
+        published("sim")
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nothing_drawn;
+    use serde_json::json;
+
+    #[test]
+    fn a_report_with_no_frame_drawn_says_what_each_stage_published_in_both_layouts() {
+        let flat = json!({"stages": {"capture": {"frames_published": 3},
+            "sim": {"frames_published": 0}, "render": {"draw": {"frames_drawn": 0}}}});
+        assert_eq!(
+            nothing_drawn(&flat).as_deref(),
+            Some("capture published 3 frames, sim 0")
+        );
+        let nested = json!({"stages": {"capture": {"capture": {"frames_published": 2}},
+            "sim": {"sim": {"frames_published": 1}}, "render": {"draw": {"frames_drawn": 0}}}});
+        assert_eq!(
+            nothing_drawn(&nested).as_deref(),
+            Some("capture published 2 frames, sim 1")
+        );
+        let drew = json!({"stages": {"render": {"draw": {"frames_drawn": 1}}}});
+        assert_eq!(nothing_drawn(&drew), None);
+    }
 }

@@ -781,13 +781,14 @@ fn a_demo_of_a_recording_without_a_usable_pose_exits_non_zero_saying_why() {
 }
 
 #[test]
-fn a_demo_that_draws_no_frame_exits_non_zero_saying_so() {
+fn a_one_frame_demo_steps_and_draws_the_pose_that_came_with_the_end_of_the_stream() {
     if !gate::adapter() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // `--frames 1`: capture publishes the one pose, the sim stops before it publishes a
-    // garment frame, the render draws none (measured: "capture published 1 frames, sim 0").
+    // `--frames 1`: capture publishes one pose and the end of the stream, which reach the
+    // sim together; it steps the pose before it ends (it used to end at once: the renderer
+    // drew nothing and the demo failed with "capture published 1 frames, sim 0").
     let (ok, err) = tryon(
         d.path(),
         &[
@@ -806,6 +807,14 @@ fn a_demo_that_draws_no_frame_exits_non_zero_saying_so() {
             "demo-out",
         ],
     );
-    assert!(!ok && err.contains("drew no frame"), "{err}");
-    assert!(d.path().join("demo-out/report.json").is_file());
+    assert!(ok, "{err}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.path().join("demo-out/report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["stages"]["sim"]["frames_published"], 1, "{report}");
+    assert_eq!(
+        report["stages"]["render"]["draw"]["frames_drawn"], 1,
+        "{report}"
+    );
 }

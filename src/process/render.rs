@@ -65,6 +65,8 @@ pub fn run_render<T: Transport>(
     let mut body: Option<(u64, BodyPayload)> = None;
     let mut poller = Poller::default();
     let mut waiting_said = false;
+    // The end of the stream, taken together with a frame still to draw.
+    let mut end_after: Option<FrameHeader> = None;
     let mut frame_data: Vec<f32> = Vec::new();
 
     while !stop.load(Ordering::Relaxed) {
@@ -110,6 +112,10 @@ pub fn run_render<T: Transport>(
                 let Some(t) = topo else {
                     return Ok((h, false));
                 };
+                if h.is_end_of_stream() {
+                    // No data: the frame before it stays in `frame_data`.
+                    return Ok((h, true));
+                }
                 let (nv, nt) = (t.header.vertex_count as usize, t.triangles.len());
                 validate_garment(&h, d, nv, nt, t.header.topology_id)?;
                 frame_data.clear();
@@ -119,7 +125,20 @@ pub fn run_render<T: Transport>(
             if opts.every_frame {
                 garment_sub.receive_next(take)?
             } else {
-                garment_sub.receive_latest(take)?.map(|l| l.value)
+                // The newest frame, but never the end of the stream in its place: a frame
+                // that arrived with the end (a short run) is still drawn, then the loop ends.
+                let mut newest = None;
+                for r in garment_sub.receive_all(take)? {
+                    match r {
+                        Err(e) => report.rejected.reject("render", &e),
+                        Ok((h, _)) if h.is_end_of_stream() => {
+                            end_after = Some(h);
+                            break;
+                        }
+                        Ok(v) => newest = Some(Ok(v)),
+                    }
+                }
+                newest.or_else(|| end_after.take().map(|h| Ok((h, true))))
             }
         };
         let (mut h, have_topology) = match received {
@@ -166,6 +185,10 @@ pub fn run_render<T: Transport>(
             break;
         }
         if !have_topology {
+            if end_after.is_some() {
+                report.end_of_stream = true;
+                break;
+            }
             report.frames_before_topology += 1;
             std::thread::sleep(Duration::from_millis(1));
             continue;
@@ -195,6 +218,10 @@ pub fn run_render<T: Transport>(
         }
         if !keep_going {
             report.sink_closed = true;
+            break;
+        }
+        if end_after.is_some() {
+            report.end_of_stream = true;
             break;
         }
     }

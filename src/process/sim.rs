@@ -90,6 +90,21 @@ fn garment_on_spine(
     local.is_finite().then_some(local)
 }
 
+/// Tells the renderer and the recorder that the stream ended (after `h`).
+fn send_end(
+    body: &mut impl Publish<crate::payload::BodyPayload>,
+    garment: &mut impl Publish<f32>,
+    h: FrameHeader,
+) -> Result<()> {
+    let eos = FrameHeader {
+        flags: FLAG_END_OF_STREAM,
+        ..h
+    };
+    body.send(&eos, &[])?;
+    garment.send(&eos, &[])?;
+    Ok(())
+}
+
 /// Runs the sim loop until end of stream, `max_frames`, or `stop`.
 pub fn run_sim<T: Transport>(
     transport: &T,
@@ -183,15 +198,16 @@ pub fn run_sim<T: Transport>(
                 }
             }
         }
+        // The end of the stream ends the loop, but the poses that came before it in the
+        // same batch are stepped first (a short or fast stream otherwise lost its last
+        // frames: `demo --in-process --frames 1` drew nothing). At a fixed rate the
+        // interpolator has no frame due yet for them: the stream just ends.
         if let Some(h) = ended {
             report.end_of_stream = true;
-            let eos = FrameHeader {
-                flags: FLAG_END_OF_STREAM,
-                ..h
-            };
-            body_pub.send(&eos, &[])?;
-            garment_pub.send(&eos, &[])?;
-            break;
+            if batch.is_empty() || opts.rate_hz.is_some() {
+                send_end(&mut body_pub, &mut garment_pub, h)?;
+                break;
+            }
         }
         report.poses_drained_unread += batch.len().saturating_sub(1) as u64;
 
@@ -281,16 +297,15 @@ pub fn run_sim<T: Transport>(
         if report.frames_published.is_multiple_of(300) {
             eprintln!("sim: {} frames published", report.frames_published);
         }
+        if let Some(h) = ended {
+            send_end(&mut body_pub, &mut garment_pub, h)?;
+            break;
+        }
     }
     report.stopped_by_signal = stop.load(Ordering::Relaxed);
     if !report.end_of_stream && !report.stopped_by_signal {
         // Stopped by `max_frames`: the renderer ends with us instead of waiting.
-        let eos = FrameHeader {
-            flags: FLAG_END_OF_STREAM,
-            ..FrameHeader::default()
-        };
-        body_pub.send(&eos, &[])?;
-        garment_pub.send(&eos, &[])?;
+        send_end(&mut body_pub, &mut garment_pub, FrameHeader::default())?;
     }
     report.stage_ms = stages.stage_ms();
     report.nan_rollbacks = stages.nan_rollbacks();
