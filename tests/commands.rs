@@ -548,3 +548,27 @@ fn bench_load_and_bench_soak_report_memory_latency_and_drift_over_the_run() {
         assert!(j["garment_drift_max_m"].as_f64().unwrap().is_finite());
     }
 }
+
+#[test]
+fn a_list_read_by_a_reader_that_stops_at_once_ends_quietly_not_in_a_panic() {
+    use std::process::Stdio;
+    for args in [
+        &["bench", "garments", "--list"][..],
+        &["simulate", "--list-scenes"],
+        &["fit", "--list-cases"],
+        &["bench", "stability", "--list"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_tryon"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The reader goes away before the first line (as `| head -0` would).
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(o.status.success(), "{args:?}: {}", o.status);
+    }
+}

@@ -104,7 +104,7 @@ pub fn garments(argv: Vec<String>) -> anyhow::Result<()> {
         );
     }
     if a.list {
-        plan.runs.iter().for_each(|r| println!("{}", r.label()));
+        super::print_lines(plan.runs.iter().map(|r| r.label()));
         return Ok(());
     }
     plan.pictures = (!a.no_pictures).then(|| a.out.clone());
@@ -159,7 +159,7 @@ pub fn stability(argv: Vec<String>) -> anyhow::Result<()> {
     let a: StabilityArgs = super::parse(argv)?;
     crate::progress::set_quiet(a.json);
     if a.list {
-        stability::CASES.iter().for_each(|c| println!("{c}"));
+        super::print_lines(stability::CASES);
         return Ok(());
     }
     for c in &a.cases {

@@ -85,9 +85,7 @@ pub fn fit(argv: Vec<String>) -> anyhow::Result<()> {
     let a: FitArgs = super::parse(argv)?;
     crate::progress::set_quiet(a.json);
     if a.list_cases {
-        for (name, _) in cases::CASES {
-            println!("{name}");
-        }
+        super::print_lines(cases::CASES.iter().map(|(name, _)| name));
         return Ok(());
     }
     let size = CaseSize {

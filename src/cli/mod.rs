@@ -13,6 +13,19 @@ pub mod simulate;
 /// `main` prints (help and version included). Every option takes negative numbers as
 /// values, so `--frames -3` is refused by the flag's own bound ("-3 is not a whole
 /// number in 1..=N") rather than as an unknown argument `-3`.
+/// Prints one item per line on stdout, stopping quietly where the reader went away
+/// (`tryon ... --list | head`), as a list command should.
+pub fn print_lines<T: std::fmt::Display>(items: impl IntoIterator<Item = T>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    for it in items {
+        if writeln!(out, "{it}").is_err() {
+            return;
+        }
+    }
+    let _ = out.flush();
+}
+
 pub fn parse<P: clap::Parser>(argv: Vec<String>) -> anyhow::Result<P> {
     fn negatives(cmd: clap::Command) -> clap::Command {
         cmd.mut_args(|a| a.allow_negative_numbers(true))

@@ -37,9 +37,7 @@ pub fn simulate(argv: Vec<String>) -> anyhow::Result<()> {
     let a: SimArgs = super::parse(argv)?;
     crate::progress::set_quiet(a.json);
     if a.list_scenes {
-        for s in BUILTIN {
-            println!("{s}");
-        }
+        super::print_lines(BUILTIN);
         return Ok(());
     }
     let scene = Scene::resolve(&a.scene)?;
