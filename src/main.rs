@@ -117,6 +117,12 @@ const COMMANDS: &[(&str, &str, Run)] = &[
         "the in-process demo for 10 minutes: flat RSS, no NaN, no stale frame",
         tryon::cli::bench::soak,
     ),
+    #[cfg(feature = "foxglove-ws")]
+    (
+        "bench live",
+        "what the live Foxglove view costs the sim per step with no client",
+        tryon::cli::bench::live,
+    ),
     (
         "bench all",
         "every benchmark into one folder",

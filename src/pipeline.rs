@@ -234,6 +234,9 @@ pub struct LiveStages<S: SimStages> {
     pub inner: S,
     server: crate::recording::live::LiveServer,
     encoder: crate::recording::sim_output::StepEncoder,
+    view: crate::recording::live_view::LiveView,
+    /// Channels of the recorded layout: the live view's come after them.
+    recorded: usize,
     clock: StepClock,
 }
 
@@ -242,8 +245,11 @@ impl<S: SimStages> LiveStages<S> {
     pub fn create(inner: S, addr: &str) -> Result<Self> {
         use crate::recording::live::{parse_addr, LiveChannel, LiveServer};
         let a = parse_addr(addr).map_err(PipelineError::Invalid)?;
+        // The recorded channels first (their indices are the encoder's), then the live
+        // view's own.
         let channels = crate::recording::sim_output::channels()
             .into_iter()
+            .chain(crate::recording::live_view::channels())
             .map(|(topic, name, schema)| LiveChannel {
                 topic: topic.into(),
                 schema_name: name.into(),
@@ -264,6 +270,8 @@ impl<S: SimStages> LiveStages<S> {
             avatar: l.avatar,
         });
         Ok(Self {
+            view: crate::recording::live_view::LiveView::new(l.avatar),
+            recorded: crate::recording::sim_output::channels().len(),
             inner,
             server,
             encoder,
@@ -292,19 +300,34 @@ impl<S: SimStages> SimStages for LiveStages<S> {
 
     fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
         let (time_ns, seq) = self.clock.tick(dt);
+        let t0 = std::time::Instant::now();
         let out = self.inner.step_poses(poses, dt);
+        let step_ms = t0.elapsed().as_secs_f64() * 1e3;
+        self.view.add_step(step_ms);
         // Nobody watching: one atomic load, nothing encoded.
         if self.server.wanted() {
-            let step = Step {
-                time_ns,
-                seq,
-                pose: poses.last().copied().unwrap_or_default(),
-                body: out.body,
-                positions: out.positions.to_vec(),
-                strain: out.strain.to_vec(),
-            };
-            for (i, m) in self.encoder.encode(&step).iter().enumerate() {
-                self.server.publish(i, time_ns, m);
+            let n = self.recorded;
+            if self.server.wants(n) {
+                if let Some(m) = self.view.body_json(&out.body, time_ns) {
+                    self.server.publish(n, time_ns, &m);
+                }
+            }
+            if self.server.wants(n + 1) {
+                let m = self.view.latency_json(seq, step_ms, poses.len());
+                self.server.publish(n + 1, time_ns, &m);
+            }
+            if (0..n).any(|i| self.server.wants(i)) {
+                let step = Step {
+                    time_ns,
+                    seq,
+                    pose: poses.last().copied().unwrap_or_default(),
+                    body: out.body,
+                    positions: out.positions.to_vec(),
+                    strain: out.strain.to_vec(),
+                };
+                for (i, m) in self.encoder.encode(&step).iter().enumerate() {
+                    self.server.publish(i, time_ns, m);
+                }
             }
         }
         out

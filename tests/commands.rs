@@ -572,3 +572,37 @@ fn a_list_read_by_a_reader_that_stops_at_once_ends_quietly_not_in_a_panic() {
         assert!(o.status.success(), "{args:?}: {}", o.status);
     }
 }
+
+#[test]
+fn bench_live_times_the_live_view_with_no_client_against_the_same_stages_unwrapped() {
+    let d = tempfile::tempdir().unwrap();
+    let j = tryon_json(
+        d.path(),
+        &[
+            "bench",
+            "live",
+            "--steps",
+            "2000",
+            "--vertices",
+            "500",
+            "--json",
+        ],
+    );
+    has(
+        &j,
+        &[
+            "bare_us_per_step",
+            "live_no_client_us_per_step",
+            "no_client_overhead_ms_per_step",
+            "passed",
+        ],
+    );
+    // Both were timed (what the wrapper adds is 0.1 µs here, below the timer noise of a
+    // short run, so the two are not ordered here).
+    let (bare, live) = (
+        j["bare_us_per_step"].as_f64().unwrap(),
+        j["live_no_client_us_per_step"].as_f64().unwrap(),
+    );
+    assert!(bare > 0.0 && live > 0.0, "{j}");
+    assert!(j["garment_vertices"].as_u64().unwrap() >= 500, "{j}");
+}

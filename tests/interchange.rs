@@ -553,7 +553,7 @@ async def main(port):
             await asyncio.sleep(0.25)
     if ws is None:
         print(json.dumps({"error": "no server"})); return
-    chans, got, glb = {}, {}, 0
+    chans, got, glb, lat = {}, {}, 0, None
     t = time.time()
     while time.time() - t < 60 and min([got.get(c, 0) for c in chans] or [0]) < 3:
         m = await asyncio.wait_for(ws.recv(), timeout=20)
@@ -566,16 +566,19 @@ async def main(port):
         elif m[0] == 1:
             ch = int.from_bytes(m[1:5], "little") - 100
             v = json.loads(m[13:])
-            if chans[ch] == "/garment":
+            if chans[ch] in ("/garment", "/body"):
                 url = v["entities"][0]["models"][0]["url"]
                 glb += base64.b64decode(url.split(",", 1)[1])[:4] == b"glTF"
+            if chans[ch] == "/latency":
+                lat = v
             got[ch] = got.get(ch, 0) + 1
-    print(json.dumps({"topics": sorted(chans.values()), "messages": {chans[c]: n for c, n in got.items()}, "glb": glb}))
+    print(json.dumps({"topics": sorted(chans.values()), "messages": {chans[c]: n for c, n in got.items()}, "glb": glb, "latency": lat}))
 asyncio.run(main(int(sys.argv[1])))
 "#;
 
 #[test]
-fn a_foxglove_client_subscribes_to_the_live_demo_and_decodes_every_channel() {
+fn a_foxglove_client_subscribes_to_the_live_demo_and_decodes_every_channel_body_and_latency_included(
+) {
     let Some(py) = ws_python() else {
         return;
     };
@@ -608,15 +611,27 @@ fn a_foxglove_client_subscribes_to_the_live_demo_and_decodes_every_channel() {
     let out = String::from_utf8_lossy(&o.stdout);
     let v: serde_json::Value = serde_json::from_str(out.trim())
         .unwrap_or_else(|_| panic!("{out}{}", String::from_utf8_lossy(&o.stderr)));
-    assert_eq!(
-        v["topics"],
-        serde_json::json!(["/avatar/tf", "/garment", "/garment/strain", "/pose"]),
-        "{v}"
-    );
-    for t in ["/avatar/tf", "/garment", "/garment/strain", "/pose"] {
+    let topics = [
+        "/avatar/tf",
+        "/body",
+        "/garment",
+        "/garment/strain",
+        "/latency",
+        "/pose",
+    ];
+    assert_eq!(v["topics"], serde_json::json!(topics), "{v}");
+    for t in topics {
         assert!(v["messages"][t].as_u64().unwrap_or(0) >= 3, "{t}: {v}");
     }
-    assert!(v["glb"].as_u64().unwrap_or(0) >= 3, "{v}");
+    // Garment and body meshes, three of each at least.
+    assert!(v["glb"].as_u64().unwrap_or(0) >= 6, "{v}");
+    let lat = &v["latency"];
+    let (p50, max) = (
+        lat["p50_ms"].as_f64().unwrap(),
+        lat["max_ms"].as_f64().unwrap(),
+    );
+    assert!(p50 > 0.0 && p50 <= max, "{lat}");
+    assert!(lat["window"].as_u64().unwrap() >= 1, "{lat}");
 }
 
 #[test]

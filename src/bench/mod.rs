@@ -12,6 +12,8 @@ pub mod body_measure;
 pub mod garments;
 pub mod ipc;
 pub mod latency;
+#[cfg(feature = "foxglove-ws")]
+pub mod live;
 pub mod load;
 pub mod peer;
 pub mod plot;

@@ -278,3 +278,39 @@ pub fn load(argv: Vec<String>) -> anyhow::Result<()> {
 pub fn soak(argv: Vec<String>) -> anyhow::Result<()> {
     load_or_soak("soak", super::parse(argv)?)
 }
+
+#[cfg(feature = "foxglove-ws")]
+#[derive(Parser, Debug)]
+#[command(
+    about = "What the live Foxglove view (--foxglove-ws) costs the sim per step with no client connected"
+)]
+struct LiveArgs {
+    /// Garment vertices of the stand-in stages.
+    #[arg(long, default_value_t = 2000, value_parser = super::count::<usize, 3, 100000>)]
+    vertices: usize,
+    /// Steps per round (seven rounds; the median round is reported).
+    #[arg(long, default_value_t = 20000, value_parser = super::count::<usize, 1, 10000000>)]
+    steps: usize,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `tryon bench live`
+#[cfg(feature = "foxglove-ws")]
+pub fn live(argv: Vec<String>) -> anyhow::Result<()> {
+    let a: LiveArgs = super::parse(argv)?;
+    let out = crate::bench::live::run(a.vertices, a.steps)?;
+    if a.json {
+        println!("{out}");
+    } else {
+        println!(
+            "bench live: {:.2} us per step served with no client, {:.2} us bare: {:.4} ms per step (target 0.2 ms): {}",
+            out["live_no_client_us_per_step"].as_f64().unwrap_or(0.0),
+            out["bare_us_per_step"].as_f64().unwrap_or(0.0),
+            out["no_client_overhead_ms_per_step"].as_f64().unwrap_or(0.0),
+            if out["passed"] == true { "passed" } else { "missed" }
+        );
+    }
+    Ok(())
+}

@@ -2,7 +2,8 @@
 //! (`foxglove.websocket.v1`: `serverInfo`, `advertise`, `subscribe`/`unsubscribe`, binary
 //! message data) over plain std TCP. `tryon sim|demo --foxglove-ws ADDR:PORT` serves the
 //! channels a `--record-out` file holds ([`super::sim_output::channels`]), message for
-//! message, to the Foxglove app ("Open connection", Foxglove WebSocket, `ws://ADDR:PORT`).
+//! message, and two of its own (`/body`, the skinned body mesh, and `/latency`, the sim's
+//! step times over its last frames; [`crate::pipeline::LiveStages`]) to the Foxglove app ("Open connection", Foxglove WebSocket, `ws://ADDR:PORT`).
 //!
 //! The sim pays one atomic load per step while nobody subscribes: encoding happens only
 //! for a subscribed channel, and a client's socket is written by a thread of its own
@@ -97,6 +98,14 @@ impl LiveServer {
     /// Whether any client subscribes to anything (one atomic load).
     pub fn wanted(&self) -> bool {
         self.shared.subscriptions.load(Ordering::Relaxed) > 0
+    }
+
+    /// Whether some client subscribes to channel `index` (from 0): a channel that costs
+    /// work to encode (the body mesh) is encoded only then.
+    pub fn wants(&self, index: usize) -> bool {
+        let ch = index as u32 + 1;
+        let clients = self.shared.clients.lock().expect("not poisoned");
+        clients.values().any(|c| c.subs.contains_key(&ch))
     }
 
     /// Sends message `data` of channel `index` (from 0) with log time `ns` to every client

@@ -92,6 +92,8 @@ pub mod foxglove;
 pub mod inspect;
 #[cfg(feature = "foxglove-ws")]
 pub mod live;
+#[cfg(feature = "foxglove-ws")]
+pub mod live_view;
 pub mod sim_output;
 
 /// The recording the built-in scenes and the demo move with (a synthetic walk, 4 s).
