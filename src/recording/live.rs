@@ -1,20 +1,31 @@
 //! A live Foxglove view: a server speaking the Foxglove WebSocket protocol
 //! (`foxglove.websocket.v1`: `serverInfo`, `advertise`, `subscribe`/`unsubscribe`, binary
-//! message data) over plain std TCP. `tryon sim|demo --foxglove-ws ADDR:PORT` serves the
+//! message data) with `tungstenite` over std TCP (no async runtime). `tryon sim|demo --foxglove-ws ADDR:PORT` serves the
 //! channels a `--record-out` file holds ([`super::sim_output::channels`]), message for
 //! message, and two of its own (`/body`, the skinned body mesh, and `/latency`, the sim's
 //! step times over its last frames; [`crate::pipeline::LiveStages`]) to the Foxglove app ("Open connection", Foxglove WebSocket, `ws://ADDR:PORT`).
 //!
 //! The sim pays one atomic load per step while nobody subscribes: encoding happens only
-//! for a subscribed channel, and a client's socket is written by a thread of its own
-//! through a bounded queue (a slow client loses messages, never stalls the sim).
+//! for a subscribed channel, and a client's socket is served by a thread of its own that
+//! takes the sim's messages from a bounded queue (a slow client loses messages, never
+//! stalls the sim).
 
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tungstenite::handshake::server::{ErrorResponse, Request, Response};
+use tungstenite::http::{HeaderValue, StatusCode};
+use tungstenite::protocol::WebSocketConfig;
+use tungstenite::{Error as WsError, Message};
+
+/// How long a client's thread waits for the sim's next message before it reads what the
+/// client sent (subscriptions): the first bounds a message's wait in the queue, the
+/// second the socket's read.
+const SEND_WAIT: Duration = Duration::from_millis(2);
+const READ_WAIT: Duration = Duration::from_millis(1);
 
 /// The subprotocol spoken.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
@@ -28,6 +39,7 @@ pub struct LiveChannel {
 }
 
 struct Client {
+    /// Binary message payloads (opcode, subscription, time, data) for the socket.
     tx: SyncSender<Vec<u8>>,
     /// channel id → subscription id
     subs: HashMap<u32, u32>,
@@ -81,10 +93,19 @@ impl LiveServer {
                         .name("foxglove-ws-client".into())
                         .spawn(move || {
                             match serve(stream, &sh, &adv, id) {
-                                // A client that goes without a close frame.
-                                Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {}
+                                // A client that left, with or without a close frame.
+                                Ok(())
+                                | Err(WsError::ConnectionClosed)
+                                | Err(WsError::AlreadyClosed)
+                                | Err(WsError::Protocol(_)) => {}
+                                Err(WsError::Io(e))
+                                    if matches!(
+                                        e.kind(),
+                                        std::io::ErrorKind::UnexpectedEof
+                                            | std::io::ErrorKind::ConnectionReset
+                                            | std::io::ErrorKind::BrokenPipe
+                                    ) => {}
                                 Err(e) => eprintln!("foxglove-ws: client {id}: {e}"),
-                                Ok(()) => {}
                             }
                             if let Some(c) = sh.clients.lock().expect("not poisoned").remove(&id) {
                                 sh.subscriptions.fetch_sub(c.subs.len(), Ordering::Relaxed);
@@ -121,152 +142,91 @@ impl LiveServer {
                 m.extend_from_slice(&ns.to_le_bytes());
                 m.extend_from_slice(data);
                 // A full queue: the client is behind, the message is dropped for it.
-                let _ = c.tx.try_send(frame(0x2, &m));
+                let _ = c.tx.try_send(m);
             }
         }
     }
 }
 
-/// One unmasked WebSocket frame (server → client), FIN set.
-fn frame(opcode: u8, payload: &[u8]) -> Vec<u8> {
-    let mut f = Vec::with_capacity(payload.len() + 10);
-    f.push(0x80 | opcode);
-    match payload.len() {
-        n if n < 126 => f.push(n as u8),
-        n if n <= u16::MAX as usize => {
-            f.push(126);
-            f.extend_from_slice(&(n as u16).to_be_bytes());
-        }
-        n => {
-            f.push(127);
-            f.extend_from_slice(&(n as u64).to_be_bytes());
-        }
+/// Picks the Foxglove subprotocol in the handshake, or refuses a client that does not
+/// offer it.
+#[allow(clippy::result_large_err)] // tungstenite's callback type
+fn pick_subprotocol(req: &Request, mut resp: Response) -> Result<Response, ErrorResponse> {
+    let offered = req
+        .headers()
+        .get_all("Sec-WebSocket-Protocol")
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|p| p.trim() == SUBPROTOCOL);
+    if !offered {
+        let mut e = ErrorResponse::new(Some(format!("the client does not speak {SUBPROTOCOL}")));
+        *e.status_mut() = StatusCode::BAD_REQUEST;
+        return Err(e);
     }
-    f.extend_from_slice(payload);
-    f
+    resp.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        HeaderValue::from_static(SUBPROTOCOL),
+    );
+    Ok(resp)
 }
 
-/// The handshake's `Sec-WebSocket-Accept` for `key` (RFC 6455).
-pub fn accept_key(key: &str) -> String {
-    let mut h = sha1_smol::Sha1::new();
-    h.update(key.trim().as_bytes());
-    h.update(b"258EAFA5-E914-47DA-95CA-C5AB0DC85B11");
-    super::foxglove::base64_encode(&h.digest().bytes())
-}
-
-fn serve(stream: TcpStream, sh: &Shared, advertise: &str, id: u64) -> std::io::Result<()> {
-    let bad = |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string());
-    let mut r = BufReader::new(stream.try_clone()?);
-    let (mut key, mut protocols) = (None, String::new());
-    loop {
-        let mut line = String::new();
-        if r.read_line(&mut line)? == 0 {
-            return Err(bad("closed during the handshake"));
-        }
-        let line = line.trim_end();
-        if line.is_empty() {
-            break;
-        }
-        if let Some((k, v)) = line.split_once(':') {
-            match k.trim().to_ascii_lowercase().as_str() {
-                "sec-websocket-key" => key = Some(v.trim().to_string()),
-                "sec-websocket-protocol" => protocols = v.to_string(),
-                _ => {}
+/// One client: the handshake, `serverInfo` and `advertise`, then the sim's messages out
+/// and the client's subscriptions in, on this thread, until the client leaves.
+fn serve(stream: TcpStream, sh: &Shared, advertise: &str, id: u64) -> Result<(), WsError> {
+    // The client's own messages are small JSON; the bound keeps a bad one from allocating.
+    let config = WebSocketConfig::default()
+        .max_message_size(Some(16 << 20))
+        .max_frame_size(Some(16 << 20));
+    let mut ws = tungstenite::accept_hdr_with_config(stream, pick_subprotocol, Some(config))
+        .map_err(|e| match e {
+            tungstenite::HandshakeError::Failure(e) => e,
+            tungstenite::HandshakeError::Interrupted(_) => {
+                WsError::Io(std::io::ErrorKind::WouldBlock.into())
             }
-        }
-    }
-    let mut w = stream.try_clone()?;
-    let Some(key) = key else {
-        w.write_all(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")?;
-        return Err(bad("not a WebSocket request"));
-    };
-    if !protocols.split(',').any(|p| p.trim() == SUBPROTOCOL) {
-        w.write_all(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")?;
-        return Err(bad("the client does not speak foxglove.websocket.v1"));
-    }
-    write!(
-        w,
-        "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {}\r\nSec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n",
-        accept_key(&key)
-    )?;
+        })?;
     let info = serde_json::json!({
         "op": "serverInfo", "name": "tryon", "capabilities": [],
         "supportedEncodings": [], "metadata": {}, "sessionId": id.to_string(),
     });
-    w.write_all(&frame(0x1, info.to_string().as_bytes()))?;
-    w.write_all(&frame(0x1, advertise.as_bytes()))?;
-    // The socket's writer: frames from the sim (and pongs) through a bounded queue.
+    ws.send(Message::text(info.to_string()))?;
+    ws.send(Message::text(advertise))?;
+    ws.get_ref().set_read_timeout(Some(READ_WAIT))?;
     let (tx, rx) = sync_channel::<Vec<u8>>(32);
-    std::thread::Builder::new()
-        .name("foxglove-ws-send".into())
-        .spawn(move || {
-            for f in rx {
-                if w.write_all(&f).is_err() {
-                    break;
-                }
-            }
-        })?;
     sh.clients.lock().expect("not poisoned").insert(
         id,
         Client {
-            tx: tx.clone(),
+            tx,
             subs: HashMap::new(),
         },
     );
     loop {
-        let (opcode, payload) = read_frame(&mut r)?;
-        match opcode {
-            0x1 => on_text(sh, id, &payload),
-            0x8 => {
-                let _ = tx.try_send(frame(0x8, &[]));
+        // Out: what the sim queued (waiting a little for the next one), sent at once.
+        match rx.recv_timeout(SEND_WAIT) {
+            Ok(m) => {
+                ws.write(Message::binary(m))?;
+                while let Ok(m) = rx.try_recv() {
+                    ws.write(Message::binary(m))?;
+                }
+                ws.flush()?;
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+        }
+        // In: subscriptions (tungstenite answers pings and closes itself).
+        match ws.read() {
+            Ok(Message::Text(t)) => on_text(sh, id, t.as_bytes()),
+            Ok(Message::Close(_)) => {
+                let _ = ws.flush();
                 return Ok(());
             }
-            0x9 => {
-                let _ = tx.try_send(frame(0xA, &payload));
-            }
-            _ => {}
-        }
-    }
-}
-
-/// One client frame (masked, as RFC 6455 wants of clients), continuation frames joined.
-fn read_frame(r: &mut impl Read) -> std::io::Result<(u8, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut first_op = None;
-    loop {
-        let mut h = [0u8; 2];
-        r.read_exact(&mut h)?;
-        let fin = h[0] & 0x80 != 0;
-        let op = h[0] & 0x0F;
-        let mut len = (h[1] & 0x7F) as u64;
-        if len == 126 {
-            let mut b = [0u8; 2];
-            r.read_exact(&mut b)?;
-            len = u16::from_be_bytes(b) as u64;
-        } else if len == 127 {
-            let mut b = [0u8; 8];
-            r.read_exact(&mut b)?;
-            len = u64::from_be_bytes(b);
-        }
-        if len > 16 << 20 {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("a client frame of {len} bytes"),
-            ));
-        }
-        let mut mask = [0u8; 4];
-        if h[1] & 0x80 != 0 {
-            r.read_exact(&mut mask)?;
-        }
-        let start = out.len();
-        out.resize(start + len as usize, 0);
-        r.read_exact(&mut out[start..])?;
-        for (i, b) in out[start..].iter_mut().enumerate() {
-            *b ^= mask[i % 4];
-        }
-        first_op.get_or_insert(op);
-        if fin {
-            return Ok((first_op.unwrap_or(op), out));
+            Ok(_) => {}
+            Err(WsError::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => return Err(e),
         }
     }
 }
@@ -314,13 +274,75 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_accept_key_is_rfc_6455s_and_a_bare_port_means_loopback() {
-        assert_eq!(
-            accept_key("dGhlIHNhbXBsZSBub25jZQ=="),
-            "s3pPLMBiTxaQ9kYGzzhZRbK+xOo="
-        );
+    fn a_bare_port_means_loopback_and_a_bad_address_names_the_form_wanted() {
         assert_eq!(parse_addr("8765").unwrap().to_string(), "127.0.0.1:8765");
         assert_eq!(parse_addr("0.0.0.0:9").unwrap().to_string(), "0.0.0.0:9");
         assert!(parse_addr("host").unwrap_err().contains("ADDR:PORT"));
+    }
+
+    /// A client offering `protocol`: the handshake's result.
+    fn connect(
+        addr: SocketAddr,
+        protocol: Option<&str>,
+    ) -> Result<tungstenite::WebSocket<TcpStream>, String> {
+        use tungstenite::client::IntoClientRequest;
+        let mut req = format!("ws://{addr}").into_client_request().unwrap();
+        if let Some(p) = protocol {
+            req.headers_mut()
+                .insert("Sec-WebSocket-Protocol", HeaderValue::from_str(p).unwrap());
+        }
+        let stream = TcpStream::connect(addr).unwrap();
+        tungstenite::client(req, stream)
+            .map(|(ws, _)| ws)
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn a_subscribed_client_gets_the_message_with_its_subscription_id_and_others_are_refused() {
+        let server = LiveServer::start(
+            "127.0.0.1:0".parse().unwrap(),
+            vec![LiveChannel {
+                topic: "/t".into(),
+                schema_name: "s".into(),
+                schema: "{}".into(),
+            }],
+        )
+        .unwrap();
+        assert!(
+            connect(server.addr, None).is_err(),
+            "no subprotocol offered"
+        );
+        let mut ws = connect(server.addr, Some(SUBPROTOCOL)).unwrap();
+        let text = |ws: &mut tungstenite::WebSocket<TcpStream>| -> serde_json::Value {
+            serde_json::from_str(ws.read().unwrap().to_text().unwrap()).unwrap()
+        };
+        assert_eq!(text(&mut ws)["op"], "serverInfo");
+        let adv = text(&mut ws);
+        assert_eq!(adv["channels"][0]["topic"], "/t");
+        assert!(!server.wanted());
+        let sub = serde_json::json!({"op": "subscribe",
+            "subscriptions": [{"id": 42, "channelId": adv["channels"][0]["id"]}]});
+        ws.send(Message::text(sub.to_string())).unwrap();
+        let t0 = std::time::Instant::now();
+        while !server.wants(0) {
+            assert!(
+                t0.elapsed() < Duration::from_secs(5),
+                "subscription not seen"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        server.publish(0, 7, b"{}");
+        let m = ws.read().unwrap().into_data();
+        assert_eq!(m[0], 1, "message data opcode");
+        assert_eq!(u32::from_le_bytes(m[1..5].try_into().unwrap()), 42);
+        assert_eq!(u64::from_le_bytes(m[5..13].try_into().unwrap()), 7);
+        assert_eq!(&m[13..], b"{}");
+        // Leaving takes the subscription with it.
+        ws.close(None).unwrap();
+        let t0 = std::time::Instant::now();
+        while server.wanted() {
+            assert!(t0.elapsed() < Duration::from_secs(5), "subscription kept");
+            std::thread::sleep(Duration::from_millis(1));
+        }
     }
 }
