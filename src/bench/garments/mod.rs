@@ -245,7 +245,9 @@ pub fn catalogue() -> Catalogue {
     }
     let add_file = |c: &mut Catalogue, p: PathBuf, source: &'static str| match file_vertices(&p) {
         Ok(n) => {
-            for vertices in [VERTICES_2K.min(n), n] {
+            // 2K simulated (a coarse file refined, a fine one downsampled), and the file's
+            // own resolution.
+            for vertices in [VERTICES_2K, n] {
                 if c.garments
                     .iter()
                     .any(|g| g.file.as_ref() == Some(&p) && g.vertices == vertices)
