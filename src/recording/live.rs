@@ -10,10 +10,10 @@
 //! takes the sim's messages from a bounded queue (a slow client loses messages, never
 //! stalls the sim).
 
+use crossbeam_channel::{bounded, RecvTimeoutError, Sender};
 use std::collections::HashMap;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tungstenite::handshake::server::{ErrorResponse, Request, Response};
@@ -40,7 +40,7 @@ pub struct LiveChannel {
 
 struct Client {
     /// Binary message payloads (opcode, subscription, time, data) for the socket.
-    tx: SyncSender<Vec<u8>>,
+    tx: Sender<Vec<u8>>,
     /// channel id → subscription id
     subs: HashMap<u32, u32>,
 }
@@ -192,7 +192,7 @@ fn serve(stream: TcpStream, sh: &Shared, advertise: &str, id: u64) -> Result<(),
     ws.send(Message::text(info.to_string()))?;
     ws.send(Message::text(advertise))?;
     ws.get_ref().set_read_timeout(Some(READ_WAIT))?;
-    let (tx, rx) = sync_channel::<Vec<u8>>(32);
+    let (tx, rx) = bounded::<Vec<u8>>(32);
     sh.clients.lock().expect("not poisoned").insert(
         id,
         Client {
