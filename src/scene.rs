@@ -104,7 +104,8 @@ pub struct GarmentSpec {
     pub grade: String,
     /// Target vertex count: a procedural garment is cut at it, a garment file with more
     /// vertices is downsampled to it ([`crate::garment::downsample`]), and one with under
-    /// about a third of it is refined towards it ([`refine_factor`]).
+    /// about a third of it is refined towards it
+    /// ([`crate::garment::resample::refine_factor`]).
     pub vertices: usize,
     /// A garment file: Berkeley combined OBJ, `-m.obj` (paired with `-w.obj`), MakeHuman
     /// `.mhclo`, or a plain OBJ.
@@ -530,7 +531,9 @@ impl Scene {
             let mut g = loaded.garment;
             if g.vertex_count() > self.garment.vertices {
                 g = crate::garment::downsample::downsample(&g, self.garment.vertices)?;
-            } else if let Some(k) = refine_factor(g.vertex_count(), self.garment.vertices) {
+            } else if let Some(k) =
+                crate::garment::resample::refine_factor(g.vertex_count(), self.garment.vertices)
+            {
                 // A coarse file (Berkeley's `coarse/` meshes are made to be refined): each
                 // triangle split into k² in material space, so its rest state is exact.
                 g = crate::garment::resample::subdivide(&g, k).0;
@@ -700,84 +703,11 @@ impl Scene {
     }
 }
 
-/// The split `k` (each triangle into k²) that brings a garment file of `n` vertices
-/// nearest `target`, where that is at least 2 (the file has under about a third of the
-/// target): None for a file near the target or over it.
-pub fn refine_factor(n: usize, target: usize) -> Option<u32> {
-    if n == 0 {
-        return None;
-    }
-    // A split by k has about k² times the vertices.
-    let k = ((target as f64 / n as f64).sqrt().round() as u32).min(8);
-    (k >= 2).then_some(k)
-}
-
 pub use crate::garment::place::{legwear_by_name, place_on_body, waist_height, WAIST_ABOVE_PELVIS};
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_coarse_garment_file_is_refined_by_the_split_that_comes_nearest_the_target() {
-        assert_eq!(refine_factor(127, 2000), Some(4));
-        assert_eq!(refine_factor(445, 2000), Some(2));
-        assert_eq!(refine_factor(235, 2000), Some(3));
-        // Near the target, over it, or a tiny file (capped at 8, 64 times the triangles).
-        assert_eq!(refine_factor(1545, 2000), None);
-        assert_eq!(refine_factor(3000, 2000), None);
-        assert_eq!(refine_factor(4, 2000), Some(8));
-        assert_eq!(refine_factor(0, 2000), None);
-    }
-
-    #[test]
-    fn a_coarse_garment_file_in_a_scene_is_simulated_refined_with_its_material_area() {
-        // A 3 x 3 grid OBJ with material coordinates = its shape (36 cm square).
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("sheet.obj");
-        let mut obj = String::new();
-        for r in 0..3 {
-            for c in 0..3 {
-                obj += &format!(
-                    "v {} {} 0\nvt {} {}\n",
-                    c as f32 * 0.18,
-                    r as f32 * 0.18,
-                    c as f32 * 0.18,
-                    r as f32 * 0.18
-                );
-            }
-        }
-        for r in 0..2 {
-            for c in 0..2 {
-                let a = r * 3 + c + 1;
-                obj += &format!("f {a}/{a} {}/{} {}/{}\n", a + 1, a + 1, a + 4, a + 4);
-                obj += &format!("f {a}/{a} {}/{} {}/{}\n", a + 4, a + 4, a + 3, a + 3);
-            }
-        }
-        std::fs::write(&p, obj).unwrap();
-        let area = |g: &Garment| -> f32 {
-            g.tri_uv
-                .iter()
-                .map(|[a, b, c]| 0.5 * (*b - *a).perp_dot(*c - *a).abs())
-                .sum()
-        };
-        let mut s = Scene::default();
-        s.garment.file = Some(p);
-        s.garment.vertices = 9;
-        let own = s.garment().unwrap();
-        assert_eq!(own.vertex_count(), 9);
-        s.garment.vertices = 150;
-        let fine = s.garment().unwrap();
-        // k = 4 (150 / 9 is about 4²): every edge in four, the 3 x 3 grid becomes 9 x 9.
-        assert_eq!(fine.vertex_count(), 81);
-        assert_eq!(fine.triangles.len(), 16 * own.triangles.len());
-        assert!(
-            (area(&fine) - area(&own)).abs() < 1e-5,
-            "{} {}",
-            area(&fine),
-            area(&own)
-        );
-    }
 
     #[test]
     fn every_builtin_scene_resolves() {

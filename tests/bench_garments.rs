@@ -260,8 +260,8 @@ fn the_sim_takes_a_garment_file_over_its_scenes_garment() {
     let sim = tryon::pipeline::build_scene_sim_with("tshirt", None, Some(&f)).unwrap();
     assert_eq!(sim.garment_name, "tshirt");
     // The coarse file's 330 vertices, each triangle split in four towards the scene's
-    // 2,000 (tryon::scene::refine_factor: k = 2).
-    assert_eq!(tryon::scene::refine_factor(330, 2000), Some(2));
+    // 2,000 (tryon::garment::resample::refine_factor: k = 2).
+    assert_eq!(tryon::garment::resample::refine_factor(330, 2000), Some(2));
     assert_eq!(sim.cloth.vertex_count(), 1266);
 }
 

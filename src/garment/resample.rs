@@ -33,6 +33,18 @@ pub fn recut(
     build(kind, grade, body, target_vertices)
 }
 
+/// The split `k` (each triangle into k²) that brings a garment file of `n` vertices
+/// nearest `target`, where that is at least 2 (the file has under about a third of the
+/// target): None for a file near the target or over it.
+pub fn refine_factor(n: usize, target: usize) -> Option<u32> {
+    if n == 0 {
+        return None;
+    }
+    // A split by k has about k² times the vertices.
+    let k = ((target as f64 / n as f64).sqrt().round() as u32).min(8);
+    (k >= 2).then_some(k)
+}
+
 /// `g` refined by splitting every triangle into `k`² (each edge into `k` equal parts; the
 /// new vertices on an edge are shared by the triangles beside it, seams included), with
 /// positions and material coordinates interpolated, and the [`Embedding`] of the refined
