@@ -216,14 +216,7 @@ impl<S: SimStages> SimStages for RecordingStages<S> {
     fn step_poses(&mut self, poses: &[PosePayload], dt: f32) -> StepOutput<'_> {
         let (time_ns, seq) = self.clock.tick(dt);
         let out = self.inner.step_poses(poses, dt);
-        self.writer.push(Step {
-            time_ns,
-            seq,
-            pose: poses.last().copied().unwrap_or_default(),
-            body: out.body,
-            positions: out.positions.to_vec(),
-            strain: out.strain.to_vec(),
-        });
+        self.writer.push(Step::of(time_ns, seq, poses, &out));
         out
     }
 }
@@ -306,25 +299,18 @@ impl<S: SimStages> SimStages for LiveStages<S> {
         self.view.add_step(step_ms);
         // Nobody watching: one atomic load, nothing encoded.
         if self.server.wanted() {
-            let n = self.recorded;
-            if self.server.wants(n) {
+            let (n, wanted) = (self.recorded, self.server.subscribed());
+            if wanted & (1 << n) != 0 {
                 if let Some(m) = self.view.body_json(&out.body, time_ns) {
                     self.server.publish(n, time_ns, &m);
                 }
             }
-            if self.server.wants(n + 1) {
+            if wanted & (1 << (n + 1)) != 0 {
                 let m = self.view.latency_json(seq, step_ms, poses.len());
                 self.server.publish(n + 1, time_ns, &m);
             }
-            if (0..n).any(|i| self.server.wants(i)) {
-                let step = Step {
-                    time_ns,
-                    seq,
-                    pose: poses.last().copied().unwrap_or_default(),
-                    body: out.body,
-                    positions: out.positions.to_vec(),
-                    strain: out.strain.to_vec(),
-                };
+            if wanted & ((1 << n) - 1) != 0 {
+                let step = Step::of(time_ns, seq, poses, &out);
                 for (i, m) in self.encoder.encode(&step).iter().enumerate() {
                     self.server.publish(i, time_ns, m);
                 }

@@ -124,9 +124,22 @@ impl LiveServer {
     /// Whether some client subscribes to channel `index` (from 0): a channel that costs
     /// work to encode (the body mesh) is encoded only then.
     pub fn wants(&self, index: usize) -> bool {
-        let ch = index as u32 + 1;
+        index < 64 && self.subscribed() & (1 << index) != 0
+    }
+
+    /// The channels some client subscribes to, bit `index` (from 0) per channel: one
+    /// lock for all of a step's channels.
+    pub fn subscribed(&self) -> u64 {
         let clients = self.shared.clients.lock().expect("not poisoned");
-        clients.values().any(|c| c.subs.contains_key(&ch))
+        let mut bits = 0u64;
+        for c in clients.values() {
+            for &ch in c.subs.keys() {
+                if (1..=64).contains(&ch) {
+                    bits |= 1 << (ch - 1);
+                }
+            }
+        }
+        bits
     }
 
     /// Sends message `data` of channel `index` (from 0) with log time `ns` to every client

@@ -88,6 +88,25 @@ pub struct Step {
     pub strain: Vec<Vec2>,
 }
 
+impl Step {
+    /// The step that produced `out` from `poses` (the newest is the step's pose).
+    pub fn of(
+        time_ns: u64,
+        seq: u64,
+        poses: &[PosePayload],
+        out: &crate::process::StepOutput,
+    ) -> Step {
+        Step {
+            time_ns,
+            seq,
+            pose: poses.last().copied().unwrap_or_default(),
+            body: out.body,
+            positions: out.positions.to_vec(),
+            strain: out.strain.to_vec(),
+        }
+    }
+}
+
 /// The recording thread: steps go in through a bounded channel and never wait for the
 /// disk; a step the thread cannot keep up with is dropped and counted.
 pub struct SimOutputWriter {
